@@ -1,0 +1,21 @@
+#ifndef LIMO_APP_COMMANDS_H_
+#define LIMO_APP_COMMANDS_H_
+
+// The subcommands of limo-mapper. Each Add*Command() adds one subcommand (with its own
+// subcommands and options) to `parent`; its callback stores the process exit code in
+// *exit_code. Only subcommands that work are added, so --help lists exactly those.
+
+namespace CLI {
+class App;
+}  // namespace CLI
+
+namespace app {
+
+// Exit codes shared by every subcommand.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;  // the work failed (bad input file, device error)
+inline constexpr int kExitUsage = 2;    // bad command line or config
+
+}  // namespace app
+
+#endif  // LIMO_APP_COMMANDS_H_

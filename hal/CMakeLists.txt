@@ -1,0 +1,2 @@
+# hal/: abstract device interfaces, and the monotonic clock.
+limo_library(NAME limo_hal FOLDER hal SOURCES clock.cc)

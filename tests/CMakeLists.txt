@@ -1,0 +1,13 @@
+# System tests and repository checks.
+
+add_test(NAME include_boundaries
+         COMMAND "${PROJECT_SOURCE_DIR}/scripts/check_includes" "${PROJECT_SOURCE_DIR}")
+# The check must be able to fail: a fixture tree with crossing includes is rejected.
+add_test(NAME include_boundaries_rejects_crossing
+         COMMAND "${PROJECT_SOURCE_DIR}/scripts/check_includes"
+                 "${PROJECT_SOURCE_DIR}/tests/boundary_fixture")
+set_tests_properties(include_boundaries_rejects_crossing PROPERTIES
+                     PASS_REGULAR_EXPRESSION "check_includes: 2 include\\(s\\) cross")
+add_test(NAME format COMMAND "${PROJECT_SOURCE_DIR}/scripts/check_format" "${PROJECT_SOURCE_DIR}")
+set_tests_properties(include_boundaries include_boundaries_rejects_crossing format
+                     PROPERTIES LABELS "repo")
