@@ -11,3 +11,8 @@ set_tests_properties(include_boundaries_rejects_crossing PROPERTIES
 add_test(NAME format COMMAND "${PROJECT_SOURCE_DIR}/scripts/check_format" "${PROJECT_SOURCE_DIR}")
 set_tests_properties(include_boundaries include_boundaries_rejects_crossing format
                      PROPERTIES LABELS "repo")
+
+limo_test(NAME cli_test SOURCES cli_test.cc LABELS cli)
+target_compile_definitions(cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>"
+                                            LIMO_VERSION="${PROJECT_VERSION}")
+add_dependencies(cli_test limo-mapper)
