@@ -31,14 +31,14 @@ Outcome RunLimoMapper(const std::string& arguments) {
   return outcome;
 }
 
-// The names listed under "SUBCOMMANDS:" in CLI11's help text.
+// The names listed in the "Subcommands:" section of CLI11's help text.
 std::vector<std::string> ListedSubcommands(const std::string& help) {
   std::vector<std::string> names;
   std::istringstream lines(help);
   std::string line;
   bool in_section = false;
   while (std::getline(lines, line)) {
-    if (line.rfind("SUBCOMMANDS:", 0) == 0) {
+    if (line.rfind("Subcommands:", 0) == 0 || line.rfind("SUBCOMMANDS:", 0) == 0) {
       in_section = true;
       continue;
     }
