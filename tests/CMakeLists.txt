@@ -1,5 +1,7 @@
 # System tests and repository checks.
 
+add_subdirectory(support)
+
 add_test(NAME include_boundaries
          COMMAND "${PROJECT_SOURCE_DIR}/scripts/check_includes" "${PROJECT_SOURCE_DIR}")
 # The check must be able to fail: a fixture tree with crossing includes is rejected.
