@@ -1,0 +1,15 @@
+# solvers/ceres/: the scan-matching problem through Ceres (Cartographer's reference backend)
+# and through Ceres' TinySolver. The only target that links Ceres.
+limo_library(NAME limo_ceres_scan_matcher FOLDER solvers/ceres
+  SOURCES
+    ceres_scan_matcher_2d.cc
+    tiny_solver_scan_matcher_2d.cc
+  PUBLIC_LIBS limo_solvers Eigen3::Eigen
+  PRIVATE_LIBS Ceres::ceres)
+# The internal functor headers include Ceres; their compile-alone check needs its headers.
+target_link_libraries(limo_ceres_scan_matcher_headers PRIVATE Ceres::ceres)
+
+limo_test(NAME ceres_scan_matcher_2d_test
+  SOURCES ceres_scan_matcher_2d_test.cc
+  LIBS limo_ceres_scan_matcher Ceres::ceres
+  LABELS solvers)
