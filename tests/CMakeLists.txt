@@ -18,3 +18,7 @@ limo_test(NAME cli_test SOURCES cli_test.cc LABELS cli)
 target_compile_definitions(cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>"
                                             LIMO_VERSION="${PROJECT_VERSION}")
 add_dependencies(cli_test limo-mapper)
+
+# The Ceres backend against Cartographer's dumped results (skips when the data is absent).
+limo_test(NAME ceres_workload_test SOURCES ceres_workload_test.cc
+          LIBS limo_ceres_scan_matcher limo_test_workloads LABELS solvers)

@@ -1,0 +1,68 @@
+// CeresScanMatcher2D against Cartographer's own CeresScanMatcher2D::Match on the dumped
+// workloads (../shared/data/cartographer-scan-matcher/): on every case of workload A (the
+// paper's 20 five-point problems) and workload B (1000 realistic 450-point matches), the
+// final pose agrees within 1e-9, the iteration counts and step counts are equal, and so are
+// the costs and the termination type.
+
+#include <gtest/gtest.h>
+
+#include <cctype>
+#include <cmath>
+#include <string>
+
+#include "solvers/ceres/ceres_scan_matcher_2d.h"
+#include "tests/support/cartographer_workload.h"
+
+namespace {
+
+class CeresWorkloadTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(CeresWorkloadTest, ReproducesCartographerOnEveryCase) {
+  std::string error;
+  const auto workload = tests::LoadCartographerWorkload(LIMO_SHARED_DATA_DIR, GetParam(), &error);
+  if (!workload) {
+    GTEST_SKIP() << "Cartographer workload '" << GetParam() << "' not available: " << error;
+  }
+  ASSERT_FALSE(workload->cases.empty());
+  const solvers::CeresScanMatcher2D matcher(solvers::CeresScanMatcher2D::Options{});
+  int pose_mismatches = 0;
+  int iteration_mismatches = 0;
+  for (std::size_t k = 0; k < workload->cases.size(); ++k) {
+    const tests::CartographerCase& c = workload->cases[k];
+    solvers::Pose2D pose;
+    solvers::CeresScanMatcher2D::Summary summary;
+    ASSERT_EQ(matcher.Solve(workload->Problem(k), &pose, &summary),
+              solvers::CeresScanMatcher2D::Status::kOk)
+        << "case " << c.id;
+    const tests::CartographerResult& want = c.result;
+    const bool pose_ok = std::abs(pose.x - want.pose.x) <= 1e-9 &&
+                         std::abs(pose.y - want.pose.y) <= 1e-9 &&
+                         std::abs(pose.theta - want.pose.theta) <= 1e-9;
+    pose_mismatches += pose_ok ? 0 : 1;
+    iteration_mismatches += summary.iterations == want.iterations ? 0 : 1;
+    EXPECT_TRUE(pose_ok) << "case " << c.id << ": (" << pose.x << ", " << pose.y << ", "
+                         << pose.theta << ") vs Cartographer (" << want.pose.x << ", "
+                         << want.pose.y << ", " << want.pose.theta << ")";
+    EXPECT_EQ(summary.iterations, want.iterations) << "case " << c.id;
+    EXPECT_EQ(summary.successful_steps, want.successful) << "case " << c.id;
+    EXPECT_EQ(summary.unsuccessful_steps, want.unsuccessful) << "case " << c.id;
+    EXPECT_NEAR(summary.initial_cost, want.initial_cost, 1e-12 + 1e-9 * want.initial_cost)
+        << "case " << c.id;
+    EXPECT_NEAR(summary.final_cost, want.final_cost, 1e-12 + 1e-9 * want.final_cost)
+        << "case " << c.id;
+    const int termination =
+        summary.termination == solvers::CeresScanMatcher2D::Termination::kConvergence ? 0 : 1;
+    EXPECT_EQ(termination, want.termination) << "case " << c.id;
+  }
+  RecordProperty("cases", static_cast<int>(workload->cases.size()));
+  RecordProperty("pose_mismatches", pose_mismatches);
+  RecordProperty("iteration_mismatches", iteration_mismatches);
+}
+
+INSTANTIATE_TEST_SUITE_P(Workloads, CeresWorkloadTest, ::testing::Values("a", "b"),
+                         [](const ::testing::TestParamInfo<const char*>& info) {
+                           return std::string("Workload") +
+                                  static_cast<char>(std::toupper(info.param[0]));
+                         });
+
+}  // namespace
