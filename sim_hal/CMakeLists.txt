@@ -1,2 +1,14 @@
 # sim_hal/: the HAL in memory, a virtual clock, and the device models.
-limo_library(NAME limo_sim_hal FOLDER sim_hal PUBLIC_LIBS limo_hal limo_core)
+limo_library(NAME limo_sim_hal FOLDER sim_hal
+  SOURCES
+    sim_can_bus.cc
+    sim_clock.cc
+    sim_gpio.cc
+    sim_serial_port.cc
+  PUBLIC_LIBS limo_hal limo_core)
+
+limo_test(NAME sim_clock_test SOURCES sim_clock_test.cc LIBS limo_sim_hal LABELS sim_hal)
+limo_test(NAME sim_serial_port_test SOURCES sim_serial_port_test.cc LIBS limo_sim_hal
+          LABELS sim_hal)
+limo_test(NAME sim_can_bus_test SOURCES sim_can_bus_test.cc LIBS limo_sim_hal LABELS sim_hal)
+limo_test(NAME sim_gpio_test SOURCES sim_gpio_test.cc LIBS limo_sim_hal LABELS sim_hal)
