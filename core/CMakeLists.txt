@@ -2,4 +2,13 @@
 limo_library(NAME limo_core FOLDER core
   SOURCES
     check.cc
+    probability_grid_2d.cc
+    probability_values.cc
+    range_data_inserter_2d.cc
   PUBLIC_LIBS limo_solvers Eigen3::Eigen Boost::headers)
+
+limo_test(NAME probability_values_test SOURCES probability_values_test.cc LIBS limo_core)
+limo_test(NAME probability_grid_2d_test SOURCES probability_grid_2d_test.cc LIBS limo_core)
+limo_test(NAME ray_to_pixel_mask_test SOURCES internal/ray_to_pixel_mask_test.cc LIBS limo_core)
+limo_test(NAME range_data_inserter_2d_test SOURCES range_data_inserter_2d_test.cc
+          LIBS limo_core)

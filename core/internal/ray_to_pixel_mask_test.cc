@@ -1,0 +1,128 @@
+#include "core/internal/ray_to_pixel_mask.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <random>
+#include <vector>
+
+#include "core/map_limits_2d.h"
+
+namespace core::internal {
+namespace {
+
+using ::testing::ElementsAre;
+
+std::vector<Eigen::Array2i> Ray(const Eigen::Array2i& begin, const Eigen::Array2i& end,
+                                int scale = 1) {
+  std::vector<Eigen::Array2i> pixels;
+  RayToPixelMask(begin, end, scale, [&](const Eigen::Array2i& p) { pixels.push_back(p); });
+  return pixels;
+}
+
+MATCHER_P2(Px, x, y, "") { return arg.x() == x && arg.y() == y; }
+
+// Cartographer's ray_to_pixel_mask_test.cc.
+TEST(RayToPixelMaskTest, SingleCell) { EXPECT_THAT(Ray({1, 1}, {1, 1}), ElementsAre(Px(1, 1))); }
+
+TEST(RayToPixelMaskTest, AxisAlignedX) {
+  EXPECT_THAT(Ray({1, 1}, {3, 1}), ElementsAre(Px(1, 1), Px(2, 1), Px(3, 1)));
+  EXPECT_THAT(Ray({3, 1}, {1, 1}), ElementsAre(Px(1, 1), Px(2, 1), Px(3, 1)));
+}
+
+TEST(RayToPixelMaskTest, AxisAlignedY) {
+  EXPECT_THAT(Ray({1, 1}, {1, 3}), ElementsAre(Px(1, 1), Px(1, 2), Px(1, 3)));
+  EXPECT_THAT(Ray({1, 3}, {1, 1}), ElementsAre(Px(1, 1), Px(1, 2), Px(1, 3)));
+}
+
+TEST(RayToPixelMaskTest, Diagonal) {
+  EXPECT_THAT(Ray({1, 1}, {3, 3}), ElementsAre(Px(1, 1), Px(2, 2), Px(3, 3)));
+  EXPECT_THAT(Ray({3, 3}, {1, 1}), ElementsAre(Px(1, 1), Px(2, 2), Px(3, 3)));
+  EXPECT_THAT(Ray({1, 3}, {3, 1}), ElementsAre(Px(1, 3), Px(2, 2), Px(3, 1)));
+  EXPECT_THAT(Ray({3, 1}, {1, 3}), ElementsAre(Px(1, 3), Px(2, 2), Px(3, 1)));
+}
+
+TEST(RayToPixelMaskTest, SteepLine) {
+  EXPECT_THAT(Ray({1, 1}, {2, 5}),
+              ElementsAre(Px(1, 1), Px(1, 2), Px(1, 3), Px(2, 3), Px(2, 4), Px(2, 5)));
+  EXPECT_THAT(Ray({1, 1}, {2, 4}), ElementsAre(Px(1, 1), Px(1, 2), Px(2, 3), Px(2, 4)));
+}
+
+TEST(RayToPixelMaskTest, FlatLine) {
+  EXPECT_THAT(Ray({1, 1}, {5, 2}),
+              ElementsAre(Px(1, 1), Px(2, 1), Px(3, 1), Px(3, 2), Px(4, 2), Px(5, 2)));
+  EXPECT_THAT(Ray({1, 1}, {4, 2}), ElementsAre(Px(1, 1), Px(2, 1), Px(3, 2), Px(4, 2)));
+}
+
+MapLimits2D Superscaled(int scale) {
+  return MapLimits2D(0.1 / scale, Eigen::Vector2d(1.0, 1.0), CellLimits2D{20 * scale, 20 * scale});
+}
+
+TEST(RayToPixelMaskTest, MultiScaleAxisAlignedX) {
+  for (int scale = 1; scale < 10000; scale *= 2) {
+    const MapLimits2D limits = Superscaled(scale);
+    const Eigen::Array2i begin = limits.GetCellIndex(Eigen::Vector2f(0.05f, 0.05f));
+    const Eigen::Array2i end = limits.GetCellIndex(Eigen::Vector2f(0.35f, 0.05f));
+    EXPECT_THAT(Ray(begin, end, scale), ElementsAre(Px(9, 6), Px(9, 7), Px(9, 8), Px(9, 9)))
+        << "scale " << scale;
+  }
+}
+
+TEST(RayToPixelMaskTest, MultiScaleSkewedLine) {
+  {
+    const MapLimits2D limits = Superscaled(1);
+    EXPECT_THAT(Ray(limits.GetCellIndex(Eigen::Vector2f(0.01f, 0.09f)),
+                    limits.GetCellIndex(Eigen::Vector2f(0.21f, 0.19f)), 1),
+                ElementsAre(Px(8, 7), Px(8, 8), Px(9, 8), Px(9, 9)));
+  }
+  {
+    const MapLimits2D limits = Superscaled(20);
+    EXPECT_THAT(Ray(limits.GetCellIndex(Eigen::Vector2f(0.01f, 0.09f)),
+                    limits.GetCellIndex(Eigen::Vector2f(0.21f, 0.19f)), 20),
+                ElementsAre(Px(8, 7), Px(8, 8), Px(8, 9), Px(9, 9)));
+  }
+}
+
+// Properties on random rays at the inserter's scale: the pixels are 4- or 8-connected
+// (8 only through an exact corner), ordered by x, contain both end pixels, never repeat, and
+// every pixel is touched by the segment (checked by dense sampling of the segment).
+TEST(RayToPixelMaskTest, RandomRaysAreConnectedAndCoverTheSegment) {
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> coordinate(0, 40000);
+  constexpr int kScale = 1000;
+  for (int trial = 0; trial < 300; ++trial) {
+    const Eigen::Array2i a(coordinate(rng), coordinate(rng));
+    const Eigen::Array2i b(coordinate(rng), coordinate(rng));
+    const std::vector<Eigen::Array2i> pixels = Ray(a, b, kScale);
+    ASSERT_FALSE(pixels.empty());
+    const Eigen::Array2i lo = a.x() <= b.x() ? a : b;
+    const Eigen::Array2i hi = a.x() <= b.x() ? b : a;
+    if (lo.x() / kScale != hi.x() / kScale) {
+      EXPECT_TRUE((pixels.front() == lo / kScale).all());
+      EXPECT_TRUE((pixels.back() == hi / kScale).all());
+    }
+    for (std::size_t k = 1; k < pixels.size(); ++k) {
+      const Eigen::Array2i step = pixels[k] - pixels[k - 1];
+      ASSERT_GE(step.x(), 0);
+      ASSERT_LE(step.x(), 1);
+      ASSERT_LE(std::abs(step.y()), 1);
+      ASSERT_FALSE((step == 0).all());
+    }
+    // Every sampled subpixel centre on the segment lies in an emitted pixel.
+    for (int s = 0; s <= 200; ++s) {
+      const double t = s / 200.0;
+      const double x = (a.x() + 0.5) + t * (b.x() - a.x());
+      const double y = (a.y() + 0.5) + t * (b.y() - a.y());
+      const Eigen::Array2i p(static_cast<int>(x / kScale), static_cast<int>(y / kScale));
+      // Skip samples within a subpixel of a pixel border, where rounding decides.
+      const double fx = x - p.x() * kScale, fy = y - p.y() * kScale;
+      if (fx < 1.0 || fx > kScale - 1.0 || fy < 1.0 || fy > kScale - 1.0) continue;
+      bool found = false;
+      for (const Eigen::Array2i& q : pixels) found = found || (q == p).all();
+      ASSERT_TRUE(found) << "trial " << trial << " sample " << s;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace core::internal
