@@ -12,3 +12,14 @@ limo_test(NAME tmini_scan_parser_test SOURCES scan_parser_test.cc LIBS limo_tmin
           LABELS lidar)
 limo_test(NAME tmini_revolution_assembler_test SOURCES revolution_assembler_test.cc
           LIBS limo_tmini_lidar LABELS lidar)
+
+limo_benchmark(NAME tmini_scan_parser_benchmark SOURCES scan_parser_benchmark.cc
+               LIBS limo_tmini_lidar)
+
+if(LIMO_FUZZ)
+  add_executable(tmini_scan_parser_fuzz scan_parser_fuzz.cc)
+  target_compile_options(tmini_scan_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined
+                                                        -fno-omit-frame-pointer)
+  target_link_options(tmini_scan_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(tmini_scan_parser_fuzz PRIVATE limo_tmini_lidar)
+endif()
