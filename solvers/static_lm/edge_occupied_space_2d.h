@@ -1,0 +1,157 @@
+#ifndef LIMO_SOLVERS_STATIC_LM_EDGE_OCCUPIED_SPACE_2D_H_
+#define LIMO_SOLVERS_STATIC_LM_EDGE_OCCUPIED_SPACE_2D_H_
+
+// solvers::static_lm::EdgeOccupiedSpace: Cartographer's OccupiedSpaceCostFunction2D as one
+// unary g2o-style edge on VertexPose2D that covers the whole point cloud. Residual i is
+// s * bicubic(cost at R(theta) p_i + t), s = occupied_space_weight / sqrt(N) (reference
+// cartographer_2d.md section 1.2).
+//
+// One edge for the whole cloud rather than one edge per point: sin/cos of theta are taken
+// once per evaluation, and the pass accumulates J^T J and J^T f directly, so no per-point
+// residual or Jacobian storage exists and the solver never sees an N x 3 matrix.
+//
+// Two evaluations that agree to rounding: EvaluatePointJet() runs Cartographer's arithmetic
+// in Jet3 (the reference), EvaluatePoint() and Accumulate() compute the value in the same
+// double operations and the Jacobian by the chain rule (the fast path; the values are
+// bit-identical, the derivatives agree to ~1e-15 relative).
+//
+// Units: metres, radians; residuals dimensionless. Does not own the points or the grid;
+// both must outlive the edge. Const methods, any thread. Allocates: never.
+
+#include <Eigen/Core>
+#include <cmath>
+#include <span>
+
+#include "solvers/scan_match_problem.h"
+#include "solvers/static_lm/bicubic_grid_2d.h"
+#include "solvers/static_lm/jet3.h"
+#include "solvers/static_lm/normal_equations.h"
+#include "solvers/static_lm/vertex_pose_2d.h"
+
+namespace solvers::static_lm {
+
+class EdgeOccupiedSpace {
+ public:
+  EdgeOccupiedSpace(double weight, std::span<const Eigen::Vector2f> points, const GridView2D& grid)
+      : points_(points),
+        grid_(grid),
+        scale_(points.empty() ? 0.0 : weight / std::sqrt(static_cast<double>(points.size()))),
+        inverse_resolution_(1.0 / grid.resolution),
+        max_x_(grid.max_x),
+        max_y_(grid.max_y) {}
+
+  int num_residuals() const { return static_cast<int>(points_.size()); }
+  double scale() const { return scale_; }
+
+  // Residual i and its Jacobian row in Cartographer's Jet arithmetic.
+  Jet3 EvaluatePointJet(const VertexPose2D& vertex, int i) const {
+    const Eigen::Vector3d& x = vertex.estimate();
+    const Jet3 tx(x[0], 0);
+    const Jet3 ty(x[1], 1);
+    const Jet3 theta(x[2], 2);
+    const Jet3 c = cos(theta);
+    const Jet3 s = sin(theta);
+    const Jet3 px(static_cast<double>(points_[i].x()));
+    const Jet3 py(static_cast<double>(points_[i].y()));
+    const Jet3 one(1.0);
+    // Eigen's 3x3 homogeneous transform times (px, py, 1), row by row.
+    const Jet3 wx = c * px + (-s) * py + tx * one;
+    const Jet3 wy = s * px + c * py + ty * one;
+    const Jet3 row = (max_x_ - wx) / grid_.grid().resolution - 0.5 + kPaddingD;
+    const Jet3 col = (max_y_ - wy) / grid_.grid().resolution - 0.5 + kPaddingD;
+    return scale_ * grid_.Evaluate(row, col);
+  }
+
+  // Residual i and (if jacobian is not null) its Jacobian row, by the chain rule in double.
+  // False if the residual is not finite.
+  bool EvaluatePoint(const VertexPose2D& vertex, int i, double* residual,
+                     Eigen::Matrix<double, 1, 3>* jacobian) const {
+    const Eigen::Vector3d& x = vertex.estimate();
+    double j0 = 0.0;
+    double j1 = 0.0;
+    double j2 = 0.0;
+    const bool ok =
+        Linearize(points_[i], std::cos(x[2]), std::sin(x[2]), x[0], x[1], residual, &j0, &j1, &j2);
+    if (jacobian != nullptr) *jacobian << j0, j1, j2;
+    return ok && std::isfinite(*residual);
+  }
+
+  // Adds this edge's J^T J, J^T f and 0.5 * sum r^2 to *out. False if any residual or
+  // derivative is not finite (the sums are then not usable).
+  bool Accumulate(const VertexPose2D& vertex, NormalEquations<3>* out) const {
+    const Eigen::Vector3d& x = vertex.estimate();
+    const double c = std::cos(x[2]);
+    const double s = std::sin(x[2]);
+    double h00 = 0.0, h01 = 0.0, h02 = 0.0, h11 = 0.0, h12 = 0.0, h22 = 0.0;
+    double g0 = 0.0, g1 = 0.0, g2 = 0.0, sum_sq = 0.0;
+    for (const Eigen::Vector2f& point : points_) {
+      double r = 0.0;
+      double j0 = 0.0;
+      double j1 = 0.0;
+      double j2 = 0.0;
+      (void)Linearize(point, c, s, x[0], x[1], &r, &j0, &j1, &j2);
+      sum_sq += r * r;
+      h00 += j0 * j0;
+      h01 += j0 * j1;
+      h02 += j0 * j2;
+      h11 += j1 * j1;
+      h12 += j1 * j2;
+      h22 += j2 * j2;
+      g0 += j0 * r;
+      g1 += j1 * r;
+      g2 += j2 * r;
+    }
+    // NaN propagates through the sums: one test at the end instead of one per point.
+    if (!std::isfinite(sum_sq + h00 + h11 + h22 + g0 + g1 + g2 + h01 + h02 + h12)) return false;
+    out->jtj(0, 0) += h00;
+    out->jtj(0, 1) += h01;
+    out->jtj(0, 2) += h02;
+    out->jtj(1, 1) += h11;
+    out->jtj(1, 2) += h12;
+    out->jtj(2, 2) += h22;
+    out->jtj(1, 0) = out->jtj(0, 1);
+    out->jtj(2, 0) = out->jtj(0, 2);
+    out->jtj(2, 1) = out->jtj(1, 2);
+    out->jtf += Eigen::Vector3d(g0, g1, g2);
+    out->cost += 0.5 * sum_sq;
+    return true;
+  }
+
+ private:
+  static constexpr double kPaddingD = static_cast<double>(BicubicGrid2D::kPadding);
+
+  bool Linearize(const Eigen::Vector2f& point, double c, double s, double x, double y,
+                 double* residual, double* j0, double* j1, double* j2) const {
+    const double px = static_cast<double>(point.x());
+    const double py = static_cast<double>(point.y());
+    // The same operations as the Jet value path, so the values are bit-identical.
+    const double wx = c * px + (-s) * py + x;
+    const double wy = s * px + c * py + y;
+    const double row = (max_x_ - wx) * inverse_resolution_ - 0.5 + kPaddingD;
+    const double col = (max_y_ - wy) * inverse_resolution_ - 0.5 + kPaddingD;
+    double f = 0.0;
+    double dfdr = 0.0;
+    double dfdc = 0.0;
+    const bool ok = grid_.Evaluate(row, col, &f, &dfdr, &dfdc);
+    // d row / d(x, y, theta) = -1/res * (1, 0, dwx/dtheta), d col = -1/res * (0, 1, dwy/dtheta).
+    const double k = -scale_ * inverse_resolution_;
+    const double dwx_dtheta = -s * px - c * py;
+    const double dwy_dtheta = c * px - s * py;
+    *residual = scale_ * f;
+    *j0 = k * dfdr;
+    *j1 = k * dfdc;
+    *j2 = k * (dfdr * dwx_dtheta + dfdc * dwy_dtheta);
+    return ok;
+  }
+
+  std::span<const Eigen::Vector2f> points_;
+  BicubicGrid2D grid_;
+  double scale_;
+  double inverse_resolution_;
+  double max_x_;
+  double max_y_;
+};
+
+}  // namespace solvers::static_lm
+
+#endif  // LIMO_SOLVERS_STATIC_LM_EDGE_OCCUPIED_SPACE_2D_H_
