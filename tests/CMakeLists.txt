@@ -1,6 +1,7 @@
 # System tests and repository checks.
 
 add_subdirectory(support)
+add_subdirectory(static_lm)
 
 add_test(NAME include_boundaries
          COMMAND "${PROJECT_SOURCE_DIR}/scripts/check_includes" "${PROJECT_SOURCE_DIR}")
