@@ -5,6 +5,8 @@ limo_library(NAME limo_core FOLDER core
     probability_grid_2d.cc
     probability_values.cc
     range_data_inserter_2d.cc
+    voxel_filter_2d.cc
+    motion_filter_2d.cc
   PUBLIC_LIBS limo_solvers Eigen3::Eigen Boost::headers)
 
 limo_test(NAME probability_values_test SOURCES probability_values_test.cc LIBS limo_core)
@@ -12,3 +14,5 @@ limo_test(NAME probability_grid_2d_test SOURCES probability_grid_2d_test.cc LIBS
 limo_test(NAME ray_to_pixel_mask_test SOURCES internal/ray_to_pixel_mask_test.cc LIBS limo_core)
 limo_test(NAME range_data_inserter_2d_test SOURCES range_data_inserter_2d_test.cc
           LIBS limo_core)
+limo_test(NAME voxel_filter_2d_test SOURCES voxel_filter_2d_test.cc LIBS limo_core)
+limo_test(NAME motion_filter_2d_test SOURCES motion_filter_2d_test.cc LIBS limo_core)
