@@ -1,0 +1,17 @@
+# The allocation guard (STYLE.md, "Proving no heap after start-up"). It replaces malloc and
+# operator new for the whole executable, so it is linked only into test executables
+# labelled `alloc`, and not built at all in sanitizer builds (which replace malloc).
+if(NOT LIMO_SANITIZE)
+  add_library(limo_alloc_guard STATIC alloc_guard.cc)
+  target_include_directories(limo_alloc_guard PUBLIC "${PROJECT_SOURCE_DIR}")
+  limo_test(NAME alloc_guard_test SOURCES alloc_guard_test.cc
+            LIBS limo_alloc_guard limo_static_lm limo_test_workloads LABELS alloc)
+endif()
+
+# Eigen's runtime allocation check around a static LM solve, with assertions on.
+limo_test(NAME eigen_no_malloc_test SOURCES eigen_no_malloc_test.cc
+          LIBS limo_static_lm limo_test_workloads)
+target_compile_definitions(eigen_no_malloc_test PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+target_compile_options(eigen_no_malloc_test PRIVATE -UNDEBUG)
+# tests/ may include anything; the room fixture is a header beside this file.
+target_include_directories(eigen_no_malloc_test PRIVATE "${PROJECT_SOURCE_DIR}")
