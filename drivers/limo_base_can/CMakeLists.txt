@@ -10,3 +10,6 @@ limo_library(NAME limo_base_can FOLDER drivers/limo_base_can
 
 limo_test(NAME limo_codec_test SOURCES limo_codec_test.cc LIBS limo_base_can LABELS chassis)
 limo_test(NAME uart_frame_test SOURCES uart_frame_test.cc LIBS limo_base_can LABELS chassis)
+limo_test(NAME chassis_odometry_test SOURCES chassis_odometry_test.cc LIBS limo_base_can
+          LABELS chassis)
+limo_test(NAME chassis_test SOURCES chassis_test.cc LIBS limo_base_can LABELS chassis)

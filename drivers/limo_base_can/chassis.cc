@@ -346,9 +346,8 @@ core::ChassisState Chassis::state(int64_t now_ns) const {
     s.vehicle_state_code = system_state_.vehicle_state;
     s.error_bits = system_state_.error_code;
   }
-  // Stale as of now, even between ticks.
-  s.deadman_active =
-      deadman_active_ || !have_request_ || now_ns - request_time_ns_ > options_.deadman_timeout_ns;
+  // Whether a fresh request exists as of now (the next tick acts on it).
+  s.deadman_active = !have_request_ || now_ns - request_time_ns_ > options_.deadman_timeout_ns;
   s.commanded_linear_mps = cmd_linear_;
   s.commanded_angular_radps = cmd_angular_;
   s.commanded_lateral_mps = cmd_lateral_;
