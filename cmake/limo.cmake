@@ -75,7 +75,15 @@ function(limo_test)
       LIMO_TEST_TMP_DIR="${CMAKE_BINARY_DIR}/test_tmp")
   set(labels unit ${ARG_LABELS})
   gtest_discover_tests(${ARG_NAME} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
-                       PROPERTIES LABELS "${labels}")
+                       PROPERTIES LABELS unit)
+  # gtest_discover_tests splits a property's list on the way to the discovered tests (only
+  # the first label would survive), so the labels are set by a script that CTest runs after
+  # discovery, on the list of test names that discovery leaves in <exe>_TESTS.
+  set(labels_script "${CMAKE_CURRENT_BINARY_DIR}/${ARG_NAME}_labels.cmake")
+  file(CONFIGURE OUTPUT "${labels_script}" CONTENT
+       "if(@ARG_NAME@_TESTS)\n  set_tests_properties(\${@ARG_NAME@_TESTS} PROPERTIES LABELS \"@labels@\")\nendif()\n"
+       @ONLY)
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${labels_script}")
 endfunction()
 
 # limo_benchmark(NAME <exe> SOURCES ... [LIBS ...])
