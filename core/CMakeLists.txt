@@ -7,7 +7,8 @@ limo_library(NAME limo_core FOLDER core
     range_data_inserter_2d.cc
     voxel_filter_2d.cc
     motion_filter_2d.cc
-  PUBLIC_LIBS limo_solvers Eigen3::Eigen Boost::headers)
+    scan_matcher_2d.cc
+  PUBLIC_LIBS limo_solvers limo_static_lm limo_ceres_scan_matcher Eigen3::Eigen Boost::headers)
 
 limo_test(NAME probability_values_test SOURCES probability_values_test.cc LIBS limo_core)
 limo_test(NAME probability_grid_2d_test SOURCES probability_grid_2d_test.cc LIBS limo_core)
@@ -16,3 +17,4 @@ limo_test(NAME range_data_inserter_2d_test SOURCES range_data_inserter_2d_test.c
           LIBS limo_core)
 limo_test(NAME voxel_filter_2d_test SOURCES voxel_filter_2d_test.cc LIBS limo_core)
 limo_test(NAME motion_filter_2d_test SOURCES motion_filter_2d_test.cc LIBS limo_core)
+limo_test(NAME scan_matcher_2d_test SOURCES scan_matcher_2d_test.cc LIBS limo_core)

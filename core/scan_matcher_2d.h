@@ -1,0 +1,100 @@
+#ifndef LIMO_CORE_SCAN_MATCHER_2D_H_
+#define LIMO_CORE_SCAN_MATCHER_2D_H_
+
+// core::ScanMatcher2D: the scan-matcher front of local SLAM, Cartographer's
+// CeresScanMatcher2D::Match (reference cartographer_2d.md section 1) with the backend chosen
+// by an option: "static_lm" (solvers/static_lm/, allocation-free) or "ceres"
+// (solvers/ceres/, Ceres 2.1 exactly as Cartographer calls it; allocates per match).
+//
+// Options carry Cartographer's names (trajectory_builder_2d.ceres_scan_matcher.*) and its 2D
+// defaults. Match() builds the ScanMatchProblem (target translation, initial pose whose angle
+// is the rotation target, points, grid view, the option weights) and hands it to the backend.
+//
+// Units: metres, radians; costs are Ceres costs (1/2 sum r^2). Owns its backend; the points
+// and grid of a match belong to the caller. Threads: one thread at a time (the static LM
+// keeps its working storage in members). Allocates: constructor only with "static_lm"; on
+// every Match() with "ceres".
+
+#include <Eigen/Core>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string_view>
+
+#include "solvers/scan_match_problem.h"
+
+namespace core {
+
+enum class ScanMatchSolver { kStaticLm, kCeres };
+
+// "static_lm" or "ceres"; std::nullopt for anything else.
+[[nodiscard]] std::optional<ScanMatchSolver> ParseScanMatchSolver(std::string_view name);
+std::string_view ScanMatchSolverName(ScanMatchSolver solver);
+
+// trajectory_builder_2d.ceres_scan_matcher, with Cartographer's 2D defaults.
+struct CeresScanMatcherOptions2D {
+  double occupied_space_weight = 1.0;
+  double translation_weight = 10.0;
+  double rotation_weight = 40.0;
+  struct CeresSolverOptions {
+    bool use_nonmonotonic_steps = false;
+    int max_num_iterations = 20;
+    int num_threads = 1;
+  } ceres_solver_options;
+  // Our addition: which backend solves the problem.
+  ScanMatchSolver solver = ScanMatchSolver::kStaticLm;
+};
+
+// Empty when the options are valid, otherwise a message naming the bad value.
+[[nodiscard]] std::string_view ValidateCeresScanMatcherOptions2D(
+    const CeresScanMatcherOptions2D& options);
+
+class ScanMatcher2D {
+ public:
+  struct Summary {
+    int iterations = 0;  // iteration 0 plus each LM step (Ceres' summary.iterations.size())
+    int successful_steps = 0;
+    int unsuccessful_steps = 0;
+    double initial_cost = 0.0;
+    double final_cost = 0.0;
+    bool converged = false;  // a tolerance was reached (false: iterations ran out or failure)
+  };
+
+  enum class Status {
+    kOk,
+    kInvalidProblem,  // no points, too many points, non-finite values or an empty grid
+    kSolverFailed,    // the backend could not produce a pose
+  };
+
+  // The options must be valid (ValidateCeresScanMatcherOptions2D). `max_num_points` bounds
+  // the points per match (the static LM sizes its residual storage with it).
+  ScanMatcher2D(const CeresScanMatcherOptions2D& options, int max_num_points);
+  ~ScanMatcher2D();
+  ScanMatcher2D(const ScanMatcher2D&) = delete;
+  ScanMatcher2D& operator=(const ScanMatcher2D&) = delete;
+
+  // Cartographer's Match(target_translation, initial_pose_estimate, point_cloud, grid).
+  [[nodiscard]] Status Match(const Eigen::Vector2d& target_translation,
+                             const solvers::Pose2D& initial_pose_estimate,
+                             std::span<const Eigen::Vector2f> point_cloud,
+                             const solvers::GridView2D& grid, solvers::Pose2D* pose_estimate,
+                             Summary* summary);
+
+  // Solves `problem` as given (its own weights), with this matcher's backend and iteration
+  // options.
+  [[nodiscard]] Status Solve(const solvers::ScanMatchProblem& problem,
+                             solvers::Pose2D* pose_estimate, Summary* summary);
+
+  const CeresScanMatcherOptions2D& options() const { return options_; }
+
+ private:
+  struct Backends;
+
+  const CeresScanMatcherOptions2D options_;
+  const int max_num_points_;
+  std::unique_ptr<Backends> backends_;
+};
+
+}  // namespace core
+
+#endif  // LIMO_CORE_SCAN_MATCHER_2D_H_
