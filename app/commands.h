@@ -16,6 +16,9 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;  // the work failed (bad input file, device error)
 inline constexpr int kExitUsage = 2;    // bad command line or config
 
+// limo-mapper bench solvers (app/cmd_bench.cc).
+void AddBenchCommand(CLI::App& parent, int* exit_code);
+
 }  // namespace app
 
 #endif  // LIMO_APP_COMMANDS_H_

@@ -14,7 +14,7 @@ int main(int argc, char** argv) {
   cli.set_version_flag("--version", LIMO_VERSION);
   cli.require_subcommand(0, 1);
   int exit_code = app::kExitOk;
-  (void)exit_code;
+  app::AddBenchCommand(cli, &exit_code);
 
   try {
     cli.parse(argc, argv);
