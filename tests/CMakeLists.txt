@@ -3,6 +3,7 @@
 add_subdirectory(support)
 add_subdirectory(static_lm)
 add_subdirectory(alloc_guard)
+add_subdirectory(lidar)
 
 add_test(NAME include_boundaries
          COMMAND "${PROJECT_SOURCE_DIR}/scripts/check_includes" "${PROJECT_SOURCE_DIR}")
@@ -24,3 +25,10 @@ add_dependencies(cli_test limo-mapper)
 # The Ceres backend against Cartographer's dumped results (skips when the data is absent).
 limo_test(NAME ceres_workload_test SOURCES ceres_workload_test.cc
           LIBS limo_ceres_scan_matcher limo_test_workloads LABELS solvers)
+
+# The static LM against Ceres on random problems (fewer of them under the sanitizers).
+limo_test(NAME solver_agreement_test SOURCES solver_agreement_test.cc
+          LIBS limo_core limo_static_lm limo_ceres_scan_matcher LABELS solvers)
+if(LIMO_SANITIZE AND TARGET solver_agreement_test)
+  target_compile_definitions(solver_agreement_test PRIVATE LIMO_SANITIZED_BUILD=1)
+endif()
