@@ -5,6 +5,8 @@ limo_library(NAME limo_sim_hal FOLDER sim_hal
     sim_clock.cc
     sim_gpio.cc
     sim_serial_port.cc
+    tmini_pro_model.cc
+    world_2d.cc
   PUBLIC_LIBS limo_hal limo_core)
 
 limo_test(NAME sim_clock_test SOURCES sim_clock_test.cc LIBS limo_sim_hal LABELS sim_hal)

@@ -5,6 +5,7 @@ limo_library(NAME limo_tmini_lidar FOLDER drivers/tmini_lidar
     scan_parser.cc
     revolution_assembler.cc
     packet_encoder.cc
+    driver.cc
   PUBLIC_LIBS limo_hal limo_core)
 
 limo_test(NAME tmini_protocol_test SOURCES protocol_test.cc LIBS limo_tmini_lidar LABELS lidar)
