@@ -1,7 +1,15 @@
 #include "core/probability_values.h"
 
+#include <bzlib.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <unordered_set>
 #include <vector>
 
 namespace core {
@@ -112,6 +120,76 @@ TEST(ProbabilityValuesTest, HitThenMissAndSaturation) {
     ++misses;
   }
   EXPECT_EQ(misses, 55);  // p = 0.1 after 55 misses
+}
+
+// The whole text of a .bz2 file, or nullopt when it cannot be read.
+std::optional<std::string> ReadBz2(const std::string& path) {
+  FILE* file = std::fopen(path.c_str(), "rb");
+  if (file == nullptr) return std::nullopt;
+  int error = BZ_OK;
+  BZFILE* bz = BZ2_bzReadOpen(&error, file, 0, 0, nullptr, 0);
+  std::string text;
+  char buffer[1 << 16];
+  while (error == BZ_OK) {
+    const int n = BZ2_bzRead(&error, bz, buffer, sizeof(buffer));
+    if (n > 0) text.append(buffer, static_cast<std::size_t>(n));
+  }
+  const bool ok = error == BZ_STREAM_END;
+  BZ2_bzReadClose(&error, bz);
+  std::fclose(file);
+  if (!ok) return std::nullopt;
+  return text;
+}
+
+// Cartographer's own submap (workload B of /work/shared/data/cartographer-scan-matcher: 20
+// scans inserted with the default 0.55 / 0.49 inserter) holds exactly the floats our tables
+// give: every cell value is one of our 32 768 costs, the k-th miss and the k-th hit on an
+// unknown cell reproduce values found there bit for bit (k <= 20 misses, one per scan; a
+// 21st miss is nowhere), and the most frequent known value is 20 misses (the free space).
+TEST(ProbabilityValuesTest, MatchesCartographerSubmapBitForBit) {
+  const std::string path =
+      std::string(LIMO_SHARED_DATA_DIR) + "/cartographer-scan-matcher/workload_b_grid.txt.bz2";
+  const std::optional<std::string> text = ReadBz2(path);
+  if (!text) GTEST_SKIP() << "Cartographer workload grid not found at " << path;
+  std::istringstream in(*text);
+  std::string comment;
+  std::getline(in, comment);
+  double resolution = 0, max_x = 0, max_y = 0;
+  int num_x = 0, num_y = 0;
+  in >> resolution >> max_x >> max_y >> num_x >> num_y;
+  ASSERT_EQ(num_x, 200);
+  ASSERT_EQ(num_y, 200);
+  std::map<float, int> counts;
+  for (int k = 0; k < num_x * num_y; ++k) {
+    float value = 0.f;
+    ASSERT_TRUE(in >> value) << k;
+    ++counts[value];
+  }
+  std::unordered_set<float> ours;
+  for (int v = 0; v <= 32767; ++v) ours.insert(ValueToCorrespondenceCost(v));
+  for (const auto& [value, count] : counts) {
+    EXPECT_TRUE(ours.count(value)) << value << " (" << count << " cells) is not one of ours";
+  }
+  const std::vector<uint16_t> hit = Table(0.55f);
+  const std::vector<uint16_t> miss = Table(0.49f);
+  uint16_t value = 0;
+  for (int k = 1; k <= 21; ++k) {
+    value = miss[value] - kUpdateMarker;
+    EXPECT_EQ(counts.count(ValueToCorrespondenceCost(value)), k <= 20 ? 1u : 0u) << k;
+  }
+  value = 0;
+  for (int k = 1; k <= 11; ++k) {
+    value = hit[value] - kUpdateMarker;
+    EXPECT_EQ(counts.count(ValueToCorrespondenceCost(value)), 1u) << k;
+  }
+  EXPECT_EQ(ValueToCorrespondenceCost(value), kMinCorrespondenceCost);  // saturated
+  counts.erase(kMaxCorrespondenceCost);                                 // unknown
+  const auto most_frequent =
+      std::max_element(counts.begin(), counts.end(),
+                       [](const auto& a, const auto& b) { return a.second < b.second; });
+  value = 0;
+  for (int k = 1; k <= 20; ++k) value = miss[value] - kUpdateMarker;
+  EXPECT_EQ(most_frequent->first, ValueToCorrespondenceCost(value));
 }
 
 }  // namespace

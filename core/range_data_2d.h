@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 #include <boost/container/static_vector.hpp>
 #include <cstddef>
+#include <span>
 
 namespace core {
 
@@ -18,6 +19,11 @@ namespace core {
 inline constexpr std::size_t kMaxRangeDataPoints = 4096;
 
 using PointSet2D = boost::container::static_vector<Eigen::Vector2f, kMaxRangeDataPoints>;
+
+// static_vector's iterators are not contiguous iterators, so std::span needs this.
+inline std::span<const Eigen::Vector2f> AsSpan(const PointSet2D& points) {
+  return std::span<const Eigen::Vector2f>(points.data(), points.size());
+}
 
 struct RangeData2D {
   Eigen::Vector2f origin = Eigen::Vector2f::Zero();

@@ -139,6 +139,13 @@ TEST(VoxelFilter2DTest, FilterWritesKeptPointsInOrderAndRefusesTooMany) {
   const std::vector<Eigen::Vector2f> too_many(kMaxRangeDataPoints + 1, Eigen::Vector2f::Zero());
   EXPECT_EQ(filter.Filter(too_many, 0.1f, out.get()), VoxelFilterStatus::kTooManyPoints);
   EXPECT_TRUE(out->empty());
+  // A PointSet2D passes through AsSpan.
+  auto again = std::make_unique<PointSet2D>();
+  ASSERT_EQ(filter.Filter(AsSpan(*out), 0.1f, again.get()), VoxelFilterStatus::kOk);
+  EXPECT_TRUE(again->empty());
+  ASSERT_EQ(filter.Filter(points, 0.1f, out.get()), VoxelFilterStatus::kOk);
+  ASSERT_EQ(filter.Filter(AsSpan(*out), 0.1f, again.get()), VoxelFilterStatus::kOk);
+  EXPECT_EQ(again->size(), out->size());  // one point per voxel stays one point per voxel
 }
 
 // Reference adaptive filter, transcribed from the description (section 4.4) on top of the
