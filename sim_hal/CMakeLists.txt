@@ -5,6 +5,7 @@ limo_library(NAME limo_sim_hal FOLDER sim_hal
     sim_clock.cc
     sim_gpio.cc
     sim_serial_port.cc
+    limo_base_model.cc
     tmini_pro_model.cc
     world_2d.cc
   PUBLIC_LIBS limo_hal limo_core)
@@ -14,3 +15,5 @@ limo_test(NAME sim_serial_port_test SOURCES sim_serial_port_test.cc LIBS limo_si
           LABELS sim_hal)
 limo_test(NAME sim_can_bus_test SOURCES sim_can_bus_test.cc LIBS limo_sim_hal LABELS sim_hal)
 limo_test(NAME sim_gpio_test SOURCES sim_gpio_test.cc LIBS limo_sim_hal LABELS sim_hal)
+limo_test(NAME limo_base_model_test SOURCES limo_base_model_test.cc LIBS limo_sim_hal
+          LABELS sim_hal chassis)
