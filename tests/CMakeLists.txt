@@ -31,3 +31,9 @@ limo_test(NAME solver_agreement_test SOURCES solver_agreement_test.cc
 if(LIMO_SANITIZE AND TARGET solver_agreement_test)
   target_compile_definitions(solver_agreement_test PRIVATE LIMO_SANITIZED_BUILD=1)
 endif()
+
+# limo-mapper bench solvers end to end (a few cases; speeds are not asserted).
+limo_test(NAME bench_solvers_test SOURCES bench_solvers_test.cc LABELS bench_smoke)
+target_compile_definitions(bench_solvers_test PRIVATE
+                           LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
+add_dependencies(bench_solvers_test limo-mapper)
