@@ -179,6 +179,7 @@ TEST_F(SimSerialTest, RandomSplitsAreSeededAndKeepEveryByte) {
     std::vector<uint8_t> got;
     auto chunks = Drain(link.host(), &got);
     EXPECT_EQ(got, Iota(200));
+    EXPECT_EQ(link.fault_counters(kD2H).split_boundaries, chunks.size() - 1);
     return chunks;
   };
   const auto a = chunks_with_seed(3);
@@ -317,6 +318,44 @@ TEST_F(SimSerialTest, DisconnectWakesABlockedReader) {
   unplug.join();
   EXPECT_EQ(r.status, SerialStatus::kDisconnected);
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
+}
+
+TEST(SimSerialThreadTest, ConcurrentWriterAndReaderLoseNothing) {
+  SimSerialLink link(SimSerialLink::Options{.capacity = 64, .seed = 21});
+  ASSERT_EQ(link.host().Open("p", 230400), SerialStatus::kOk);
+  link.SplitRandomly(kD2H, 0.3);
+  constexpr std::size_t kTotal = 20000;
+  std::thread writer([&] {
+    std::size_t sent = 0;
+    while (sent < kTotal) {
+      if (link.queued(kD2H) > 48) {
+        std::this_thread::yield();
+        continue;
+      }
+      std::array<uint8_t, 16> chunk{};
+      for (std::size_t i = 0; i < chunk.size(); ++i) {
+        chunk[i] = static_cast<uint8_t>((sent + i) * 7);
+      }
+      (void)link.device().Write(chunk);
+      sent += chunk.size();
+    }
+  });
+  std::vector<uint8_t> got;
+  std::array<uint8_t, 32> buffer{};
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (got.size() < kTotal && std::chrono::steady_clock::now() < deadline) {
+    const SerialResult r = link.host().Read(buffer, 100'000'000);
+    if (r.status == SerialStatus::kOk) {
+      got.insert(got.end(), buffer.begin(), buffer.begin() + r.bytes);
+    }
+  }
+  writer.join();
+  ASSERT_EQ(got.size(), kTotal);
+  for (std::size_t i = 0; i < kTotal; ++i) {
+    ASSERT_EQ(got[i], static_cast<uint8_t>(i * 7)) << i;
+  }
+  EXPECT_EQ(link.fault_counters(kD2H).overflow_bytes, 0u);
+  EXPECT_GT(link.fault_counters(kD2H).split_boundaries, 1000u);
 }
 
 TEST_F(SimSerialTest, OpenWhileUnpluggedIsNoDevice) {
