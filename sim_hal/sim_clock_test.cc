@@ -71,15 +71,19 @@ TEST(SimClockTest, ScaledTimeRunsAtTheScale) {
   SimClock clock(
       SimClock::Options{.mode = SimClock::Mode::kScaled, .start_ns = 1'000'000'000, .scale = 10.0});
   hal::MonotonicClock real;
-  const int64_t real0 = real.NowNs();
+  // Each virtual reading is bracketed by two real ones, so preemption cannot fake a result.
+  const int64_t real_a = real.NowNs();
   const int64_t virt0 = clock.NowNs();
+  const int64_t real_b = real.NowNs();
   EXPECT_GE(virt0, 1'000'000'000);
   std::this_thread::sleep_for(milliseconds(50));
-  const int64_t real_elapsed = real.NowNs() - real0;
-  const int64_t virt_elapsed = clock.NowNs() - virt0;
-  // 10x, within the slack of two clock reads.
-  EXPECT_GT(virt_elapsed, 9 * real_elapsed);
-  EXPECT_LT(virt_elapsed, 11 * real_elapsed);
+  const int64_t real_c = real.NowNs();
+  const int64_t virt1 = clock.NowNs();
+  const int64_t real_d = real.NowNs();
+  const int64_t slack = 1000;  // rounding, ns
+  EXPECT_GE(virt1 - virt0, 10 * (real_c - real_b) - slack);
+  EXPECT_LE(virt1 - virt0, 10 * (real_d - real_a) + slack);
+  EXPECT_GE(virt1 - virt0, 10 * 50'000'000 - slack);
 }
 
 TEST(SimClockTest, ScaledSleepWaitsTheScaledRealTime) {

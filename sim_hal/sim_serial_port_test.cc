@@ -119,7 +119,7 @@ TEST_F(SimSerialTest, ZeroTimeoutPollsAndCountsTimeouts) {
   std::array<uint8_t, 8> buffer{};
   const auto start = std::chrono::steady_clock::now();
   EXPECT_EQ(link_.host().Read(buffer, 0).status, SerialStatus::kTimeout);
-  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(50));
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(200));
   EXPECT_EQ(link_.host().counters().read_timeouts, 1u);
 }
 

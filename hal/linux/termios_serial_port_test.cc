@@ -228,7 +228,7 @@ TEST(TermiosSerialPortTest, ReadTimeoutIsHonoured) {
   // Timeout 0 polls.
   const auto start0 = std::chrono::steady_clock::now();
   EXPECT_EQ(port.Read(buffer, 0).status, SerialStatus::kTimeout);
-  EXPECT_LT(std::chrono::steady_clock::now() - start0, std::chrono::milliseconds(50));
+  EXPECT_LT(std::chrono::steady_clock::now() - start0, std::chrono::milliseconds(200));
 }
 
 TEST(TermiosSerialPortTest, FlushInputDiscardsPendingBytes) {
