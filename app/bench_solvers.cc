@@ -254,8 +254,10 @@ std::string BenchReportText(const std::vector<WorkloadReport>& reports, const st
     const SolverStats& lm = r.solvers[2];
     if (lm.mean_us > 0.0) {
       std::snprintf(line, sizeof(line),
-                    "  speed-up of static_lm (mean): %.1fx over ceres, %.1fx over tiny_solver\n",
-                    ceres.mean_us / lm.mean_us, tiny.mean_us / lm.mean_us);
+                    "  speed-up of static_lm: mean %.1fx over ceres, %.1fx over tiny_solver; "
+                    "median %.1fx and %.1fx\n",
+                    ceres.mean_us / lm.mean_us, tiny.mean_us / lm.mean_us,
+                    ceres.median_us / lm.median_us, tiny.median_us / lm.median_us);
       out << line;
     }
     if (r.name == "paper") {
