@@ -40,8 +40,7 @@ TEST_P(ScanMatcher2DTest, LocalDefaultsReproduceTheCeresReference) {
   };
   const Row rows[] = {
       {{-0.3, 0.5, 0.0}, {-0.301111733, 0.5, 1.38967e-4}, 1.451808868e-2, 1.444087568e-2},
-      {{-0.3, 0.3, 0.0}, {-0.301393151, 0.301393151, -8.7072e-5}, 2.751972319e-2,
-       2.731894520e-2},
+      {{-0.3, 0.3, 0.0}, {-0.301393151, 0.301393151, -8.7072e-5}, 2.751972319e-2, 2.731894520e-2},
   };
   for (const Row& row : rows) {
     solvers::Pose2D pose;
@@ -70,9 +69,9 @@ TEST_P(ScanMatcher2DTest, UsesTheOptionWeights) {
   ScanMatcher2D matcher(options, 100);
   solvers::Pose2D pose;
   ScanMatcher2D::Summary summary;
-  ASSERT_EQ(matcher.Match(Eigen::Vector2d(-0.3, 0.3), {-0.3, 0.3, 0.0}, points_, grid_, &pose,
-                          &summary),
-            ScanMatcher2D::Status::kOk);
+  ASSERT_EQ(
+      matcher.Match(Eigen::Vector2d(-0.3, 0.3), {-0.3, 0.3, 0.0}, points_, grid_, &pose, &summary),
+      ScanMatcher2D::Status::kOk);
   EXPECT_NEAR(pose.x, -0.5, 1e-2);
   EXPECT_NEAR(pose.y, 0.5, 1e-2);
   EXPECT_LT(summary.final_cost, 1e-2);
@@ -82,9 +81,8 @@ TEST_P(ScanMatcher2DTest, RefusesBadProblemsWithoutTouchingThePose) {
   ScanMatcher2D matcher(Options(), 2);
   solvers::Pose2D pose{7.0, 8.0, 9.0};
   ScanMatcher2D::Summary summary;
-  const std::array<Eigen::Vector2f, 3> three = {Eigen::Vector2f(1.f, 0.f),
-                                                Eigen::Vector2f(0.f, 1.f),
-                                                Eigen::Vector2f(1.f, 1.f)};
+  const std::array<Eigen::Vector2f, 3> three = {
+      Eigen::Vector2f(1.f, 0.f), Eigen::Vector2f(0.f, 1.f), Eigen::Vector2f(1.f, 1.f)};
   EXPECT_EQ(matcher.Match(Eigen::Vector2d::Zero(), {}, three, grid_, &pose, &summary),
             ScanMatcher2D::Status::kInvalidProblem);  // more than max_num_points
   EXPECT_EQ(matcher.Match(Eigen::Vector2d::Zero(), {}, {}, grid_, &pose, &summary),
@@ -141,8 +139,7 @@ TEST(ScanMatcher2DOptionsTest, ValidationNamesTheBadValue) {
             std::string_view::npos);
   options = {};
   options.ceres_solver_options.num_threads = 0;
-  EXPECT_NE(ValidateCeresScanMatcherOptions2D(options).find("num_threads"),
-            std::string_view::npos);
+  EXPECT_NE(ValidateCeresScanMatcherOptions2D(options).find("num_threads"), std::string_view::npos);
 }
 
 }  // namespace
