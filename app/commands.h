@@ -19,6 +19,9 @@ inline constexpr int kExitUsage = 2;    // bad command line or config
 // limo-mapper bench solvers (app/cmd_bench.cc).
 void AddBenchCommand(CLI::App& parent, int* exit_code);
 
+// limo-mapper lidar decode|capture (app/cmd_lidar.cc).
+void AddLidarCommand(CLI::App& parent, int* exit_code);
+
 }  // namespace app
 
 #endif  // LIMO_APP_COMMANDS_H_

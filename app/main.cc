@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   cli.require_subcommand(0, 1);
   int exit_code = app::kExitOk;
   app::AddBenchCommand(cli, &exit_code);
+  app::AddLidarCommand(cli, &exit_code);
 
   try {
     cli.parse(argc, argv);

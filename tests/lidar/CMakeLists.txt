@@ -1,3 +1,11 @@
 # The T-mini Pro driver with its device model, and `limo-mapper lidar` end to end.
 limo_test(NAME tmini_driver_sim_test SOURCES tmini_driver_sim_test.cc
           LIBS limo_tmini_lidar limo_sim_hal LABELS lidar)
+
+# `lidar capture` (the command function, against the model) and `lidar decode` (the binary).
+limo_test(NAME lidar_cli_test SOURCES lidar_cli_test.cc ${PROJECT_SOURCE_DIR}/app/cmd_lidar.cc
+          LIBS limo_app limo_hal_linux LABELS lidar cli)
+if(TARGET lidar_cli_test)
+  target_compile_definitions(lidar_cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
+  add_dependencies(lidar_cli_test limo-mapper)
+endif()
