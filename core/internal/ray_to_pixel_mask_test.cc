@@ -3,7 +3,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "core/map_limits_2d.h"
@@ -120,6 +122,69 @@ TEST(RayToPixelMaskTest, RandomRaysAreConnectedAndCoverTheSegment) {
       bool found = false;
       for (const Eigen::Array2i& q : pixels) found = found || (q == p).all();
       ASSERT_TRUE(found) << "trial " << trial << " sample " << s;
+    }
+  }
+}
+
+// An independent definition: the pixels whose open interior meets the segment between the
+// two subpixel centres (so a line through a corner skips the corner-adjacent pixels), by
+// exact integer arithmetic in half-subpixel units.
+struct Fraction {  // num / den with den > 0
+  int64_t num;
+  int64_t den;
+};
+bool Less(const Fraction& a, const Fraction& b) { return a.num * b.den < b.num * a.den; }
+
+bool MeetsOpenPixel(int64_t ax, int64_t ay, int64_t bx, int64_t by, int64_t px, int64_t py,
+                    int64_t pixel) {
+  Fraction lower{0, 1}, upper{1, 1};
+  auto restrict_axis = [&](int64_t a, int64_t b, int64_t low, int64_t high) {
+    const int64_t d = b - a;
+    if (d == 0) return low < a && a < high;
+    Fraction t0{low - a, d}, t1{high - a, d};
+    if (d < 0) {
+      t0 = {a - low, -d};
+      t1 = {a - high, -d};
+      std::swap(t0, t1);
+    }
+    if (Less(lower, t0)) lower = t0;
+    if (Less(t1, upper)) upper = t1;
+    return true;
+  };
+  if (!restrict_axis(ax, bx, px * pixel, (px + 1) * pixel)) return false;
+  if (!restrict_axis(ay, by, py * pixel, (py + 1) * pixel)) return false;
+  return Less(lower, upper);
+}
+
+TEST(RayToPixelMaskTest, EqualsOpenInteriorSupercover) {
+  std::mt19937 rng(11);
+  for (const int scale : {1, 2, 3, 10, 1000}) {
+    std::uniform_int_distribution<int> coordinate(0, 12 * scale - 1);
+    for (int trial = 0; trial < 400; ++trial) {
+      Eigen::Array2i a(coordinate(rng), coordinate(rng));
+      Eigen::Array2i b(coordinate(rng), coordinate(rng));
+      if (trial % 4 == 0) b.y() = a.y() + (b.x() - a.x());  // exact diagonals hit corners
+      if (b.y() < 0 || b.y() >= 12 * scale) b.y() = a.y();
+      const std::vector<Eigen::Array2i> pixels = Ray(a, b, scale);
+      std::vector<Eigen::Array2i> expected;
+      const int64_t pixel = 2 * scale;
+      for (int px = 0; px < 12; ++px) {
+        for (int py = 0; py < 12; ++py) {
+          if (MeetsOpenPixel(2 * a.x() + 1, 2 * a.y() + 1, 2 * b.x() + 1, 2 * b.y() + 1, px, py,
+                             pixel)) {
+            expected.emplace_back(px, py);
+          }
+        }
+      }
+      auto sorted = pixels;
+      auto key = [](const Eigen::Array2i& p) { return p.x() * 1000 + p.y(); };
+      std::sort(sorted.begin(), sorted.end(),
+                [&](const auto& l, const auto& r) { return key(l) < key(r); });
+      ASSERT_EQ(sorted.size(), expected.size())
+          << "scale " << scale << " (" << a.transpose() << ") -> (" << b.transpose() << ")";
+      for (std::size_t k = 0; k < sorted.size(); ++k) {
+        ASSERT_TRUE((sorted[k] == expected[k]).all()) << "scale " << scale << " pixel " << k;
+      }
     }
   }
 }
