@@ -37,3 +37,6 @@ limo_test(NAME bench_solvers_test SOURCES bench_solvers_test.cc LABELS bench_smo
 target_compile_definitions(bench_solvers_test PRIVATE
                            LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
 add_dependencies(bench_solvers_test limo-mapper)
+
+limo_test(NAME limo_chassis_sim_test SOURCES limo_chassis_sim_test.cc
+          LIBS limo_base_can limo_sim_hal LABELS chassis)

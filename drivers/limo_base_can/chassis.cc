@@ -18,6 +18,19 @@ struct Overloaded : Ts... {
 template <class... Ts>
 Overloaded(Ts...) -> Overloaded<Ts...>;
 
+// Plausibility of 0x211 (the UART checksum does not cover the id, so another message can
+// arrive as a system state): LIMO batteries are 8.25 V to 12.6 V; the codes have few values.
+constexpr double kMinPlausibleBatteryV = 3.0;
+constexpr double kMaxPlausibleBatteryV = 30.0;
+constexpr double kMaxLateralOutsideMecanumMps = 0.1;
+constexpr int kOutlierRun = 3;
+
+bool PlausibleSystemState(const SystemState& m) {
+  return m.battery_v >= kMinPlausibleBatteryV && m.battery_v <= kMaxPlausibleBatteryV &&
+         m.vehicle_state <= static_cast<uint8_t>(VehicleState::kException) &&
+         m.motion_mode <= static_cast<uint8_t>(MotionMode::kMecanum);
+}
+
 bool PositiveFinite(double v) { return std::isfinite(v) && v > 0.0; }
 
 double Clamp(double v, double limit, bool* limited) {
@@ -88,6 +101,16 @@ std::string_view Validate(const ChassisOptions& o) {
   if (o.odometry.source_timeout_ns <= 0) return "odometry.source_timeout_ns must be > 0";
   if (o.odometry.max_interval_ns <= 0) return "odometry.max_interval_ns must be > 0";
   if (o.odometry.bias_window <= 0) return "odometry.bias_window must be > 0";
+  if (!PositiveFinite(o.odometry.max_plausible_speed_mps)) {
+    return "odometry.max_plausible_speed_mps must be finite and > 0";
+  }
+  if (!PositiveFinite(o.odometry.max_plausible_rate_radps)) {
+    return "odometry.max_plausible_rate_radps must be finite and > 0";
+  }
+  if (!PositiveFinite(o.odometry.max_gyro_jump_radps)) {
+    return "odometry.max_gyro_jump_radps must be finite and > 0";
+  }
+  if (o.odometry.outlier_run <= 0) return "odometry.outlier_run must be > 0";
   return {};
 }
 
@@ -277,6 +300,19 @@ RequestStatus Chassis::RequestVelocity(double linear_mps, double angular_radps, 
   return why;
 }
 
+bool Chassis::PlausibleLocked(bool plausible, int* run) {
+  if (plausible) {
+    *run = 0;
+    return true;
+  }
+  if (++*run >= kOutlierRun) {
+    *run = 0;
+    return true;  // persistent: the base really says so
+  }
+  ++counters_.implausible;
+  return false;
+}
+
 void Chassis::PublishOdometryLocked() {
   latest_odometry_ = odometry_.sample();
   if (!latest_odometry_) return;
@@ -304,11 +340,18 @@ void Chassis::HandleFrame(const hal::CanFrame& frame) {
   const int64_t t = frame.timestamp_ns;
   std::visit(Overloaded{
                  [&](const SystemState& m) {
+                   if (!PlausibleLocked(PlausibleSystemState(m), &system_outliers_)) return;
                    system_state_ = m;
                    have_system_state_ = true;
                    system_state_time_ns_ = t;
                  },
                  [&](const MotionState& m) {
+                   // A sideways velocity outside the mecanum mode is a mistyped frame.
+                   const bool sideways_ok =
+                       !have_system_state_ ||
+                       system_state_.motion_mode == static_cast<uint8_t>(MotionMode::kMecanum) ||
+                       std::abs(m.lateral_mps) <= kMaxLateralOutsideMecanumMps;
+                   if (!PlausibleLocked(sideways_ok, &motion_outliers_)) return;
                    motion_state_time_ns_ = t;
                    if (odometry_.OnMotionState(m, t)) PublishOdometryLocked();
                  },

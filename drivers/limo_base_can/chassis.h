@@ -97,7 +97,8 @@ struct ChassisCounters {
   uint64_t deadman_trips = 0;  // fresh request -> stale transitions
   uint64_t refused_requests = 0;
   uint64_t odometry_overflows = 0;
-  uint64_t late_ticks = 0;  // command ticks more than one period late (the loop was stalled)
+  uint64_t implausible = 0;  // frames dropped as mistyped (battery out of range, ...)
+  uint64_t late_ticks = 0;   // command ticks more than one period late (the loop was stalled)
 };
 
 inline constexpr std::size_t kOdometryQueueCapacity = 256;
@@ -147,6 +148,8 @@ class Chassis {
   void TickLocked(int64_t now_ns);
   void SendEnableLocked(int64_t now_ns);
   void PublishOdometryLocked();
+  // Counts and drops an implausible frame unless it is the third in a row.
+  [[nodiscard]] bool PlausibleLocked(bool plausible, int* run);
   [[nodiscard]] bool CanCommandLocked(RequestStatus* why) const;
   void RunThread(hal::Clock* clock);
 
@@ -166,6 +169,8 @@ class Chassis {
   SystemState system_state_;
   int64_t system_state_time_ns_ = 0;
   int64_t motion_state_time_ns_ = 0;
+  int system_outliers_ = 0;
+  int motion_outliers_ = 0;
 
   // Requests and commands.
   bool started_ = false;

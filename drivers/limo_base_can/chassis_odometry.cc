@@ -95,12 +95,29 @@ void ChassisOdometry::Move(double ds, double dlateral, double heading_mid) {
   y_ += s * ds + c * dlateral;
 }
 
+bool ChassisOdometry::Plausible(bool plausible, int* run) {
+  if (plausible) {
+    *run = 0;
+    return true;
+  }
+  if (++*run >= options_.outlier_run) {
+    *run = 0;
+    return true;  // persistent: the base really says so (or restarted its counters)
+  }
+  ++counters_.implausible;
+  return false;
+}
+
 bool ChassisOdometry::OnMotionState(const MotionState& m, int64_t time_ns) {
   ++counters_.motion_states;
   if (have_motion_ && time_ns < motion_time_ns_) {
     ++counters_.out_of_order;
     return false;
   }
+  const bool plausible = std::abs(m.linear_mps) <= options_.max_plausible_speed_mps &&
+                         std::abs(m.lateral_mps) <= options_.max_plausible_speed_mps &&
+                         std::abs(m.angular_radps) <= options_.max_plausible_rate_radps;
+  if (!Plausible(plausible, &motion_outliers_)) return false;
   const bool gyro = using_gyro(time_ns);
   if (gyro != last_heading_gyro_) ++counters_.source_switches;
   last_heading_gyro_ = gyro;
@@ -142,6 +159,13 @@ bool ChassisOdometry::OnWheelOdometry(const WheelOdometry& w, int64_t time_ns) {
     ++counters_.out_of_order;
     return false;
   }
+  if (have_wheels_ && time_ns > wheel_time_ns_) {
+    const double dt = static_cast<double>(time_ns - wheel_time_ns_) * kNsToS;
+    const double limit = options_.max_plausible_speed_mps * std::max(dt, 0.02);
+    const bool plausible = std::abs(w.left_m - wheels_.left_m) <= limit &&
+                           std::abs(w.right_m - wheels_.right_m) <= limit;
+    if (!Plausible(plausible, &wheel_outliers_)) return false;
+  }
   const double heading_now = HeadingAt(time_ns);
   bool moved = false;
   // Integrates when this is the distance source and the previous frame is recent (after a
@@ -174,6 +198,10 @@ bool ChassisOdometry::OnGyro(const ImuGyro& g, int64_t time_ns) {
     return false;
   }
   const double raw = g.z_radps;
+  const bool plausible =
+      std::abs(raw) <= options_.max_plausible_rate_radps &&
+      (!have_gyro_ || std::abs(raw - (gyro_rate_ + gyro_bias_)) <= options_.max_gyro_jump_radps);
+  if (!Plausible(plausible, &gyro_outliers_)) return false;
   const bool standstill = have_motion_ && motion_.linear_mps == 0.0 &&
                           motion_.angular_radps == 0.0 && motion_.lateral_mps == 0.0 &&
                           !wheels_moved_ && std::abs(raw) < kMaxBiasSampleRadps;

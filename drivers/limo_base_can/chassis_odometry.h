@@ -40,6 +40,13 @@ struct ChassisOdometryOptions {
   // Gyro bias: averaged over gyro frames while the base reports zero velocity.
   bool estimate_gyro_bias = true;
   int bias_window = 200;  // frames; the average becomes an exponential one after this
+  // Plausibility: the UART checksum does not cover the id, so a corrupted id byte can turn
+  // one message into another. Frames beyond these limits are dropped and counted, unless
+  // `outlier_run` of them come in a row (then the new values are taken as real).
+  double max_plausible_speed_mps = 3.0;    // 0x221 velocities and 0x311 steps
+  double max_plausible_rate_radps = 10.0;  // 0x221 angular velocity and gyro z
+  double max_gyro_jump_radps = 0.5;        // between consecutive gyro frames (50 rad/s^2)
+  int outlier_run = 3;
 };
 
 struct ChassisOdometryCounters {
@@ -49,6 +56,7 @@ struct ChassisOdometryCounters {
   uint64_t gaps = 0;             // intervals over max_interval_ns (not integrated)
   uint64_t out_of_order = 0;     // frames older than the previous one of their kind
   uint64_t source_switches = 0;  // the effective distance or heading source changed
+  uint64_t implausible = 0;      // frames dropped by the plausibility limits
 };
 
 class ChassisOdometry {
@@ -74,6 +82,8 @@ class ChassisOdometry {
   [[nodiscard]] double HeadingAt(int64_t time_ns) const;
   void AdvanceHeading(double rate_prev, double rate_now, int64_t from_ns, int64_t to_ns);
   void Move(double ds, double dlateral, double heading_mid);
+  // Counts and drops an implausible frame unless it is the outlier_run-th in a row.
+  bool Plausible(bool plausible, int* run);
 
   const ChassisOdometryOptions options_;
   ChassisOdometryCounters counters_;
@@ -104,6 +114,9 @@ class ChassisOdometry {
   double gyro_rate_ = 0.0;  // bias removed
   double gyro_bias_ = 0.0;
   int bias_samples_ = 0;
+  int motion_outliers_ = 0;  // consecutive implausible frames, per kind
+  int wheel_outliers_ = 0;
+  int gyro_outliers_ = 0;
   bool last_distance_wheels_ = false;
   bool last_heading_gyro_ = false;
 };

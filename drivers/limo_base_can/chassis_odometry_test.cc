@@ -188,5 +188,36 @@ TEST(ChassisOdometry, LateralVelocityMovesSidewaysInTheRobotFrame) {
   EXPECT_DOUBLE_EQ(odo.sample()->lateral_velocity_mps, 0.2);
 }
 
+// A corrupted id can make another message look like 0x311 or 0x322: single implausible
+// frames are dropped and counted; a persistent change is taken as real.
+TEST(ChassisOdometry, ImplausibleFramesAreDroppedUnlessTheyPersist) {
+  ChassisOdometry odo({});
+  odo.OnMotionState({0.0, 0.0, 0.0, 0.0}, 1 * kMs);
+  odo.OnWheelOdometry({1.0, 1.0}, 10 * kMs);
+  odo.OnWheelOdometry({1.01, 1.01}, 30 * kMs);
+  EXPECT_FALSE(odo.OnWheelOdometry({123.0, 45.6}, 50 * kMs));  // 6 km/s
+  EXPECT_EQ(odo.counters().implausible, 1u);
+  odo.OnWheelOdometry({1.03, 1.03}, 70 * kMs);
+  EXPECT_NEAR(odo.sample()->x_m, 0.03, 1e-9);
+  // The base restarted its counters: after three frames in a row they are the reference.
+  EXPECT_FALSE(odo.OnWheelOdometry({500.0, 500.0}, 90 * kMs));
+  EXPECT_FALSE(odo.OnWheelOdometry({500.0, 500.0}, 110 * kMs));
+  odo.OnWheelOdometry({500.0, 500.0}, 130 * kMs);
+  odo.OnWheelOdometry({500.02, 500.02}, 150 * kMs);
+  EXPECT_NEAR(odo.sample()->x_m, 0.03 + 0.02 + (500.0 - 1.03), 1e-6);  // taken as a move
+  EXPECT_EQ(odo.counters().implausible, 3u);
+
+  ChassisOdometry g({});
+  g.OnMotionState({0.0, 0.0, 0.0, 0.0}, 1 * kMs);
+  for (int i = 0; i < 10; ++i) g.OnGyro({0.0, 0.0, 0.0, 0}, (10 + 10 * i) * kMs);
+  // An Euler frame read as gyro: yaw -45 deg as -45 deg/s.
+  EXPECT_FALSE(g.OnGyro({0.0, 0.0, -0.785, 0}, 110 * kMs));
+  g.OnGyro({0.0, 0.0, 0.0, 0}, 120 * kMs);
+  EXPECT_NEAR(g.sample()->heading_rad, 0.0, 1e-12);
+  EXPECT_EQ(g.counters().implausible, 1u);
+  EXPECT_FALSE(g.OnMotionState({25.0, 0.0, 0.0, 0.0}, 130 * kMs));
+  EXPECT_EQ(g.counters().implausible, 2u);
+}
+
 }  // namespace
 }  // namespace limo

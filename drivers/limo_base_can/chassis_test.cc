@@ -263,6 +263,24 @@ TEST(Chassis, BadFramesAreCountedAndIgnoredAndImuYawIsNotUsed) {
   EXPECT_DOUBLE_EQ(chassis.odometry()->x_m, 0.0);
 }
 
+TEST(Chassis, MistypedSystemStatesAreDropped) {
+  FakeBus bus;
+  Chassis chassis(bus, {});
+  ASSERT_EQ(chassis.Start(0), hal::CanStatus::kOk);
+  bus.Queue(InMode(ControlMode::kCommand), 1 * kMs);
+  SystemState odd = InMode(ControlMode::kStandby);
+  odd.battery_v = 150.0;  // a wheel odometry frame read as 0x211
+  bus.Queue(odd, 2 * kMs);
+  chassis.Step(3 * kMs);
+  EXPECT_EQ(chassis.state(3 * kMs).control, core::ChassisControl::kCommand);
+  EXPECT_NEAR(chassis.state(3 * kMs).battery_v, 12.3, 1e-9);
+  EXPECT_EQ(chassis.counters().implausible, 1u);
+  // A sideways velocity in the differential mode is dropped too.
+  bus.Queue(MotionState{0.1, 0.0, 0.98, 0.0}, 4 * kMs);
+  chassis.Step(5 * kMs);
+  EXPECT_EQ(chassis.counters().implausible, 2u);
+}
+
 TEST(Chassis, OdometrySamplesAreQueuedInOrder) {
   FakeBus bus;
   Chassis chassis(bus, {});

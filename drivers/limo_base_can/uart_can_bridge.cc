@@ -113,6 +113,7 @@ hal::CanStatus UartCanBridge::Receive(hal::CanFrame* frame, int64_t timeout_ns) 
   const int64_t deadline = real.NowNs() + std::max<int64_t>(timeout_ns, 0);
   while (true) {
     if (port_.Disconnected() || state_ == hal::CanBusState::kDown) {
+      state_ = hal::CanBusState::kDown;
       if (!TryReopen()) return hal::CanStatus::kDown;
     }
     const int64_t remaining = std::max<int64_t>(deadline - real.NowNs(), 0);
@@ -123,13 +124,17 @@ hal::CanStatus UartCanBridge::Receive(hal::CanFrame* frame, int64_t timeout_ns) 
       rx_time_ns_ = clock_.NowNs();
       if (finish(TakeBuffered(frame))) return hal::CanStatus::kOk;
     }
-    if (r.status == hal::SerialStatus::kTimeout) return hal::CanStatus::kTimeout;
+    if (r.status == hal::SerialStatus::kTimeout ||
+        (r.status == hal::SerialStatus::kOk && r.bytes == 0)) {
+      return hal::CanStatus::kTimeout;
+    }
     if (r.status != hal::SerialStatus::kOk) {
       rx_errors_.fetch_add(1, std::memory_order_relaxed);
       if (r.status == hal::SerialStatus::kDisconnected) state_ = hal::CanBusState::kDown;
       return FromSerial(r.status);
     }
-    if (real.NowNs() >= deadline) return hal::CanStatus::kTimeout;
+    // Bytes came but no whole frame yet: keep reading (past the deadline only while bytes
+    // are already waiting, since the remaining timeout is then 0).
   }
 }
 
