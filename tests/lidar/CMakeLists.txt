@@ -9,3 +9,9 @@ if(TARGET lidar_cli_test)
   target_compile_definitions(lidar_cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
   add_dependencies(lidar_cli_test limo-mapper)
 endif()
+
+# The run phase allocates nothing (the guard is absent from sanitizer builds).
+if(TARGET limo_alloc_guard)
+  limo_test(NAME tmini_driver_alloc_test SOURCES tmini_driver_alloc_test.cc
+            LIBS limo_alloc_guard limo_tmini_lidar limo_sim_hal LABELS alloc lidar)
+endif()
