@@ -22,6 +22,9 @@ void AddBenchCommand(CLI::App& parent, int* exit_code);
 // limo-mapper lidar decode|capture (app/cmd_lidar.cc).
 void AddLidarCommand(CLI::App& parent, int* exit_code);
 
+// limo-mapper chassis decode (app/cmd_chassis.cc).
+void AddChassisCommand(CLI::App& parent, int* exit_code);
+
 }  // namespace app
 
 #endif  // LIMO_APP_COMMANDS_H_

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   int exit_code = app::kExitOk;
   app::AddBenchCommand(cli, &exit_code);
   app::AddLidarCommand(cli, &exit_code);
+  app::AddChassisCommand(cli, &exit_code);
 
   try {
     cli.parse(argc, argv);

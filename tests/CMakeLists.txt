@@ -40,3 +40,6 @@ add_dependencies(bench_solvers_test limo-mapper)
 
 limo_test(NAME limo_chassis_sim_test SOURCES limo_chassis_sim_test.cc
           LIBS limo_base_can limo_sim_hal LABELS chassis)
+limo_test(NAME limo_chassis_cli_test
+          SOURCES limo_chassis_cli_test.cc ${PROJECT_SOURCE_DIR}/app/cmd_chassis.cc
+          LIBS limo_app LABELS chassis cli)
