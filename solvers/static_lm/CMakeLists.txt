@@ -1,6 +1,6 @@
 # solvers/static_lm/: the static-memory Levenberg-Marquardt scan matcher (no Ceres).
 limo_library(NAME limo_static_lm FOLDER solvers/static_lm
-             SOURCES static_lm_scan_matcher_2d.cc
+             SOURCES edge_occupied_space_2d.cc static_lm_scan_matcher_2d.cc
              PUBLIC_LIBS limo_solvers Eigen3::Eigen)
 
 limo_test(NAME static_lm_test

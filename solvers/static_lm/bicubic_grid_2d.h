@@ -19,6 +19,7 @@
 
 #include <climits>
 #include <cmath>
+#include <cstring>
 
 #include "solvers/scan_match_problem.h"
 #include "solvers/static_lm/jet3.h"
@@ -57,43 +58,52 @@ class BicubicGrid2D {
   // ceres::BiCubicInterpolator::Evaluate at padded (r, c). Returns false (and NaN in *f)
   // if r or c is not finite. Coordinates beyond the int range read as all padding.
   bool Evaluate(double r, double c, double* f, double* dfdr, double* dfdc) const {
-    if (!std::isfinite(r) || !std::isfinite(c)) [[unlikely]] {
-      *f = *dfdr = *dfdc = NAN;
-      return false;
-    }
     constexpr double kLow = static_cast<double>(INT_MIN) + 4.0;
     constexpr double kHigh = static_cast<double>(INT_MAX) - 4.0;
+    // False for NaN too: one test on the hot path.
     if (!(r > kLow && r < kHigh && c > kLow && c < kHigh)) [[unlikely]] {
+      if (!std::isfinite(r) || !std::isfinite(c)) {
+        *f = *dfdr = *dfdc = NAN;
+        return false;
+      }
       *f = static_cast<double>(kMaxCorrespondenceCost);
       *dfdr = *dfdc = 0.0;
       return true;
     }
-    const int row = static_cast<int>(std::floor(r));
-    const int col = static_cast<int>(std::floor(c));
+    const int row = Floor(r);
+    const int col = Floor(c);
     const double u = c - col;
     const double v = r - row;
-    double p[4][4];
     const long j = static_cast<long>(row) - kPadding;
     const long i = static_cast<long>(col) - kPadding;
+    // The 4 x 4 neighbourhood as four rows of four floats.
+    V4f line[4];
     if (j >= 1 && i >= 1 && j + 2 < grid_.num_y_cells && i + 2 < grid_.num_x_cells) [[likely]] {
       const float* base = grid_.correspondence_cost + (j - 1) * grid_.num_x_cells + (i - 1);
-      for (int k = 0; k < 4; ++k) {
-        const float* line = base + k * grid_.num_x_cells;
-        p[k][0] = line[0];
-        p[k][1] = line[1];
-        p[k][2] = line[2];
-        p[k][3] = line[3];
-      }
+      for (int k = 0; k < 4; ++k) std::memcpy(&line[k], base + k * grid_.num_x_cells, sizeof(V4f));
     } else {
       for (int k = 0; k < 4; ++k) {
-        for (int l = 0; l < 4; ++l) p[k][l] = GetValue(row - 1 + k, col - 1 + l);
+        for (int l = 0; l < 4; ++l) line[k][l] = GetFloat(row - 1 + k, col - 1 + l);
       }
     }
-    double fk[4];
-    double dfk[4];
-    for (int k = 0; k < 4; ++k) Spline(p[k][0], p[k][1], p[k][2], p[k][3], u, &fk[k], &dfk[k]);
-    Spline(fk[0], fk[1], fk[2], fk[3], v, f, dfdr);
-    Spline(dfk[0], dfk[1], dfk[2], dfk[3], v, dfdc, nullptr);
+    // Ceres' order of operations, two splines at a time (one per SIMD lane, so every lane
+    // computes exactly what the scalar code computes): the four horizontal splines as the
+    // row pairs (0, 1) and (2, 3), then the vertical spline of the values and of the
+    // horizontal derivatives together.
+    const V2d uu = {u, u};
+    V2d f01, df01, f23, df23;
+    Spline2(line[0], line[1], uu, &f01, &df01);
+    Spline2(line[2], line[3], uu, &f23, &df23);
+    const V2d q0 = {f01[0], df01[0]};
+    const V2d q1 = {f01[1], df01[1]};
+    const V2d q2 = {f23[0], df23[0]};
+    const V2d q3 = {f23[1], df23[1]};
+    const V2d vv = {v, v};
+    V2d value, derivative;
+    SplineLanes(q0, q1, q2, q3, vv, &value, &derivative);
+    *f = value[0];
+    *dfdc = value[1];
+    *dfdr = derivative[0];
     return true;
   }
 
@@ -109,7 +119,48 @@ class BicubicGrid2D {
 
   const GridView2D& grid() const { return grid_; }
 
+  // std::floor for a value inside the int range, without a libm call on baseline x86-64
+  // (no SSE4.1 roundsd): truncate, then step down for negative non-integers.
+  static int Floor(double value) {
+    const int truncated = static_cast<int>(value);
+    return truncated - (value < static_cast<double>(truncated) ? 1 : 0);
+  }
+
  private:
+  using V2d = double __attribute__((vector_size(16)));
+  using V4f = float __attribute__((vector_size(16)));
+
+  float GetFloat(int row, int col) const {
+    const long j = static_cast<long>(row) - kPadding;
+    const long i = static_cast<long>(col) - kPadding;
+    if (j < 0 || i < 0 || j >= grid_.num_y_cells || i >= grid_.num_x_cells) {
+      return kMaxCorrespondenceCost;
+    }
+    return grid_.correspondence_cost[j * grid_.num_x_cells + i];
+  }
+
+  // Spline() in each lane.
+  static void SplineLanes(V2d p0, V2d p1, V2d p2, V2d p3, V2d t, V2d* f, V2d* dfdt) {
+    const V2d a = 0.5 * (-p0 + 3.0 * p1 - 3.0 * p2 + p3);
+    const V2d b = 0.5 * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3);
+    const V2d c = 0.5 * (-p0 + p2);
+    const V2d d = p1;
+    *f = d + t * (c + t * (b + t * a));
+    *dfdt = c + t * (2.0 * b + 3.0 * a * t);
+  }
+
+  // The horizontal splines of two grid rows (lanes: row A, row B), from their floats.
+  static void Spline2(V4f row_a, V4f row_b, V2d t, V2d* f, V2d* dfdt) {
+    using V2f = float __attribute__((vector_size(8)));
+    const V4f lo = __builtin_shufflevector(row_a, row_b, 0, 4, 1, 5);
+    const V4f hi = __builtin_shufflevector(row_a, row_b, 2, 6, 3, 7);
+    const V2d p0 = __builtin_convertvector(V2f(__builtin_shufflevector(lo, lo, 0, 1)), V2d);
+    const V2d p1 = __builtin_convertvector(V2f(__builtin_shufflevector(lo, lo, 2, 3)), V2d);
+    const V2d p2 = __builtin_convertvector(V2f(__builtin_shufflevector(hi, hi, 0, 1)), V2d);
+    const V2d p3 = __builtin_convertvector(V2f(__builtin_shufflevector(hi, hi, 2, 3)), V2d);
+    SplineLanes(p0, p1, p2, p3, t, f, dfdt);
+  }
+
   GridView2D grid_;
 };
 

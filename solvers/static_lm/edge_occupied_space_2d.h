@@ -20,6 +20,7 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <cstddef>
 #include <span>
 
 #include "solvers/scan_match_problem.h"
@@ -30,15 +31,44 @@
 
 namespace solvers::static_lm {
 
+// Working storage for EdgeOccupiedSpace::Accumulate: per point, the grid cell of its last
+// evaluation and that cell's horizontal spline coefficients (Ceres' a, b, c, d for the four
+// rows of the 4 x 4 neighbourhood). Between LM iterations most points stay in their cell,
+// so the float loads, conversions and coefficient sums are done once per cell, not once per
+// evaluation; the results are bit-identical either way. Owned by the solver object,
+// invalidated for each new edge (a new solve may bring a new grid).
+// Allocates: never (fixed capacity; clouds beyond it are evaluated without the cache).
+struct OccupiedSpacePatchCache {
+  static constexpr int kCapacity = 1024;
+  struct alignas(32) Entry {
+    double coefficients[16];  // a, b, c, d, each for rows 0..3
+    long j;                   // the cell; kInvalid when unknown
+    long i;
+  };
+  static constexpr long kInvalid = -(1L << 40);
+  Entry entries[kCapacity];
+
+  void Invalidate(std::size_t n) {
+    for (std::size_t k = 0; k < n && k < kCapacity; ++k) entries[k].j = kInvalid;
+  }
+};
+
 class EdgeOccupiedSpace {
  public:
-  EdgeOccupiedSpace(double weight, std::span<const Eigen::Vector2f> points, const GridView2D& grid)
+  // cache (optional, may be null) must outlive the edge; it is used when the cloud fits.
+  EdgeOccupiedSpace(double weight, std::span<const Eigen::Vector2f> points, const GridView2D& grid,
+                    OccupiedSpacePatchCache* cache = nullptr)
       : points_(points),
         grid_(grid),
         scale_(points.empty() ? 0.0 : weight / std::sqrt(static_cast<double>(points.size()))),
         inverse_resolution_(1.0 / grid.resolution),
         max_x_(grid.max_x),
-        max_y_(grid.max_y) {}
+        max_y_(grid.max_y),
+        cache_(points.size() <= static_cast<std::size_t>(OccupiedSpacePatchCache::kCapacity)
+                   ? cache
+                   : nullptr) {
+    if (cache_ != nullptr) cache_->Invalidate(points.size());
+  }
 
   int num_residuals() const { return static_cast<int>(points_.size()); }
   double scale() const { return scale_; }
@@ -78,46 +108,22 @@ class EdgeOccupiedSpace {
 
   // Adds this edge's J^T J, J^T f and 0.5 * sum r^2 to *out. False if any residual or
   // derivative is not finite (the sums are then not usable).
-  bool Accumulate(const VertexPose2D& vertex, NormalEquations<3>* out) const {
-    const Eigen::Vector3d& x = vertex.estimate();
-    const double c = std::cos(x[2]);
-    const double s = std::sin(x[2]);
-    double h00 = 0.0, h01 = 0.0, h02 = 0.0, h11 = 0.0, h12 = 0.0, h22 = 0.0;
-    double g0 = 0.0, g1 = 0.0, g2 = 0.0, sum_sq = 0.0;
-    for (const Eigen::Vector2f& point : points_) {
-      double r = 0.0;
-      double j0 = 0.0;
-      double j1 = 0.0;
-      double j2 = 0.0;
-      (void)Linearize(point, c, s, x[0], x[1], &r, &j0, &j1, &j2);
-      sum_sq += r * r;
-      h00 += j0 * j0;
-      h01 += j0 * j1;
-      h02 += j0 * j2;
-      h11 += j1 * j1;
-      h12 += j1 * j2;
-      h22 += j2 * j2;
-      g0 += j0 * r;
-      g1 += j1 * r;
-      g2 += j2 * r;
-    }
-    // NaN propagates through the sums: one test at the end instead of one per point.
-    if (!std::isfinite(sum_sq + h00 + h11 + h22 + g0 + g1 + g2 + h01 + h02 + h12)) return false;
-    out->jtj(0, 0) += h00;
-    out->jtj(0, 1) += h01;
-    out->jtj(0, 2) += h02;
-    out->jtj(1, 1) += h11;
-    out->jtj(1, 2) += h12;
-    out->jtj(2, 2) += h22;
-    out->jtj(1, 0) = out->jtj(0, 1);
-    out->jtj(2, 0) = out->jtj(0, 2);
-    out->jtj(2, 1) = out->jtj(1, 2);
-    out->jtf += Eigen::Vector3d(g0, g1, g2);
-    out->cost += 0.5 * sum_sq;
-    return true;
-  }
+  // Vectorised (edge_occupied_space_2d.cc): one SIMD lane per grid row of the 4 x 4
+  // neighbourhood, in Ceres' order of operations, so the sums equal those of the scalar
+  // EvaluatePoint() bit for bit. Uses AVX2 where the CPU has it (chosen once at run time),
+  // SSE2 otherwise; never FMA (it would change the rounding).
+  bool Accumulate(const VertexPose2D& vertex, NormalEquations<3>* out) const;
+
+  // The same sums by the scalar EvaluatePoint() path (the reference for tests).
+  bool AccumulateScalar(const VertexPose2D& vertex, NormalEquations<3>* out) const;
 
  private:
+  struct Sums;
+  template <bool kCached>
+  void AccumulateRange(double c, double s, double x, double y, Sums* sums) const;
+  void AccumulateDefault(double c, double s, double x, double y, Sums* sums) const;
+  void AccumulateAvx2(double c, double s, double x, double y, Sums* sums) const;
+
   static constexpr double kPaddingD = static_cast<double>(BicubicGrid2D::kPadding);
 
   bool Linearize(const Eigen::Vector2f& point, double c, double s, double x, double y,
@@ -150,6 +156,7 @@ class EdgeOccupiedSpace {
   double inverse_resolution_;
   double max_x_;
   double max_y_;
+  OccupiedSpacePatchCache* cache_;
 };
 
 }  // namespace solvers::static_lm

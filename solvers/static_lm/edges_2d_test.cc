@@ -221,6 +221,37 @@ TEST_F(RandomGridTest, AccumulateEqualsTheStackedJacobian) {
   }
 }
 
+TEST_F(RandomGridTest, VectorisedAccumulateEqualsScalarBitForBit) {
+  const EdgeOccupiedSpace edge(1.3, points_, view_);
+  static OccupiedSpacePatchCache cache;  // large: not on the stack
+  const EdgeOccupiedSpace cached_edge(1.3, points_, view_, &cache);
+  // Small steps (most points keep their cell: cache hits) and large ones (misses).
+  for (const double theta : {-2.0, -0.1, -0.1001, -0.1002, 0.0, 0.4, 0.4003, 3.0}) {
+    const VertexPose2D vertex(Eigen::Vector3d(0.031, -0.017, theta));
+    NormalEquations<3> fast;
+    NormalEquations<3> cached;
+    NormalEquations<3> scalar;
+    ASSERT_TRUE(edge.Accumulate(vertex, &fast));
+    ASSERT_TRUE(cached_edge.Accumulate(vertex, &cached));
+    ASSERT_TRUE(edge.AccumulateScalar(vertex, &scalar));
+    EXPECT_EQ(cached.cost, scalar.cost);
+    EXPECT_EQ(cached.jtj, scalar.jtj);
+    EXPECT_EQ(cached.jtf, scalar.jtf);
+    EXPECT_EQ(fast.cost, scalar.cost);
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_EQ(fast.jtf[a], scalar.jtf[a]);
+      for (int b = 0; b < 3; ++b) EXPECT_EQ(fast.jtj(a, b), scalar.jtj(a, b));
+    }
+  }
+}
+
+TEST_F(RandomGridTest, NonFinitePointIsReported) {
+  points_[17] = Eigen::Vector2f(NAN, 0.f);
+  const EdgeOccupiedSpace edge(1.0, points_, view_);
+  NormalEquations<3> normal;
+  EXPECT_FALSE(edge.Accumulate(VertexPose2D(Eigen::Vector3d::Zero()), &normal));
+}
+
 TEST(EdgeDeltaTest, TranslationAndRotationResidualsAndJacobians) {
   const EdgeTranslationDelta translation(10.0, Eigen::Vector2d(0.25, -0.5));
   const EdgeRotationDelta rotation(40.0, 3.0);

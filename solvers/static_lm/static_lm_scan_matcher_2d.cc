@@ -28,7 +28,7 @@ StaticLmScanMatchResult StaticLmScanMatcher2D::Solve(const ScanMatchProblem& pro
     result.summary.termination = TerminationType::kFailure;
     return result;
   }
-  const ScanMatchLmProblem lm_problem(problem);
+  const ScanMatchLmProblem lm_problem(problem, &cache_);
   Eigen::Vector3d x(problem.initial_pose.x, problem.initial_pose.y, problem.initial_pose.theta);
   result.summary = solver_.Solve(lm_problem, &x);
   if (result.summary.IsSolutionUsable()) result.pose = Pose2D{x[0], x[1], x[2]};

@@ -8,8 +8,8 @@
 // SLAM") ported this matcher to g2o; this is the same problem with Ceres' exact LM loop.
 //
 // Units: metres, radians. The problem's points and grid belong to the caller and are read
-// only during Solve(). One matcher per thread. Allocates: never (the working storage is
-// inside the object; the point count is bounded by kMaxNumPoints).
+// only during Solve(). One matcher per thread. Allocates: never (the working storage, about
+// 130 KB, is inside the object; the point count is bounded by kMaxNumPoints).
 
 #include <Eigen/Core>
 
@@ -29,8 +29,11 @@ class ScanMatchLmProblem {
   static constexpr int kMaxNumPoints = 16384;
   static constexpr int kMaxNumResiduals = kMaxNumPoints + 3;
 
-  explicit ScanMatchLmProblem(const ScanMatchProblem& problem)
-      : occupied_space_(problem.weights.occupied_space_weight, problem.points, problem.grid),
+  // cache (optional) is the occupied-space edge's working storage; see
+  // OccupiedSpacePatchCache.
+  explicit ScanMatchLmProblem(const ScanMatchProblem& problem,
+                              OccupiedSpacePatchCache* cache = nullptr)
+      : occupied_space_(problem.weights.occupied_space_weight, problem.points, problem.grid, cache),
         translation_delta_(problem.weights.translation_weight, problem.target_translation),
         rotation_delta_(problem.weights.rotation_weight, problem.initial_pose.theta) {}
 
@@ -84,6 +87,7 @@ class StaticLmScanMatcher2D {
 
  private:
   LevenbergMarquardt<ScanMatchLmProblem> solver_;
+  OccupiedSpacePatchCache cache_;
 };
 
 }  // namespace solvers::static_lm

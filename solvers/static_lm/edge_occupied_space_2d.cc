@@ -1,0 +1,252 @@
+#include "solvers/static_lm/edge_occupied_space_2d.h"
+
+#include <climits>
+#include <cmath>
+#include <cstring>
+
+namespace solvers::static_lm {
+namespace {
+
+using V2d = double __attribute__((vector_size(16)));
+using V4d = double __attribute__((vector_size(32)));
+using V4f = float __attribute__((vector_size(16)));
+
+// BicubicGrid2D::Spline() in every lane (the same operations in the same order).
+template <typename V>
+[[gnu::always_inline]] inline void SplineLanes(V p0, V p1, V p2, V p3, V t, V* f, V* dfdt) {
+  const V a = 0.5 * (-p0 + 3.0 * p1 - 3.0 * p2 + p3);
+  const V b = 0.5 * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3);
+  const V c = 0.5 * (-p0 + p2);
+  const V d = p1;
+  *f = d + t * (c + t * (b + t * a));
+  *dfdt = c + t * (2.0 * b + 3.0 * a * t);
+}
+
+}  // namespace
+
+// Per-lane accumulators: row k of J^T [J f] for k = 0..2, and f^T f in lane 3 of the last.
+struct EdgeOccupiedSpace::Sums {
+  V4d j0_times = {0, 0, 0, 0};  // (h00, h01, h02, g0)
+  V4d j1_times = {0, 0, 0, 0};  // (-, h11, h12, g1)
+  V4d j2_times = {0, 0, 0, 0};  // (-, -, h22, g2)
+  V4d r_times = {0, 0, 0, 0};   // (-, -, -, sum r^2)
+  bool finite = true;
+};
+
+// Ceres' horizontal spline coefficients of the four rows (lanes), from the 4 x 4 floats.
+[[gnu::always_inline]] inline void RowCoefficients(const float* base, long stride, V4d* a, V4d* b,
+                                                   V4d* c, V4d* d) {
+  // Each row to doubles, then a 4 x 4 transpose so that lane k holds row k.
+  V4f r0, r1, r2, r3;
+  std::memcpy(&r0, base, sizeof(V4f));
+  std::memcpy(&r1, base + stride, sizeof(V4f));
+  std::memcpy(&r2, base + 2 * stride, sizeof(V4f));
+  std::memcpy(&r3, base + 3 * stride, sizeof(V4f));
+  const V4d d0 = __builtin_convertvector(r0, V4d);
+  const V4d d1 = __builtin_convertvector(r1, V4d);
+  const V4d d2 = __builtin_convertvector(r2, V4d);
+  const V4d d3 = __builtin_convertvector(r3, V4d);
+  const V4d t0 = __builtin_shufflevector(d0, d1, 0, 4, 2, 6);  // (r00, r10, r02, r12)
+  const V4d t1 = __builtin_shufflevector(d0, d1, 1, 5, 3, 7);  // (r01, r11, r03, r13)
+  const V4d t2 = __builtin_shufflevector(d2, d3, 0, 4, 2, 6);
+  const V4d t3 = __builtin_shufflevector(d2, d3, 1, 5, 3, 7);
+  const V4d p0 = __builtin_shufflevector(t0, t2, 0, 1, 4, 5);
+  const V4d p1 = __builtin_shufflevector(t1, t3, 0, 1, 4, 5);
+  const V4d p2 = __builtin_shufflevector(t0, t2, 2, 3, 6, 7);
+  const V4d p3 = __builtin_shufflevector(t1, t3, 2, 3, 6, 7);
+  *a = 0.5 * (-p0 + 3.0 * p1 - 3.0 * p2 + p3);
+  *b = 0.5 * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3);
+  *c = 0.5 * (-p0 + p2);
+  *d = p1;
+}
+
+template <bool kCached>
+[[gnu::always_inline]] inline void EdgeOccupiedSpace::AccumulateRange(double c, double s, double x,
+                                                                      double y, Sums* sums) const {
+  const GridView2D& g = grid_.grid();
+  const float* cells = g.correspondence_cost;
+  const long num_x = g.num_x_cells;
+  const long num_y = g.num_y_cells;
+  constexpr double kLow = static_cast<double>(INT_MIN) + 4.0;
+  constexpr double kHigh = static_cast<double>(INT_MAX) - 4.0;
+  const double k = -scale_ * inverse_resolution_;
+  V4d j0_times = sums->j0_times;
+  V4d j1_times = sums->j1_times;
+  V4d j2_times = sums->j2_times;
+  V4d r_times = sums->r_times;
+  bool finite = true;
+  const std::size_t n = points_.size();
+  for (std::size_t index = 0; index < n; ++index) {
+    const Eigen::Vector2f& point = points_[index];
+    const double px = static_cast<double>(point.x());
+    const double py = static_cast<double>(point.y());
+    const double wx = c * px + (-s) * py + x;
+    const double wy = s * px + c * py + y;
+    const double row = (max_x_ - wx) * inverse_resolution_ - 0.5 + kPaddingD;
+    const double col = (max_y_ - wy) * inverse_resolution_ - 0.5 + kPaddingD;
+    const int row_i = (row > kLow && row < kHigh) ? BicubicGrid2D::Floor(row) : 0;
+    const int col_i = (col > kLow && col < kHigh) ? BicubicGrid2D::Floor(col) : 0;
+    const long j = static_cast<long>(row_i) - BicubicGrid2D::kPadding;
+    const long i = static_cast<long>(col_i) - BicubicGrid2D::kPadding;
+    double r, j0, j1, j2;
+    if (j >= 1 && i >= 1 && j + 2 < num_y && i + 2 < num_x) [[likely]] {
+      V4d a, b, cc, d;
+      if constexpr (kCached) {
+        OccupiedSpacePatchCache::Entry& entry = cache_->entries[index];
+        if (entry.j == j && entry.i == i) {
+          std::memcpy(&a, entry.coefficients, sizeof(V4d));
+          std::memcpy(&b, entry.coefficients + 4, sizeof(V4d));
+          std::memcpy(&cc, entry.coefficients + 8, sizeof(V4d));
+          std::memcpy(&d, entry.coefficients + 12, sizeof(V4d));
+        } else {
+          RowCoefficients(cells + (j - 1) * num_x + (i - 1), num_x, &a, &b, &cc, &d);
+          std::memcpy(entry.coefficients, &a, sizeof(V4d));
+          std::memcpy(entry.coefficients + 4, &b, sizeof(V4d));
+          std::memcpy(entry.coefficients + 8, &cc, sizeof(V4d));
+          std::memcpy(entry.coefficients + 12, &d, sizeof(V4d));
+          entry.j = j;
+          entry.i = i;
+        }
+      } else {
+        RowCoefficients(cells + (j - 1) * num_x + (i - 1), num_x, &a, &b, &cc, &d);
+      }
+      const double u = col - col_i;
+      const double v = row - row_i;
+      // Horizontal splines of the four rows at u (Ceres' Horner forms), then the vertical
+      // spline at v of the values (lane 0) and of the horizontal derivatives (lane 1).
+      const V4d uu = {u, u, u, u};
+      const V4d f_rows = d + uu * (cc + uu * (b + uu * a));
+      const V4d df_rows = cc + uu * (2.0 * b + 3.0 * a * uu);
+      const V2d q0 = __builtin_shufflevector(f_rows, df_rows, 0, 4);
+      const V2d q1 = __builtin_shufflevector(f_rows, df_rows, 1, 5);
+      const V2d q2 = __builtin_shufflevector(f_rows, df_rows, 2, 6);
+      const V2d q3 = __builtin_shufflevector(f_rows, df_rows, 3, 7);
+      const V2d vv = {v, v};
+      V2d value;
+      V2d derivative;
+      SplineLanes(q0, q1, q2, q3, vv, &value, &derivative);
+      const double f = value[0];
+      const double dfdc = value[1];
+      const double dfdr = derivative[0];
+      const double dwx_dtheta = -s * px - c * py;
+      const double dwy_dtheta = c * px - s * py;
+      r = scale_ * f;
+      j0 = k * dfdr;
+      j1 = k * dfdc;
+      j2 = k * (dfdr * dwx_dtheta + dfdc * dwy_dtheta);
+    } else {
+      // Near or beyond the border, or not finite: the scalar path.
+      finite &= Linearize(point, c, s, x, y, &r, &j0, &j1, &j2);
+    }
+    const V4d jr = {j0, j1, j2, r};
+    j0_times += j0 * jr;
+    j1_times += j1 * jr;
+    j2_times += j2 * jr;
+    r_times += r * jr;
+  }
+  sums->j0_times = j0_times;
+  sums->j1_times = j1_times;
+  sums->j2_times = j2_times;
+  sums->r_times = r_times;
+  sums->finite &= finite;
+}
+
+void EdgeOccupiedSpace::AccumulateDefault(double c, double s, double x, double y,
+                                          Sums* sums) const {
+  if (cache_ != nullptr) {
+    AccumulateRange<true>(c, s, x, y, sums);
+  } else {
+    AccumulateRange<false>(c, s, x, y, sums);
+  }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target("avx2"))) void EdgeOccupiedSpace::AccumulateAvx2(double c, double s, double x,
+                                                                       double y, Sums* sums) const {
+  if (cache_ != nullptr) {
+    AccumulateRange<true>(c, s, x, y, sums);
+  } else {
+    AccumulateRange<false>(c, s, x, y, sums);
+  }
+}
+namespace {
+bool CpuHasAvx2() {
+  static const bool has_avx2 = __builtin_cpu_supports("avx2");
+  return has_avx2;
+}
+}  // namespace
+#else
+void EdgeOccupiedSpace::AccumulateAvx2(double c, double s, double x, double y, Sums* sums) const {
+  AccumulateDefault(c, s, x, y, sums);
+}
+namespace {
+bool CpuHasAvx2() { return false; }
+}  // namespace
+#endif
+
+bool EdgeOccupiedSpace::Accumulate(const VertexPose2D& vertex, NormalEquations<3>* out) const {
+  const Eigen::Vector3d& x = vertex.estimate();
+  const double c = std::cos(x[2]);
+  const double s = std::sin(x[2]);
+  Sums sums;
+  if (CpuHasAvx2()) {
+    AccumulateAvx2(c, s, x[0], x[1], &sums);
+  } else {
+    AccumulateDefault(c, s, x[0], x[1], &sums);
+  }
+  const double h00 = sums.j0_times[0], h01 = sums.j0_times[1], h02 = sums.j0_times[2];
+  const double h11 = sums.j1_times[1], h12 = sums.j1_times[2], h22 = sums.j2_times[2];
+  const double g0 = sums.j0_times[3], g1 = sums.j1_times[3], g2 = sums.j2_times[3];
+  const double sum_sq = sums.r_times[3];
+  // NaN propagates through the sums: one test at the end instead of one per point.
+  if (!sums.finite || !std::isfinite(sum_sq + h00 + h11 + h22 + g0 + g1 + g2 + h01 + h02 + h12)) {
+    return false;
+  }
+  out->jtj(0, 0) += h00;
+  out->jtj(0, 1) += h01;
+  out->jtj(0, 2) += h02;
+  out->jtj(1, 1) += h11;
+  out->jtj(1, 2) += h12;
+  out->jtj(2, 2) += h22;
+  out->jtj(1, 0) = out->jtj(0, 1);
+  out->jtj(2, 0) = out->jtj(0, 2);
+  out->jtj(2, 1) = out->jtj(1, 2);
+  out->jtf += Eigen::Vector3d(g0, g1, g2);
+  out->cost += 0.5 * sum_sq;
+  return true;
+}
+
+bool EdgeOccupiedSpace::AccumulateScalar(const VertexPose2D& vertex,
+                                         NormalEquations<3>* out) const {
+  const Eigen::Vector3d& x = vertex.estimate();
+  const double c = std::cos(x[2]);
+  const double s = std::sin(x[2]);
+  double h00 = 0.0, h01 = 0.0, h02 = 0.0, h11 = 0.0, h12 = 0.0, h22 = 0.0;
+  double g0 = 0.0, g1 = 0.0, g2 = 0.0, sum_sq = 0.0;
+  bool finite = true;
+  for (const Eigen::Vector2f& point : points_) {
+    double r = 0.0, j0 = 0.0, j1 = 0.0, j2 = 0.0;
+    finite &= Linearize(point, c, s, x[0], x[1], &r, &j0, &j1, &j2);
+    sum_sq += r * r;
+    h00 += j0 * j0;
+    h01 += j0 * j1;
+    h02 += j0 * j2;
+    h11 += j1 * j1;
+    h12 += j1 * j2;
+    h22 += j2 * j2;
+    g0 += j0 * r;
+    g1 += j1 * r;
+    g2 += j2 * r;
+  }
+  if (!finite || !std::isfinite(sum_sq + h00 + h11 + h22 + g0 + g1 + g2 + h01 + h02 + h12)) {
+    return false;
+  }
+  Eigen::Matrix3d jtj;
+  jtj << h00, h01, h02, h01, h11, h12, h02, h12, h22;
+  out->jtj += jtj;
+  out->jtf += Eigen::Vector3d(g0, g1, g2);
+  out->cost += 0.5 * sum_sq;
+  return true;
+}
+
+}  // namespace solvers::static_lm
