@@ -1,6 +1,5 @@
 #include "core/range_data_inserter_2d.h"
 
-#include <algorithm>
 #include <cmath>
 
 #include "core/check.h"
@@ -42,39 +41,7 @@ class SuperscaledLimits {
     return index.x >= 0 && index.x < size_x_ && index.y >= 0 && index.y < size_y_;
   }
 
-  // Clips the segment to the grid (Liang-Barsky); false when nothing of it is inside.
-  bool Clip(SubpixelIndex* begin, SubpixelIndex* end) const {
-    const double x0 = static_cast<double>(begin->x), y0 = static_cast<double>(begin->y);
-    const double dx = static_cast<double>(end->x) - x0, dy = static_cast<double>(end->y) - y0;
-    const double x_max = static_cast<double>(size_x_ - 1);
-    const double y_max = static_cast<double>(size_y_ - 1);
-    double t0 = 0.0, t1 = 1.0;
-    const double p[4] = {-dx, dx, -dy, dy};
-    const double q[4] = {x0, x_max - x0, y0, y_max - y0};
-    for (int k = 0; k < 4; ++k) {
-      if (p[k] == 0.0) {
-        if (q[k] < 0.0) return false;
-        continue;
-      }
-      const double r = q[k] / p[k];
-      if (p[k] < 0.0) {
-        t0 = std::max(t0, r);
-      } else {
-        t1 = std::min(t1, r);
-      }
-    }
-    if (t0 > t1) return false;
-    if (t0 > 0.0) *begin = Rounded(x0 + t0 * dx, y0 + t0 * dy);
-    if (t1 < 1.0) *end = Rounded(x0 + t1 * dx, y0 + t1 * dy);
-    return true;
-  }
-
  private:
-  SubpixelIndex Rounded(double x, double y) const {
-    return SubpixelIndex{std::clamp<int64_t>(std::llround(x), 0, size_x_ - 1),
-                         std::clamp<int64_t>(std::llround(y), 0, size_y_ - 1)};
-  }
-
   Eigen::Vector2d max_;
   double resolution_;
   int64_t size_x_;
@@ -84,6 +51,10 @@ class SuperscaledLimits {
 Eigen::Array2i ToPixel(const SubpixelIndex& index) {
   return Eigen::Array2i(static_cast<int>(index.x / RangeDataInserter2D::kSubpixelScale),
                         static_cast<int>(index.y / RangeDataInserter2D::kSubpixelScale));
+}
+
+Eigen::Matrix<int64_t, 2, 1> ToVector(const SubpixelIndex& index) {
+  return Eigen::Matrix<int64_t, 2, 1>(index.x, index.y);
 }
 
 Eigen::Array2i ToArray(const SubpixelIndex& index) {
@@ -148,20 +119,31 @@ RangeDataInsertCounts RangeDataInserter2D::Insert(const RangeData2D& range_data,
 
   if (options_.insert_free_space) {
     const auto miss_table_span = miss_table();
+    auto apply_miss = [&](const Eigen::Array2i& cell) {
+      (void)grid->ApplyLookupTable(cell, miss_table_span);
+    };
+    const int num_x = grid->limits().cell_limits().num_x_cells;
+    const int num_y = grid->limits().cell_limits().num_y_cells;
+    const bool begin_inside = limits.Contains(begin);
     auto cast_ray = [&](const Eigen::Vector2f& point) {
-      SubpixelIndex ray_begin = begin;
-      SubpixelIndex ray_end;
-      if (!limits.Index(point, &ray_end)) return;  // counted with the hits / misses
-      if (!limits.Contains(ray_begin) || !limits.Contains(ray_end)) {
-        if (!limits.Clip(&ray_begin, &ray_end)) {
-          ++counts.rays_outside_grid;
-          return;
-        }
-        ++counts.rays_clipped;
+      SubpixelIndex end;
+      if (!limits.Index(point, &end)) return;  // counted with the hits / misses
+      const bool end_inside = limits.Contains(end);
+      if (begin_inside && end_inside) {  // the common case, exactly Cartographer's mask
+        internal::RayToPixelMask(ToArray(begin), ToArray(end), kSubpixelScale, apply_miss);
+        return;
       }
-      internal::RayToPixelMask(
-          ToArray(ray_begin), ToArray(ray_end), kSubpixelScale,
-          [&](const Eigen::Array2i& cell) { (void)grid->ApplyLookupTable(cell, miss_table_span); });
+      bool touched = false;
+      internal::ClippedRayToPixelMask(ToVector(begin), ToVector(end), kSubpixelScale, num_x, num_y,
+                                      [&](const Eigen::Array2i& cell) {
+                                        touched = true;
+                                        apply_miss(cell);
+                                      });
+      if (touched) {
+        ++counts.rays_clipped;
+      } else {
+        ++counts.rays_outside_grid;
+      }
     };
     for (const Eigen::Vector2f& hit : range_data.returns) cast_ray(hit);
     for (const Eigen::Vector2f& miss : range_data.misses) {

@@ -11,12 +11,12 @@
 // Difference from Cartographer, which grows the grid to hold every point first: our grid
 // has a fixed size, so
 //   * a return outside the grid gets no hit (counted in hits_outside_grid);
-//   * a ray that leaves the grid (its end, or the origin, outside) is clipped to the grid
-//     and cast to the clipped end rounded to the nearest subpixel (rays_clipped); the cells
-//     may differ from the unclipped ray's only where it passes within 1/1000 of a cell of a
-//     cell corner; a ray that misses the grid entirely is counted in rays_outside_grid;
-//   * a non-finite point, or one more than 10^10 cells away, is skipped (points_invalid;
-//     a non-finite origin skips the whole insertion).
+//   * a ray that leaves the grid, or starts outside it (rays_clipped), updates exactly the
+//     cells inside the grid that the whole ray updates in Cartographer's grown grid
+//     (internal::ClippedRayToPixelMask); a ray with no cell in the grid is counted in
+//     rays_outside_grid;
+//   * a non-finite point, or one more than about 10^12 cells away, is skipped
+//     (points_invalid; a non-finite origin skips the whole insertion).
 //
 // Units: metres (the range data must be in the grid's frame). Owns its two update tables.
 // Not thread safe (one inserter per thread; it keeps counters).

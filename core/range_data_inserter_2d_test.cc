@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <memory>
 #include <new>
+#include <random>
 
 // A minimal allocation counter for this test binary: counts operator new while armed.
 // (The project-wide guard in tests/alloc_guard/ also covers malloc; this one is enough to
@@ -211,6 +212,55 @@ TEST(RangeDataInserter2DNoFreeSpaceTest, OnlyHits) {
   }
   EXPECT_EQ(known, 1);
   EXPECT_NEAR(kHit, grid.GetProbability(Eigen::Array2i(4, 4)), 1e-4);
+}
+
+// The fixed grid is a window on Cartographer's grown grid: a 50 x 40 cell grid inside a
+// 200 x 200 one (same lattice) ends up with exactly the big grid's values in every cell,
+// although most returns and rays leave it, from origins inside and outside it. (No hit or
+// ray leaves the big grid, so there every ray is Cartographer's own mask.)
+TEST(RangeDataInserter2DWindowTest, SmallGridEqualsTheSameCellsOfALargeOne) {
+  const double resolution = 0.05;
+  const MapLimits2D big_limits(resolution, Eigen::Vector2d(5.0, 5.0), CellLimits2D{200, 200});
+  // Shifted by whole cells: small (i, j) is big (i + 70, j + 90).
+  const MapLimits2D small_limits(resolution,
+                                 Eigen::Vector2d(5.0 - 90 * resolution, 5.0 - 70 * resolution),
+                                 CellLimits2D{50, 40});
+  ProbabilityGrid2D big(big_limits);
+  ProbabilityGrid2D small(small_limits);
+  RangeDataInserter2D inserter{RangeDataInserter2DOptions{}};
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> coordinate(-4.5f, 4.5f);
+  std::uniform_real_distribution<float> near_origin(-0.6f, 0.6f);
+  auto range_data = std::make_unique<RangeData2D>();
+  uint64_t origins_outside = 0;
+  for (int scan = 0; scan < 30; ++scan) {
+    range_data->returns.clear();
+    range_data->misses.clear();
+    // The small grid spans world x in [-1.5, 0.5] and y in [-1.0, 1.5]; some origins lie
+    // outside it (x beyond 0.5 or below -1.5).
+    range_data->origin = Eigen::Vector2f(-0.5f + 3.f * near_origin(rng), near_origin(rng));
+    if (!small_limits.Contains(small_limits.GetCellIndex(range_data->origin))) ++origins_outside;
+    for (int k = 0; k < 300; ++k) {
+      range_data->returns.emplace_back(coordinate(rng), coordinate(rng));
+    }
+    for (int k = 0; k < 40; ++k) range_data->misses.emplace_back(coordinate(rng), coordinate(rng));
+    (void)inserter.Insert(*range_data, &big);
+    const RangeDataInsertCounts counts = inserter.Insert(*range_data, &small);
+    ASSERT_GT(counts.rays_clipped, 0u);
+  }
+  EXPECT_GT(origins_outside, 5u);
+  EXPECT_LT(origins_outside, 25u);
+  int known = 0;
+  for (int j = 0; j < 40; ++j) {
+    for (int i = 0; i < 50; ++i) {
+      const Eigen::Array2i cell(i, j);
+      ASSERT_EQ(small.GetCorrespondenceCost(cell),
+                big.GetCorrespondenceCost(cell + Eigen::Array2i(70, 90)))
+          << i << " " << j;
+      known += small.IsKnown(cell) ? 1 : 0;
+    }
+  }
+  EXPECT_GT(known, 1500);
 }
 
 // A 360-degree scan of a 6.05 m x 4.05 m room, 400 beams, inserted 20 times from nearby origins

@@ -131,6 +131,105 @@ void RayToPixelMask(const Eigen::Array2i& scaled_begin_in, const Eigen::Array2i&
   }
 }
 
+// The pixels of RayToPixelMask(begin, end, subpixel_scale) that lie in the grid
+// [0, num_x) x [0, num_y), for end points anywhere (64-bit subpixel coordinates, each within
+// 2^52 of the grid). Exact: the very pixels the full mask has inside the grid, found without
+// walking the parts outside, so the work is bounded by the grid size (num_x + num_y steps).
+// The visiting order is not the full mask's, which does not matter to a caller that updates
+// each pixel once.
+//
+// It relies on the full mask being the set of pixels whose open interior the segment between
+// the two subpixel centres meets (ray_to_pixel_mask_test checks this), a set that mirroring
+// the grid in x or y maps onto itself. So it mirrors the segment until it runs towards +x and
+// +y, starts at the first column inside the grid with Cartographer's exact state there
+// (the row and the 1/(2 scale dx) position in it), and walks Cartographer's ascending case
+// in 128-bit arithmetic, skipping whole runs of rows at a time.
+template <typename Visit>
+void ClippedRayToPixelMask(const Eigen::Matrix<int64_t, 2, 1>& begin_in,
+                           const Eigen::Matrix<int64_t, 2, 1>& end_in, int subpixel_scale,
+                           int num_x, int num_y, Visit&& visit) {
+  __extension__ typedef __int128 Int128;
+  auto floor_div = [](Int128 a, Int128 b) {  // b > 0
+    Int128 q = a / b;
+    if (a % b != 0 && a < 0) --q;
+    return q;
+  };
+  const int64_t scale = subpixel_scale;
+  const int64_t size_x = int64_t{num_x} * scale, size_y = int64_t{num_y} * scale;
+  const bool mirror_x = end_in.x() < begin_in.x();
+  const bool mirror_y = end_in.y() < begin_in.y();
+  const int64_t bx = mirror_x ? size_x - 1 - begin_in.x() : begin_in.x();
+  const int64_t ex = mirror_x ? size_x - 1 - end_in.x() : end_in.x();
+  const int64_t by = mirror_y ? size_y - 1 - begin_in.y() : begin_in.y();
+  const int64_t ey = mirror_y ? size_y - 1 - end_in.y() : end_in.y();
+  // Now bx <= ex and by <= ey; nothing to do if the segment's box misses the grid.
+  if (ex < 0 || ey < 0 || bx >= size_x || by >= size_y) return;
+  auto emit = [&](Int128 px, Int128 py) {
+    if (py < 0) return;
+    visit(Eigen::Array2i(static_cast<int>(mirror_x ? num_x - 1 - px : px),
+                         static_cast<int>(mirror_y ? num_y - 1 - py : py)));
+  };
+  const Int128 end_x = ex / scale;  // ex >= 0
+  const Int128 first_x = floor_div(bx, scale);
+  if (first_x == end_x) {  // one column: a vertical run
+    const Int128 y_last = std::min<Int128>(ey / scale, num_y - 1);
+    for (Int128 y = std::max<Int128>(floor_div(by, scale), 0); y <= y_last; ++y) emit(end_x, y);
+    return;
+  }
+  const Int128 dx = Int128{ex} - bx;  // > 0
+  const Int128 dy = Int128{ey} - by;  // >= 0
+  const Int128 pixel = 2 * scale;     // a pixel in half-subpixel units
+  const Int128 denominator = pixel * dx;
+  const Int128 last_pixel = dy * (2 * (ex % scale) + 1);  // left border of end_x to the end
+  Int128 x = 0, y = 0, sub_y = 0;
+  if (first_x >= 0) {  // Cartographer's start at `begin`
+    x = first_x;
+    y = floor_div(by, scale);
+    sub_y = (2 * (Int128{by} - y * scale) + 1) * dx;
+    emit(x, y);
+    sub_y += dy * (pixel - 2 * (bx % scale) - 1);  // to the right border of column x
+  } else {  // enter at the left border of column 0, in Cartographer's state there
+    // y * dx at X = 0, in half-subpixel units, for the line through the subpixel centres.
+    const Int128 n = (2 * Int128{by} + 1) * dx - (2 * Int128{bx} + 1) * dy;
+    x = 0;
+    y = floor_div(n, denominator);
+    sub_y = n - y * denominator;
+    if (y >= num_y) return;
+    emit(x, y);
+    sub_y += x == end_x ? last_pixel : dy * pixel;
+  }
+  // Rows crossed up to the current sub_y (Cartographer's inner while loop, a run at a time).
+  auto advance_rows = [&]() {
+    if (sub_y <= denominator) return true;
+    const Int128 n = (sub_y - 1) / denominator;
+    const Int128 last = std::min<Int128>(y + n, num_y - 1);
+    for (Int128 row = std::max<Int128>(y + 1, 0); row <= last; ++row) emit(x, row);
+    y += n;
+    sub_y -= n * denominator;
+    return y < num_y;
+  };
+  if (x == end_x) {
+    advance_rows();
+    return;
+  }
+  while (true) {
+    if (!advance_rows()) return;
+    ++x;
+    if (sub_y == denominator) {  // through a corner: step diagonally
+      sub_y -= denominator;
+      ++y;
+    }
+    if (x >= num_x || y >= num_y) return;
+    emit(x, y);
+    if (x == end_x) {
+      sub_y += last_pixel;
+      advance_rows();
+      return;
+    }
+    sub_y += dy * pixel;
+  }
+}
+
 }  // namespace core::internal
 
 #endif  // LIMO_CORE_INTERNAL_RAY_TO_PIXEL_MASK_H_

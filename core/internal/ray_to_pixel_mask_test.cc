@@ -133,7 +133,10 @@ struct Fraction {  // num / den with den > 0
   int64_t num;
   int64_t den;
 };
-bool Less(const Fraction& a, const Fraction& b) { return a.num * b.den < b.num * a.den; }
+bool Less(const Fraction& a, const Fraction& b) {
+  __extension__ typedef __int128 Int128;  // far end points overflow 64-bit products
+  return Int128{a.num} * b.den < Int128{b.num} * a.den;
+}
 
 bool MeetsOpenPixel(int64_t ax, int64_t ay, int64_t bx, int64_t by, int64_t px, int64_t py,
                     int64_t pixel) {
@@ -186,6 +189,75 @@ TEST(RayToPixelMaskTest, EqualsOpenInteriorSupercover) {
         ASSERT_TRUE((sorted[k] == expected[k]).all()) << "scale " << scale << " pixel " << k;
       }
     }
+  }
+}
+
+// ClippedRayToPixelMask gives exactly the pixels of the full mask inside the grid, for end
+// points inside, outside and far outside the grid, including exact diagonals through corners.
+TEST(RayToPixelMaskTest, ClippedEqualsTheFullMaskCutToTheGrid) {
+  std::mt19937 rng(23);
+  for (const int scale : {1, 3, 1000}) {
+    const int num_x = 7, num_y = 5;
+    std::uniform_int_distribution<int> coordinate(-8 * scale, 16 * scale);
+    std::uniform_int_distribution<int> pick(0, 9);
+    int far = 0, outside_both = 0;
+    for (int trial = 0; trial < 3000; ++trial) {
+      Eigen::Matrix<int64_t, 2, 1> a(coordinate(rng), coordinate(rng));
+      Eigen::Matrix<int64_t, 2, 1> b(coordinate(rng), coordinate(rng));
+      const int kind = pick(rng);
+      if (kind == 0) b.y() = a.y() + (b.x() - a.x());  // through corners
+      if (kind == 1) b.y() = a.y() - (b.x() - a.x());
+      if (kind == 2) b.x() = a.x();  // vertical
+      if (kind == 3) b.y() = a.y();  // horizontal
+      if (kind == 4) {               // far away
+        b = a + Eigen::Matrix<int64_t, 2, 1>(int64_t{coordinate(rng)} << 30,
+                                             int64_t{coordinate(rng)} << 29);
+        ++far;
+      }
+      std::vector<Eigen::Array2i> expected;
+      if (kind != 4) {  // the full mask, shifted by whole pixels to non-negative coordinates
+        const Eigen::Array2i sa(static_cast<int>(a.x() + 40 * scale),
+                                static_cast<int>(a.y() + 40 * scale));
+        const Eigen::Array2i sb(static_cast<int>(b.x() + 40 * scale),
+                                static_cast<int>(b.y() + 40 * scale));
+        for (const Eigen::Array2i& p : Ray(sa, sb, scale)) {
+          const Eigen::Array2i q = p - 40;
+          if (q.x() >= 0 && q.x() < num_x && q.y() >= 0 && q.y() < num_y) expected.push_back(q);
+        }
+      } else {  // too long to walk: the open-interior definition, in exact arithmetic
+        for (int px = 0; px < num_x; ++px) {
+          for (int py = 0; py < num_y; ++py) {
+            if (MeetsOpenPixel(2 * a.x() + 1, 2 * a.y() + 1, 2 * b.x() + 1, 2 * b.y() + 1, px, py,
+                               2 * scale)) {
+              expected.emplace_back(px, py);
+            }
+          }
+        }
+      }
+      const bool a_inside =
+          a.x() >= 0 && a.x() < num_x * scale && a.y() >= 0 && a.y() < num_y * scale;
+      const bool b_inside =
+          b.x() >= 0 && b.x() < num_x * scale && b.y() >= 0 && b.y() < num_y * scale;
+      if (!a_inside && !b_inside && !expected.empty()) ++outside_both;
+      std::vector<Eigen::Array2i> clipped;
+      ClippedRayToPixelMask(a, b, scale, num_x, num_y,
+                            [&](const Eigen::Array2i& p) { clipped.push_back(p); });
+      auto key = [](const Eigen::Array2i& p) { return p.x() * 1000 + p.y(); };
+      auto by_key = [&](const Eigen::Array2i& l, const Eigen::Array2i& r) {
+        return key(l) < key(r);
+      };
+      std::sort(expected.begin(), expected.end(), by_key);
+      std::sort(clipped.begin(), clipped.end(), by_key);
+      ASSERT_EQ(clipped.size(), expected.size())
+          << "scale " << scale << " trial " << trial << " (" << a.transpose() << ") -> ("
+          << b.transpose() << ")";
+      for (std::size_t k = 0; k < clipped.size(); ++k) {
+        ASSERT_TRUE((clipped[k] == expected[k]).all())
+            << "scale " << scale << " trial " << trial << " pixel " << k;
+      }
+    }
+    EXPECT_GT(far, 100);
+    EXPECT_GT(outside_both, 100);
   }
 }
 
