@@ -29,11 +29,11 @@ struct Pose2D {
 
 struct GridView2D {
   const float* correspondence_cost = nullptr;  // num_y_cells rows of num_x_cells values
-  int num_x_cells = 0;                          // count of index i (along world -y)
-  int num_y_cells = 0;                          // count of index j (along world -x)
-  double resolution = 0.05;                     // metres per cell
-  double max_x = 0.0;                           // world x of the grid's max corner
-  double max_y = 0.0;                           // world y of the grid's max corner
+  int num_x_cells = 0;                         // count of index i (along world -y)
+  int num_y_cells = 0;                         // count of index j (along world -x)
+  double resolution = 0.05;                    // metres per cell
+  double max_x = 0.0;                          // world x of the grid's max corner
+  double max_y = 0.0;                          // world y of the grid's max corner
 };
 
 // Cartographer's ceres_scan_matcher options (trajectory_builder_2d.ceres_scan_matcher.*).
