@@ -18,9 +18,14 @@ limo_benchmark(NAME tmini_scan_parser_benchmark SOURCES scan_parser_benchmark.cc
                LIBS limo_tmini_lidar)
 
 if(LIMO_FUZZ)
-  add_executable(tmini_scan_parser_fuzz scan_parser_fuzz.cc)
+  # The parser sources are compiled into the target itself so that they, not only the
+  # harness, carry the coverage and sanitizer instrumentation.
+  add_executable(tmini_scan_parser_fuzz scan_parser_fuzz.cc scan_parser.cc
+                                        revolution_assembler.cc protocol.cc)
   target_compile_options(tmini_scan_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined
                                                         -fno-omit-frame-pointer)
   target_link_options(tmini_scan_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_libraries(tmini_scan_parser_fuzz PRIVATE limo_tmini_lidar)
+  target_include_directories(tmini_scan_parser_fuzz PRIVATE
+      $<TARGET_PROPERTY:limo_tmini_lidar,INTERFACE_INCLUDE_DIRECTORIES>)
+  target_link_libraries(tmini_scan_parser_fuzz PRIVATE limo_core limo_hal)
 endif()
