@@ -30,6 +30,7 @@ limo_test(NAME solver_agreement_test SOURCES solver_agreement_test.cc
           LIBS limo_core limo_static_lm limo_ceres_scan_matcher LABELS solvers)
 if(LIMO_SANITIZE AND TARGET solver_agreement_test)
   target_compile_definitions(solver_agreement_test PRIVATE LIMO_SANITIZED_BUILD=1)
+  target_compile_definitions(ceres_workload_test PRIVATE LIMO_SANITIZED_BUILD=1)
 endif()
 
 # limo-mapper bench solvers end to end (a few cases; speeds are not asserted).

@@ -15,6 +15,15 @@
 
 namespace {
 
+// Under the Debug + ASan/UBSan preset (LIMO_SANITIZE defines LIMO_SANITIZED_BUILD for this
+// test) one workload-B case takes about half a second, so the sanitizer build checks every
+// 50th case (all 20 of workload A, 20 of workload B); the Release build checks every case.
+#ifdef LIMO_SANITIZED_BUILD
+constexpr std::size_t kCaseStride = 50;
+#else
+constexpr std::size_t kCaseStride = 1;
+#endif
+
 class CeresWorkloadTest : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(CeresWorkloadTest, ReproducesCartographerOnEveryCase) {
@@ -27,7 +36,8 @@ TEST_P(CeresWorkloadTest, ReproducesCartographerOnEveryCase) {
   const solvers::CeresScanMatcher2D matcher(solvers::CeresScanMatcher2D::Options{});
   int pose_mismatches = 0;
   int iteration_mismatches = 0;
-  for (std::size_t k = 0; k < workload->cases.size(); ++k) {
+  const std::size_t stride = workload->cases.size() > 100 ? kCaseStride : 1;
+  for (std::size_t k = 0; k < workload->cases.size(); k += stride) {
     const tests::CartographerCase& c = workload->cases[k];
     solvers::Pose2D pose;
     solvers::CeresScanMatcher2D::Summary summary;

@@ -27,14 +27,15 @@
 namespace {
 
 // Under the Debug + ASan/UBSan preset (LIMO_SANITIZE, which defines LIMO_SANITIZED_BUILD for
-// this test) Ceres and the autodiff functors run unoptimised and instrumented, roughly 30
-// times slower, so the sanitizer build checks 200 problems instead of 1000.
+// this test) the autodiff functors run unoptimised and instrumented, about 250 ms per
+// problem on the 2-core build machine, so the sanitizer build checks 40 problems instead of
+// 1000.
 #ifdef LIMO_SANITIZED_BUILD
-constexpr int kNumProblems = 200;
+constexpr int kNumProblems = 40;
 #else
 constexpr int kNumProblems = 1000;
 #endif
-constexpr int kProblemsPerRoom = 50;
+constexpr int kProblemsPerRoom = kNumProblems >= 500 ? 50 : 10;
 constexpr double kPi = std::numbers::pi;
 
 struct Segment {
