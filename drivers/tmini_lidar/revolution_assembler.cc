@@ -19,13 +19,14 @@ double WrapAngle(double a) {
   return a - kPi;
 }
 
-// Wraps a device angle difference to [0, 360).
+// How far the device turned from `from` to `to`, in [0, 360). A small step backwards (angle
+// jitter between packets) counts as no progress, not as almost a whole turn.
 double ForwardDegrees(double from, double to) {
   double d = std::fmod(to - from, 360.0);
   if (d < 0.0) {
     d += 360.0;
   }
-  return d;
+  return d > 350.0 ? 0.0 : d;
 }
 
 }  // namespace

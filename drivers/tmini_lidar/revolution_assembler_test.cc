@@ -168,6 +168,18 @@ TEST(RevolutionAssemblerTest, LostZeroPacketCutsWhereTheAngleComesRound) {
   }
 }
 
+TEST(RevolutionAssemblerTest, SmallBackwardJitterIsNotARevolution) {
+  RevolutionAssembler assembler(Loose());
+  core::LaserScan scan;
+  EXPECT_FALSE(assembler.Add(MakePacket(true, 0.0, 1, 0.0, 1000), &scan));
+  EXPECT_FALSE(assembler.Add(MakePacket(false, 1.0, 10, 1.0, 2000), &scan));
+  // Starts half a degree before the previous packet ended.
+  EXPECT_FALSE(assembler.Add(MakePacket(false, 9.5, 10, 1.0, 3000), &scan));
+  EXPECT_EQ(assembler.counters().missed_zero_packets, 0u);
+  ASSERT_TRUE(assembler.Add(MakePacket(true, 0.0, 1, 0.0, 4000), &scan));
+  EXPECT_EQ(scan.beams.size(), 21u);
+}
+
 TEST(RevolutionAssemblerTest, ShortRevolutionsCountedNotPublished) {
   RevolutionAssemblerOptions o = Loose();
   o.min_beams = 20;
