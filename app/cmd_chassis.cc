@@ -18,9 +18,13 @@
 #include <vector>
 
 #include "app/commands.h"
+#include "drivers/limo_base_can/chassis.h"
 #include "drivers/limo_base_can/limo_codec.h"
+#include "drivers/limo_base_can/uart_can_bridge.h"
 #include "drivers/limo_base_can/uart_frame.h"
 #include "hal/can_bus.h"
+#include "hal/linux/socket_can_bus.h"
+#include "hal/linux/termios_serial_port.h"
 
 namespace app {
 namespace {
@@ -423,7 +427,103 @@ int DecodeUart(std::istream& in, std::FILE* out, std::FILE* err) {
   return kExitOk;
 }
 
+std::string_view ControlName(core::ChassisControl c) {
+  switch (c) {
+    case core::ChassisControl::kUnknown:
+      return "unknown";
+    case core::ChassisControl::kStandby:
+      return "standby";
+    case core::ChassisControl::kCommand:
+      return "command";
+    case core::ChassisControl::kRemote:
+      return "remote";
+  }
+  return "unknown";
+}
+
+std::string_view MotionModeName(core::ChassisMotionMode m) {
+  switch (m) {
+    case core::ChassisMotionMode::kUnknown:
+      return "unknown";
+    case core::ChassisMotionMode::kFourWheelDiff:
+      return "four_wheel_diff";
+    case core::ChassisMotionMode::kAckermann:
+      return "ackermann";
+    case core::ChassisMotionMode::kMecanum:
+      return "mecanum";
+  }
+  return "unknown";
+}
+
+void PrintState(const limo::Chassis& chassis, int64_t now, int64_t start, std::FILE* out) {
+  const core::ChassisState st = chassis.state(now);
+  JsonObject j;
+  j.Fixed("time", static_cast<double>(now - start) * 1e-9, 3);
+  j.Bool("link_ok", st.link_ok);
+  j.Number("battery_voltage_v", st.battery_v);
+  j.String("control", ControlName(st.control));
+  j.String("motion_mode", MotionModeName(st.motion_mode));
+  j.Hex("error_code", st.error_bits, 4);
+  ErrorNames(j, st.error_bits);
+  j.Bool("deadman_active", st.deadman_active);
+  if (const auto odo = chassis.odometry()) {
+    j.Number("x_m", odo->x_m);
+    j.Number("y_m", odo->y_m);
+    j.Number("heading_rad", odo->heading_rad);
+    j.Number("linear_velocity_mps", odo->linear_velocity_mps);
+    j.Number("angular_velocity_radps", odo->angular_velocity_radps);
+  } else {
+    j.Null("x_m");
+  }
+  std::fprintf(out, "%s\n", j.Finish().c_str());
+  std::fflush(out);
+}
+
 }  // namespace
+
+int RunChassisMonitor(const ChassisMonitorArgs& args, hal::CanBus& bus, hal::Clock& clock,
+                      std::FILE* out, std::FILE* err) {
+  limo::Chassis chassis(bus, limo::ChassisOptions{});
+  const int64_t start = clock.NowNs();
+  const int64_t end = start + static_cast<int64_t>(args.seconds * 1e9);
+  const auto print_period = static_cast<int64_t>(1e9 / args.rate_hz);
+  int64_t next_print = start + print_period;
+  if (!args.listen_only && chassis.Start(start) != hal::CanStatus::kOk) {
+    std::fprintf(err, "chassis monitor: sending the command-mode request failed (%s)\n",
+                 std::string(hal::ToString(bus.state())).c_str());
+  }
+  for (int64_t now = start; now < end; now = clock.NowNs()) {
+    if (!args.listen_only && now >= chassis.next_tick_ns()) chassis.Step(now);
+    int64_t until = std::min(next_print, end);
+    if (!args.listen_only) until = std::min(until, chassis.next_tick_ns());
+    const int64_t wait = std::clamp<int64_t>(until - now, 0, 5'000'000);
+    hal::CanFrame frame;
+    const hal::CanStatus status = bus.Receive(&frame, wait);
+    if (status == hal::CanStatus::kOk) {
+      chassis.HandleFrame(frame);
+    } else if (status != hal::CanStatus::kTimeout) {
+      clock.SleepUntilNs(now + wait);  // down: do not spin
+    }
+    if (clock.NowNs() >= next_print) {
+      PrintState(chassis, clock.NowNs(), start, out);
+      next_print += print_period;
+    }
+  }
+  if (!args.listen_only) chassis.Shutdown(clock.NowNs());
+  const limo::ChassisCounters c = chassis.counters();
+  std::fprintf(err,
+               "{\"rx_frames\": %" PRIu64 ", \"decoded\": %" PRIu64 ", \"unknown_ids\": %" PRIu64
+               ", \"wrong_length\": %" PRIu64 ", \"error_frames\": %" PRIu64
+               ", \"implausible\": %" PRIu64 ", \"commands_sent\": %" PRIu64
+               ", \"command_send_errors\": %" PRIu64 ", \"enable_requests\": %" PRIu64 "}\n",
+               c.rx_frames, c.decoded, c.unknown_ids, c.wrong_length, c.error_frames, c.implausible,
+               c.commands_sent, c.command_send_errors, c.enable_requests);
+  if (c.rx_frames == 0) {
+    std::fprintf(err, "chassis monitor: no frame from the base in %.1f s\n", args.seconds);
+    return kExitFailure;
+  }
+  return kExitOk;
+}
 
 std::string_view DetectChassisCaptureFormat(std::string_view head) {
   std::size_t i = 0;
@@ -461,7 +561,7 @@ int RunChassisDecode(const ChassisDecodeArgs& args, std::FILE* out, std::FILE* e
 }
 
 void AddChassisCommand(CLI::App& parent, int* exit_code) {
-  CLI::App* chassis = parent.add_subcommand("chassis", "LIMO chassis tools: decode");
+  CLI::App* chassis = parent.add_subcommand("chassis", "LIMO chassis tools: decode, monitor");
   chassis->require_subcommand(1);
   auto decode_args = std::make_shared<ChassisDecodeArgs>();
   CLI::App* decode = chassis->add_subcommand(
@@ -475,6 +575,61 @@ void AddChassisCommand(CLI::App& parent, int* exit_code) {
       ->capture_default_str();
   decode->callback(
       [decode_args, exit_code] { *exit_code = RunChassisDecode(*decode_args, stdout, stderr); });
+
+  auto monitor_args = std::make_shared<ChassisMonitorArgs>();
+  CLI::App* monitor = chassis->add_subcommand(
+      "monitor",
+      "Run the chassis driver on the base (UART bridge or SocketCAN) without requesting "
+      "motion and print its state and odometry as JSON lines; counters to stderr.");
+  auto* uart = monitor->add_option("--uart", monitor_args->uart,
+                                   "serial device of the UART bridge, e.g. /dev/ttyTHS1");
+  auto* can = monitor->add_option("--can", monitor_args->can, "SocketCAN interface, e.g. can0");
+  uart->excludes(can);
+  can->excludes(uart);
+  monitor->add_option("--seconds", monitor_args->seconds, "how long to run")
+      ->check(CLI::Range(0.1, 86400.0))
+      ->capture_default_str();
+  monitor->add_option("--rate", monitor_args->rate_hz, "state lines per second")
+      ->check(CLI::Range(0.1, 100.0))
+      ->capture_default_str();
+  monitor->add_flag("--listen-only", monitor_args->listen_only,
+                    "send nothing (no command mode request, no zero commands)");
+  monitor->callback([monitor_args, exit_code] {
+    if (monitor_args->uart.empty() == monitor_args->can.empty()) {
+      std::fprintf(stderr, "chassis monitor: give exactly one of --uart DEVICE or --can IFACE\n");
+      *exit_code = kExitUsage;
+      return;
+    }
+    hal::MonotonicClock clock;
+    if (!monitor_args->uart.empty()) {
+      hal::TermiosSerialPort port;
+      const hal::SerialStatus s = port.Open(monitor_args->uart, 460800);
+      if (s != hal::SerialStatus::kOk) {
+        std::fprintf(stderr, "chassis monitor: --uart %s: %s\n", monitor_args->uart.c_str(),
+                     std::string(hal::ToString(s)).c_str());
+        *exit_code = kExitFailure;
+        return;
+      }
+      limo::UartCanBridge bridge(port, clock);
+      *exit_code = RunChassisMonitor(*monitor_args, bridge, clock, stdout, stderr);
+      const auto b = bridge.bridge_counters();
+      std::fprintf(stderr,
+                   "{\"uart_frames\": %" PRIu64 ", \"checksum_errors\": %" PRIu64
+                   ", \"header_errors\": %" PRIu64 ", \"discarded_bytes\": %" PRIu64 "}\n",
+                   b.parser.frames, b.parser.checksum_errors, b.parser.header_errors,
+                   b.parser.discarded_bytes);
+      return;
+    }
+    hal::SocketCanBus bus;
+    const hal::CanStatus s = bus.Open(monitor_args->can);
+    if (s != hal::CanStatus::kOk) {
+      std::fprintf(stderr, "chassis monitor: --can %s: %s\n", monitor_args->can.c_str(),
+                   std::string(hal::ToString(s)).c_str());
+      *exit_code = kExitFailure;
+      return;
+    }
+    *exit_code = RunChassisMonitor(*monitor_args, bus, clock, stdout, stderr);
+  });
 }
 
 }  // namespace app

@@ -11,6 +11,9 @@
 #include <string>
 #include <string_view>
 
+#include "hal/can_bus.h"
+#include "hal/clock.h"
+
 namespace app {
 
 struct ChassisDecodeArgs {
@@ -28,6 +31,21 @@ struct ChassisDecodeArgs {
 // `(time) iface id#data` form, else the raw format. Returns an exit code (kExitFailure
 // only when the file cannot be read).
 int RunChassisDecode(const ChassisDecodeArgs& args, std::FILE* out, std::FILE* err);
+
+struct ChassisMonitorArgs {
+  std::string uart;  // serial device of the UART bridge (460800 baud), or
+  std::string can;   // SocketCAN interface (500 kbit/s, brought up by the system)
+  double seconds = 10.0;
+  double rate_hz = 10.0;     // state lines per second
+  bool listen_only = false;  // send nothing (no 0x421, no 0x111): watch another host's session
+};
+
+// Runs limo::Chassis on `bus` for args.seconds of `clock` without requesting motion (the
+// command loop sends zero velocity unless listen_only) and prints the chassis state and
+// odometry as one JSON object per 1/rate_hz on `out`; the counters go to `err` at the end.
+// Returns kExitFailure when no frame came from the base.
+int RunChassisMonitor(const ChassisMonitorArgs& args, hal::CanBus& bus, hal::Clock& clock,
+                      std::FILE* out, std::FILE* err);
 
 // "candump" or "uart" for the first bytes of a file.
 [[nodiscard]] std::string_view DetectChassisCaptureFormat(std::string_view head);

@@ -43,4 +43,8 @@ limo_test(NAME limo_chassis_sim_test SOURCES limo_chassis_sim_test.cc
           LIBS limo_base_can limo_sim_hal LABELS chassis)
 limo_test(NAME limo_chassis_cli_test
           SOURCES limo_chassis_cli_test.cc ${PROJECT_SOURCE_DIR}/app/cmd_chassis.cc
-          LIBS limo_app LABELS chassis cli)
+          LIBS limo_app limo_hal_linux LABELS chassis cli)
+if(TARGET limo_alloc_guard)
+  limo_test(NAME limo_chassis_alloc_test SOURCES limo_chassis_alloc_test.cc
+            LIBS limo_alloc_guard limo_base_can limo_sim_hal LABELS alloc chassis)
+endif()

@@ -8,8 +8,12 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "app/cmd_chassis.h"
 #include "app/commands.h"
+#include "sim_hal/limo_base_model.h"
+#include "sim_hal/sim_can_bus.h"
 
 namespace {
 
@@ -136,6 +140,70 @@ TEST(ChassisDecode, UnreadableFileIsAnErrorThatNamesIt) {
   EXPECT_EQ(r.code, app::kExitFailure);
   EXPECT_NE(r.err.find("/nonexistent/dir/capture.log"), std::string::npos);
   EXPECT_TRUE(r.out.empty());
+}
+
+// The monitor on a simulated base (both on the real clock): it takes command mode, reports
+// the state, and sends nothing when listening only.
+TEST(ChassisMonitor, ReportsTheBaseStateAndOdometry) {
+  for (const bool listen_only : {false, true}) {
+    hal::MonotonicClock clock;
+    sim::SimCanBus bus(clock, sim::SimCanBus::Options{8, 1024});
+    auto& base_end = bus.AddEndpoint();
+    auto& host_end = bus.AddEndpoint();
+    sim::LimoBaseModel model(base_end, {});
+    model.SetErrorCode(0x0004);
+    ASSERT_TRUE(model.StartThread(clock));
+    app::ChassisMonitorArgs args;
+    args.can = "sim";
+    args.seconds = 0.6;
+    args.rate_hz = 10.0;
+    args.listen_only = listen_only;
+    std::FILE* out = std::tmpfile();
+    std::FILE* err = std::tmpfile();
+    const int code = app::RunChassisMonitor(args, host_end, clock, out, err);
+    model.StopThread();
+    const auto lines = Lines(ReadAll(out));
+    const std::string counters = ReadAll(err);
+    std::fclose(out);
+    std::fclose(err);
+    EXPECT_EQ(code, app::kExitOk);
+    ASSERT_GE(lines.size(), 4u);
+    EXPECT_LE(lines.size(), 7u);
+    const std::string& last = lines.back();
+    EXPECT_NE(last.find("\"link_ok\": true"), std::string::npos) << last;
+    EXPECT_NE(last.find("\"battery_voltage_v\": 12.3"), std::string::npos) << last;
+    EXPECT_NE(last.find("\"errors\": [\"remote_link_lost\"]"), std::string::npos) << last;
+    EXPECT_NE(last.find("\"x_m\": 0"), std::string::npos) << last;
+    if (listen_only) {
+      EXPECT_NE(last.find("\"control\": \"standby\""), std::string::npos) << last;
+      EXPECT_EQ(model.counters().frames_received, 0u);
+      EXPECT_NE(counters.find("\"commands_sent\": 0,"), std::string::npos) << counters;
+    } else {
+      EXPECT_NE(last.find("\"control\": \"command\""), std::string::npos) << last;
+      EXPECT_GE(model.counters().motion_commands, 20u);
+      EXPECT_EQ(model.truth().x_m, 0.0);  // zero velocity only
+    }
+  }
+}
+
+TEST(ChassisMonitor, BadDevicesAndArgumentsAreErrorsThatNameThem) {
+  CLI::App cli{"test"};
+  int exit_code = app::kExitOk;
+  app::AddChassisCommand(cli, &exit_code);
+  testing::internal::CaptureStderr();
+  cli.parse(std::vector<std::string>{"/nonexistent/ttyLIMO", "--uart", "monitor", "chassis"});
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(exit_code, app::kExitFailure);
+  EXPECT_NE(err.find("/nonexistent/ttyLIMO"), std::string::npos) << err;
+
+  CLI::App cli2{"test"};
+  exit_code = app::kExitOk;
+  app::AddChassisCommand(cli2, &exit_code);
+  testing::internal::CaptureStderr();
+  cli2.parse(std::vector<std::string>{"monitor", "chassis"});  // neither --uart nor --can
+  const std::string err2 = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(exit_code, app::kExitUsage);
+  EXPECT_NE(err2.find("--uart"), std::string::npos) << err2;
 }
 
 }  // namespace
