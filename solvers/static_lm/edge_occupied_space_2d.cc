@@ -4,6 +4,10 @@
 #include <cmath>
 #include <cstring>
 
+// The 4-lane vector types are used only inside this file (never across a non-inline call),
+// so the note that their ABI differs without AVX does not apply.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
 namespace solvers::static_lm {
 namespace {
 
@@ -60,6 +64,15 @@ struct EdgeOccupiedSpace::Sums {
   *d = p1;
 }
 
+// Where one point falls: its padded grid coordinates split into cell and fraction.
+struct PointPlace {
+  double px, py;  // the point, in double
+  double u, v;    // fractions along the column and the row
+  long j, i;      // the cell (unpadded); the 4 x 4 neighbourhood starts at (j - 1, i - 1)
+  bool usable;    // finite and inside the int range (else: the scalar path)
+  bool interior;  // the neighbourhood lies inside the grid (else: gathered sample by sample)
+};
+
 template <bool kCached>
 [[gnu::always_inline]] inline void EdgeOccupiedSpace::AccumulateRange(double c, double s, double x,
                                                                       double y, Sums* sums) const {
@@ -70,80 +83,131 @@ template <bool kCached>
   constexpr double kLow = static_cast<double>(INT_MIN) + 4.0;
   constexpr double kHigh = static_cast<double>(INT_MAX) - 4.0;
   const double k = -scale_ * inverse_resolution_;
+
+  const auto place = [&](const Eigen::Vector2f& point) {
+    PointPlace p;
+    p.px = static_cast<double>(point.x());
+    p.py = static_cast<double>(point.y());
+    const double wx = c * p.px + (-s) * p.py + x;
+    const double wy = s * p.px + c * p.py + y;
+    const double row = (max_x_ - wx) * inverse_resolution_ - 0.5 + kPaddingD;
+    const double col = (max_y_ - wy) * inverse_resolution_ - 0.5 + kPaddingD;
+    p.usable = row > kLow && row < kHigh && col > kLow && col < kHigh;
+    const int row_i = p.usable ? BicubicGrid2D::Floor(row) : 0;
+    const int col_i = p.usable ? BicubicGrid2D::Floor(col) : 0;
+    p.j = static_cast<long>(row_i) - BicubicGrid2D::kPadding;
+    p.i = static_cast<long>(col_i) - BicubicGrid2D::kPadding;
+    p.u = col - col_i;
+    p.v = row - row_i;
+    p.interior = p.j >= 1 && p.i >= 1 && p.j + 2 < num_y && p.i + 2 < num_x;
+    return p;
+  };
+  // Ceres' coefficients from the grid, or from the samples one by one (padding outside).
+  const auto coefficients = [&](const PointPlace& p, V4d* a, V4d* b, V4d* cc, V4d* d) {
+    if (p.interior) [[likely]] {
+      RowCoefficients(cells + (p.j - 1) * num_x + (p.i - 1), num_x, a, b, cc, d);
+    } else {
+      float samples[16];
+      const int row0 = static_cast<int>(p.j + BicubicGrid2D::kPadding) - 1;
+      const int col0 = static_cast<int>(p.i + BicubicGrid2D::kPadding) - 1;
+      for (int kr = 0; kr < 4; ++kr) {
+        for (int kc = 0; kc < 4; ++kc) {
+          samples[kr * 4 + kc] = static_cast<float>(grid_.GetValue(row0 + kr, col0 + kc));
+        }
+      }
+      RowCoefficients(samples, 4, a, b, cc, d);
+    }
+  };
+  // The four horizontal splines at u: values and derivatives, one row per lane.
+  const auto horizontal = [&](std::size_t index, const PointPlace& p, V4d* f_rows, V4d* df_rows) {
+    V4d a, b, cc, d;
+    if constexpr (kCached) {
+      OccupiedSpacePatchCache::Entry& entry = cache_->entries[index];
+      if (entry.j == p.j && entry.i == p.i) {
+        std::memcpy(&a, entry.coefficients, sizeof(V4d));
+        std::memcpy(&b, entry.coefficients + 4, sizeof(V4d));
+        std::memcpy(&cc, entry.coefficients + 8, sizeof(V4d));
+        std::memcpy(&d, entry.coefficients + 12, sizeof(V4d));
+      } else {
+        coefficients(p, &a, &b, &cc, &d);
+        std::memcpy(entry.coefficients, &a, sizeof(V4d));
+        std::memcpy(entry.coefficients + 4, &b, sizeof(V4d));
+        std::memcpy(entry.coefficients + 8, &cc, sizeof(V4d));
+        std::memcpy(entry.coefficients + 12, &d, sizeof(V4d));
+        entry.j = p.j;
+        entry.i = p.i;
+      }
+    } else {
+      (void)index;
+      coefficients(p, &a, &b, &cc, &d);
+    }
+    // Ceres' Horner forms.
+    const V4d uu = {p.u, p.u, p.u, p.u};
+    *f_rows = d + uu * (cc + uu * (b + uu * a));
+    *df_rows = cc + uu * (2.0 * b + 3.0 * a * uu);
+  };
+  const auto jacobian = [&](const PointPlace& p, double f, double dfdr, double dfdc) {
+    const double dwx_dtheta = -s * p.px - c * p.py;
+    const double dwy_dtheta = c * p.px - s * p.py;
+    return V4d{k * dfdr, k * dfdc, k * (dfdr * dwx_dtheta + dfdc * dwy_dtheta), scale_ * f};
+  };
+  // One point alone: the vertical spline of values (lane 0) and horizontal derivatives
+  // (lane 1) at v, or the scalar path for non-finite or huge coordinates.
+  bool finite = true;
+  const auto single = [&](std::size_t index, const PointPlace& p) {
+    if (p.usable) [[likely]] {
+      V4d f_rows, df_rows;
+      horizontal(index, p, &f_rows, &df_rows);
+      const V2d vv = {p.v, p.v};
+      V2d value, derivative;
+      SplineLanes(V2d(__builtin_shufflevector(f_rows, df_rows, 0, 4)),
+                  V2d(__builtin_shufflevector(f_rows, df_rows, 1, 5)),
+                  V2d(__builtin_shufflevector(f_rows, df_rows, 2, 6)),
+                  V2d(__builtin_shufflevector(f_rows, df_rows, 3, 7)), vv, &value, &derivative);
+      return jacobian(p, value[0], derivative[0], value[1]);
+    }
+    double r, j0, j1, j2;
+    finite &= Linearize(points_[index], c, s, x, y, &r, &j0, &j1, &j2);
+    return V4d{j0, j1, j2, r};
+  };
+
   V4d j0_times = sums->j0_times;
   V4d j1_times = sums->j1_times;
   V4d j2_times = sums->j2_times;
   V4d r_times = sums->r_times;
-  bool finite = true;
+  const auto add = [&](const V4d& jr) {
+    j0_times += jr[0] * jr;
+    j1_times += jr[1] * jr;
+    j2_times += jr[2] * jr;
+    r_times += jr[3] * jr;
+  };
   const std::size_t n = points_.size();
-  for (std::size_t index = 0; index < n; ++index) {
-    const Eigen::Vector2f& point = points_[index];
-    const double px = static_cast<double>(point.x());
-    const double py = static_cast<double>(point.y());
-    const double wx = c * px + (-s) * py + x;
-    const double wy = s * px + c * py + y;
-    const double row = (max_x_ - wx) * inverse_resolution_ - 0.5 + kPaddingD;
-    const double col = (max_y_ - wy) * inverse_resolution_ - 0.5 + kPaddingD;
-    const int row_i = (row > kLow && row < kHigh) ? BicubicGrid2D::Floor(row) : 0;
-    const int col_i = (col > kLow && col < kHigh) ? BicubicGrid2D::Floor(col) : 0;
-    const long j = static_cast<long>(row_i) - BicubicGrid2D::kPadding;
-    const long i = static_cast<long>(col_i) - BicubicGrid2D::kPadding;
-    double r, j0, j1, j2;
-    if (j >= 1 && i >= 1 && j + 2 < num_y && i + 2 < num_x) [[likely]] {
-      V4d a, b, cc, d;
-      if constexpr (kCached) {
-        OccupiedSpacePatchCache::Entry& entry = cache_->entries[index];
-        if (entry.j == j && entry.i == i) {
-          std::memcpy(&a, entry.coefficients, sizeof(V4d));
-          std::memcpy(&b, entry.coefficients + 4, sizeof(V4d));
-          std::memcpy(&cc, entry.coefficients + 8, sizeof(V4d));
-          std::memcpy(&d, entry.coefficients + 12, sizeof(V4d));
-        } else {
-          RowCoefficients(cells + (j - 1) * num_x + (i - 1), num_x, &a, &b, &cc, &d);
-          std::memcpy(entry.coefficients, &a, sizeof(V4d));
-          std::memcpy(entry.coefficients + 4, &b, sizeof(V4d));
-          std::memcpy(entry.coefficients + 8, &cc, sizeof(V4d));
-          std::memcpy(entry.coefficients + 12, &d, sizeof(V4d));
-          entry.j = j;
-          entry.i = i;
-        }
-      } else {
-        RowCoefficients(cells + (j - 1) * num_x + (i - 1), num_x, &a, &b, &cc, &d);
-      }
-      const double u = col - col_i;
-      const double v = row - row_i;
-      // Horizontal splines of the four rows at u (Ceres' Horner forms), then the vertical
-      // spline at v of the values (lane 0) and of the horizontal derivatives (lane 1).
-      const V4d uu = {u, u, u, u};
-      const V4d f_rows = d + uu * (cc + uu * (b + uu * a));
-      const V4d df_rows = cc + uu * (2.0 * b + 3.0 * a * uu);
-      const V2d q0 = __builtin_shufflevector(f_rows, df_rows, 0, 4);
-      const V2d q1 = __builtin_shufflevector(f_rows, df_rows, 1, 5);
-      const V2d q2 = __builtin_shufflevector(f_rows, df_rows, 2, 6);
-      const V2d q3 = __builtin_shufflevector(f_rows, df_rows, 3, 7);
-      const V2d vv = {v, v};
-      V2d value;
-      V2d derivative;
+  std::size_t index = 0;
+  // Two points at a time: their vertical splines share one 4-lane spline (value and
+  // horizontal derivative of point A, then of point B). The sums still take the points in
+  // order, so the result equals the one-at-a-time path bit for bit.
+  for (; index + 1 < n; index += 2) {
+    const PointPlace pa = place(points_[index]);
+    const PointPlace pb = place(points_[index + 1]);
+    if (pa.usable && pb.usable) [[likely]] {
+      V4d fa, dfa, fb, dfb;
+      horizontal(index, pa, &fa, &dfa);
+      horizontal(index + 1, pb, &fb, &dfb);
+      const V4d q0 = {fa[0], dfa[0], fb[0], dfb[0]};
+      const V4d q1 = {fa[1], dfa[1], fb[1], dfb[1]};
+      const V4d q2 = {fa[2], dfa[2], fb[2], dfb[2]};
+      const V4d q3 = {fa[3], dfa[3], fb[3], dfb[3]};
+      const V4d vv = {pa.v, pa.v, pb.v, pb.v};
+      V4d value, derivative;
       SplineLanes(q0, q1, q2, q3, vv, &value, &derivative);
-      const double f = value[0];
-      const double dfdc = value[1];
-      const double dfdr = derivative[0];
-      const double dwx_dtheta = -s * px - c * py;
-      const double dwy_dtheta = c * px - s * py;
-      r = scale_ * f;
-      j0 = k * dfdr;
-      j1 = k * dfdc;
-      j2 = k * (dfdr * dwx_dtheta + dfdc * dwy_dtheta);
+      add(jacobian(pa, value[0], derivative[0], value[1]));
+      add(jacobian(pb, value[2], derivative[2], value[3]));
     } else {
-      // Near or beyond the border, or not finite: the scalar path.
-      finite &= Linearize(point, c, s, x, y, &r, &j0, &j1, &j2);
+      add(single(index, pa));
+      add(single(index + 1, pb));
     }
-    const V4d jr = {j0, j1, j2, r};
-    j0_times += j0 * jr;
-    j1_times += j1 * jr;
-    j2_times += j2 * jr;
-    r_times += r * jr;
   }
+  if (index < n) add(single(index, place(points_[index])));
   sums->j0_times = j0_times;
   sums->j1_times = j1_times;
   sums->j2_times = j2_times;

@@ -13,6 +13,8 @@
 #include "solvers/static_lm/edge_rotation_delta_2d.h"
 #include "solvers/static_lm/edge_translation_delta_2d.h"
 #include "solvers/static_lm/internal/cartographer_test_grid_2d.h"
+#include "solvers/static_lm/levenberg_marquardt.h"
+#include "solvers/static_lm/static_lm_scan_matcher_2d.h"
 #include "solvers/static_lm/vertex_pose_2d.h"
 
 namespace solvers::static_lm {
@@ -215,8 +217,10 @@ TEST_F(RandomGridTest, AccumulateEqualsTheStackedJacobian) {
     rhs << residuals, Eigen::Vector3d::Zero();
     const Eigen::Vector3d y_qr = augmented.householderQr().solve(rhs);
     Eigen::Matrix3d h = scale.asDiagonal() * normal.jtj * scale.asDiagonal();
-    h.diagonal() += d.cwiseProduct(d);
-    const Eigen::Vector3d y_ldlt = h.ldlt().solve(scale.cwiseProduct(normal.jtf));
+    h.diagonal() += d.cwiseProduct(d);  // D^2, as the solver forms it from diag / radius
+    Eigen::Vector3d y_ldlt;
+    ASSERT_TRUE(LevenbergMarquardt<ScanMatchLmProblem>::CholeskySolve(
+        h, scale.cwiseProduct(normal.jtf), &y_ldlt));
     EXPECT_LT((y_ldlt - y_qr).norm(), 1e-12 * y_qr.norm()) << "radius " << radius;
   }
 }

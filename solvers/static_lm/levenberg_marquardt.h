@@ -14,7 +14,7 @@
 // Summary / Status, all working storage in members.
 //
 // The step: Ceres solves [J_s; D] y = [f; 0] by dense QR. In exact arithmetic that is the
-// normal-equation system (J_s^T J_s + D^2) y = J_s^T f, solved here by a 3x3 (N x N) LDLT,
+// normal-equation system (J_s^T J_s + D^2) y = J_s^T f, solved here by a 3x3 (N x N) LDL^T,
 // so a solve never touches an (num_residuals + N) x N matrix.
 //
 // Problem must provide:
@@ -27,7 +27,6 @@
 // Units: the problem's. One solver object per thread; Solve() is not reentrant.
 // Allocates: never (fixed-size Eigen members; EIGEN_RUNTIME_NO_MALLOC-clean).
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
@@ -207,13 +206,12 @@ class LevenbergMarquardt {
         }
       }
       reuse_diagonal_ = true;
-      lm_diagonal_ = (diagonal_ / radius_).array().sqrt();
+      // Ceres' D = sqrt(diag / radius) enters the normal equations as D^2.
       augmented_ = scaled_jtj_;
-      augmented_.diagonal() += lm_diagonal_.cwiseProduct(lm_diagonal_);
-      ldlt_.compute(augmented_);
-      bool solved = ldlt_.info() == Eigen::Success && ldlt_.isPositive();
+      augmented_.diagonal() += diagonal_ / radius_;
+      bool solved = CholeskySolve(augmented_, scaled_jtf_, &step_);
       if (solved) {
-        step_ = -ldlt_.solve(scaled_jtf_);
+        step_ = -step_;
         solved = step_.allFinite();
       }
       double model_cost_change = 0.0;
@@ -251,8 +249,10 @@ class LevenbergMarquardt {
         current_ = candidate_;
         ScaleCurrent();
         step_is_successful = true;
+        // Ceres: 1 - pow(2 rho - 1, 3); the cube by multiplication (within an ulp).
+        const double t = 2.0 * rho - 1.0;
         radius_ = std::min(options_.max_trust_region_radius,
-                           radius_ / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)));
+                           radius_ / std::max(1.0 / 3.0, 1.0 - t * t * t));
         decrease_factor_ = 2.0;
         reuse_diagonal_ = false;
         StepEvaluatorAccepted(cost_, model_cost_change);
@@ -263,6 +263,39 @@ class LevenbergMarquardt {
   }
 
   const Summary& summary() const { return summary_; }
+
+  // Solves a * y = b for symmetric positive definite a by an unpivoted L D L^T
+  // factorisation (one reciprocal per pivot, no square roots: a short dependency chain).
+  // False if a pivot is not positive, i.e. a is not numerically positive definite.
+  static bool CholeskySolve(const Matrix& a, const Vector& b, Vector* y) {
+    Matrix l = Matrix::Identity();
+    Vector diagonal;
+    Vector inverse_d;
+    for (int j = 0; j < N; ++j) {
+      double d = a(j, j);
+      for (int k = 0; k < j; ++k) d -= l(j, k) * l(j, k) * diagonal[k];
+      if (!(d > 0.0)) return false;
+      diagonal[j] = d;
+      inverse_d[j] = 1.0 / d;
+      for (int i = j + 1; i < N; ++i) {
+        double e = a(i, j);
+        for (int k = 0; k < j; ++k) e -= l(i, k) * l(j, k) * diagonal[k];
+        l(i, j) = e * inverse_d[j];
+      }
+    }
+    Vector z;
+    for (int i = 0; i < N; ++i) {
+      double e = b[i];
+      for (int k = 0; k < i; ++k) e -= l(i, k) * z[k];
+      z[i] = e;
+    }
+    for (int i = N - 1; i >= 0; --i) {
+      double e = z[i] * inverse_d[i];
+      for (int k = i + 1; k < N; ++k) e -= l(k, i) * (*y)[k];
+      (*y)[i] = e;
+    }
+    return true;
+  }
 
  private:
   bool OptionsValid() const {
@@ -356,13 +389,11 @@ class LevenbergMarquardt {
   Vector candidate_x_ = Vector::Zero();
   Vector scale_ = Vector::Ones();
   Vector diagonal_ = Vector::Zero();
-  Vector lm_diagonal_ = Vector::Zero();
   Vector step_ = Vector::Zero();
   Vector delta_ = Vector::Zero();
   Vector scaled_jtf_ = Vector::Zero();
   Matrix scaled_jtj_ = Matrix::Zero();
   Matrix augmented_ = Matrix::Zero();
-  Eigen::LDLT<Matrix> ldlt_;
   double cost_ = 0.0;
   double minimum_cost_ = 0.0;
   double x_norm_ = -1.0;

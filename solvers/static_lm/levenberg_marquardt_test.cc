@@ -69,7 +69,7 @@ TEST(LevenbergMarquardtTest, RejectedStepsDivideTheRadiusByTwoFourEight) {
   EXPECT_EQ(summary.final_cost, 1.0);
 }
 
-// J^T J negative definite: the LDLT refuses every step.
+// J^T J negative definite: the LDL^T refuses every step.
 struct Indefinite {
   static constexpr int kNumParameters = 2;
   static constexpr int kMaxNumResiduals = 2;
