@@ -18,8 +18,10 @@
 
 namespace solvers {
 
-inline constexpr float kMinCorrespondenceCost = 0.1f;
-inline constexpr float kMaxCorrespondenceCost = 0.9f;
+// Cartographer's bounds: 1 - kMaxProbability and 1 - kMinProbability, computed in float
+// (0.100000024f and 0.899999976f, which is 0.9f).
+inline constexpr float kMinCorrespondenceCost = 1.0f - 0.9f;
+inline constexpr float kMaxCorrespondenceCost = 1.0f - 0.1f;
 
 struct Pose2D {
   double x = 0.0;
