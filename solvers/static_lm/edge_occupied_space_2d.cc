@@ -14,6 +14,8 @@ namespace {
 using V2d = double __attribute__((vector_size(16)));
 using V4d = double __attribute__((vector_size(32)));
 using V4f = float __attribute__((vector_size(16)));
+using V4i = int __attribute__((vector_size(16)));
+using V4l = long __attribute__((vector_size(32)));
 
 // BicubicGrid2D::Spline() in every lane (the same operations in the same order).
 template <typename V>
@@ -102,6 +104,51 @@ template <bool kCached>
     p.interior = p.j >= 1 && p.i >= 1 && p.j + 2 < num_y && p.i + 2 < num_x;
     return p;
   };
+  // place() for two points at once, lanes (row A, col A, row B, col B): the same operations
+  // per lane as place(), so the same results.
+  const V4d lane_c1 = {c, s, c, s};
+  const V4d lane_c2 = {-s, c, -s, c};
+  const V4d lane_t = {x, y, x, y};
+  const V4d lane_max = {max_x_, max_y_, max_x_, max_y_};
+  const V4d lane_inverse_resolution = {inverse_resolution_, inverse_resolution_,
+                                       inverse_resolution_, inverse_resolution_};
+  const auto place2 = [&](const Eigen::Vector2f* two, PointPlace* pa, PointPlace* pb) {
+    V4f xy;  // (xa, ya, xb, yb)
+    std::memcpy(&xy, two, sizeof(V4f));
+    const V4d pxy = __builtin_convertvector(xy, V4d);
+    const V4d px = __builtin_shufflevector(pxy, pxy, 0, 0, 2, 2);
+    const V4d py = __builtin_shufflevector(pxy, pxy, 1, 1, 3, 3);
+    const V4d w = lane_c1 * px + lane_c2 * py + lane_t;
+    const V4d rc = (lane_max - w) * lane_inverse_resolution - 0.5 + kPaddingD;
+    const V4l in_range = (rc > kLow) & (rc < kHigh);
+    const V4d safe = in_range ? rc : V4d{0.0, 0.0, 0.0, 0.0};
+    const V4i truncated = __builtin_convertvector(safe, V4i);
+    const V4d truncated_d = __builtin_convertvector(truncated, V4d);
+    const V4i floor_i = truncated + __builtin_convertvector(safe < truncated_d, V4i);
+    const V4d floor_d = __builtin_convertvector(floor_i, V4d);
+    const V4d fraction = safe - floor_d;
+    const V4i cell = floor_i - BicubicGrid2D::kPadding;  // (j A, i A, j B, i B)
+    const V4i low = {1, 1, 1, 1};
+    const V4i high = {static_cast<int>(num_y - 2), static_cast<int>(num_x - 2),
+                      static_cast<int>(num_y - 2), static_cast<int>(num_x - 2)};
+    const V4i inside = (cell >= low) & (cell < high);
+    pa->px = pxy[0];
+    pa->py = pxy[1];
+    pb->px = pxy[2];
+    pb->py = pxy[3];
+    pa->v = fraction[0];
+    pa->u = fraction[1];
+    pb->v = fraction[2];
+    pb->u = fraction[3];
+    pa->j = cell[0];
+    pa->i = cell[1];
+    pb->j = cell[2];
+    pb->i = cell[3];
+    pa->usable = in_range[0] && in_range[1];
+    pb->usable = in_range[2] && in_range[3];
+    pa->interior = inside[0] && inside[1];
+    pb->interior = inside[2] && inside[3];
+  };
   // Ceres' coefficients from the grid, or from the samples one by one (padding outside).
   const auto coefficients = [&](const PointPlace& p, V4d* a, V4d* b, V4d* cc, V4d* d) {
     if (p.interior) [[likely]] {
@@ -187,8 +234,8 @@ template <bool kCached>
   // horizontal derivative of point A, then of point B). The sums still take the points in
   // order, so the result equals the one-at-a-time path bit for bit.
   for (; index + 1 < n; index += 2) {
-    const PointPlace pa = place(points_[index]);
-    const PointPlace pb = place(points_[index + 1]);
+    PointPlace pa, pb;
+    place2(&points_[index], &pa, &pb);
     if (pa.usable && pb.usable) [[likely]] {
       V4d fa, dfa, fb, dfb;
       horizontal(index, pa, &fa, &dfa);

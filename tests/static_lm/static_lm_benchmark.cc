@@ -13,6 +13,7 @@
 #include <string>
 
 #include "solvers/ceres/ceres_scan_matcher_2d.h"
+#include "solvers/ceres/tiny_solver_scan_matcher_2d.h"
 #include "solvers/static_lm/static_lm_scan_matcher_2d.h"
 #include "tests/support/cartographer_workload.h"
 
@@ -87,6 +88,30 @@ void BM_CeresSolve(benchmark::State& state, const std::string& name) {
 }
 BENCHMARK_CAPTURE(BM_CeresSolve, workload_a, std::string("a"));
 BENCHMARK_CAPTURE(BM_CeresSolve, workload_b, std::string("b"));
+
+// Ceres' TinySolver on the same cases.
+void BM_TinySolverSolve(benchmark::State& state, const std::string& name) {
+  const tests::CartographerWorkload* workload = Workload(name);
+  if (workload == nullptr) {
+    state.SkipWithError("no Cartographer workload (LIMO_SHARED_DATA_DIR)");
+    return;
+  }
+  const solvers::TinySolverScanMatcher2D matcher(solvers::TinySolverScanMatcher2D::Options{});
+  std::size_t k = 0;
+  long iterations = 0;
+  for (auto _ : state) {
+    solvers::Pose2D pose;
+    solvers::TinySolverScanMatcher2D::Summary summary;
+    benchmark::DoNotOptimize(matcher.Solve(workload->Problem(k), &pose, &summary));
+    benchmark::DoNotOptimize(pose);
+    iterations += summary.iterations;
+    k = k + 1 == workload->cases.size() ? 0 : k + 1;
+  }
+  state.counters["iterations"] =
+      benchmark::Counter(static_cast<double>(iterations), benchmark::Counter::kAvgIterations);
+}
+BENCHMARK_CAPTURE(BM_TinySolverSolve, workload_a, std::string("a"));
+BENCHMARK_CAPTURE(BM_TinySolverSolve, workload_b, std::string("b"));
 
 // One pass over the cloud: value, Jacobian and J^T J / J^T f accumulation.
 void BM_EvaluateChainRule(benchmark::State& state) {
