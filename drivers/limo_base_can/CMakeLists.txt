@@ -13,3 +13,4 @@ limo_test(NAME uart_frame_test SOURCES uart_frame_test.cc LIBS limo_base_can LAB
 limo_test(NAME chassis_odometry_test SOURCES chassis_odometry_test.cc LIBS limo_base_can
           LABELS chassis)
 limo_test(NAME chassis_test SOURCES chassis_test.cc LIBS limo_base_can LABELS chassis)
+limo_benchmark(NAME limo_codec_benchmark SOURCES limo_codec_benchmark.cc LIBS limo_base_can)
