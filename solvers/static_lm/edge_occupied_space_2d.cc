@@ -86,7 +86,7 @@ template <bool kCached>
   constexpr double kHigh = static_cast<double>(INT_MAX) - 4.0;
   const double k = -scale_ * inverse_resolution_;
 
-  const auto place = [&](const Eigen::Vector2f& point) {
+  const auto place = [&](const Eigen::Vector2f& point) __attribute__((always_inline)) {
     PointPlace p;
     p.px = static_cast<double>(point.x());
     p.py = static_cast<double>(point.y());
@@ -112,7 +112,8 @@ template <bool kCached>
   const V4d lane_max = {max_x_, max_y_, max_x_, max_y_};
   const V4d lane_inverse_resolution = {inverse_resolution_, inverse_resolution_,
                                        inverse_resolution_, inverse_resolution_};
-  const auto place2 = [&](const Eigen::Vector2f* two, PointPlace* pa, PointPlace* pb) {
+  const auto place2 = [&](const Eigen::Vector2f* two, PointPlace* pa, PointPlace* pb)
+      __attribute__((always_inline)) {
     V4f xy;  // (xa, ya, xb, yb)
     std::memcpy(&xy, two, sizeof(V4f));
     const V4d pxy = __builtin_convertvector(xy, V4d);
@@ -150,7 +151,8 @@ template <bool kCached>
     pb->interior = inside[2] && inside[3];
   };
   // Ceres' coefficients from the grid, or from the samples one by one (padding outside).
-  const auto coefficients = [&](const PointPlace& p, V4d* a, V4d* b, V4d* cc, V4d* d) {
+  const auto coefficients = [&](const PointPlace& p, V4d* a, V4d* b, V4d* cc, V4d* d)
+      __attribute__((always_inline)) {
     if (p.interior) [[likely]] {
       RowCoefficients(cells + (p.j - 1) * num_x + (p.i - 1), num_x, a, b, cc, d);
     } else {
@@ -166,7 +168,8 @@ template <bool kCached>
     }
   };
   // The four horizontal splines at u: values and derivatives, one row per lane.
-  const auto horizontal = [&](std::size_t index, const PointPlace& p, V4d* f_rows, V4d* df_rows) {
+  const auto horizontal = [&](std::size_t index, const PointPlace& p, V4d* f_rows, V4d* df_rows)
+      __attribute__((always_inline)) {
     V4d a, b, cc, d;
     if constexpr (kCached) {
       OccupiedSpacePatchCache::Entry& entry = cache_->entries[index];
@@ -193,15 +196,17 @@ template <bool kCached>
     *f_rows = d + uu * (cc + uu * (b + uu * a));
     *df_rows = cc + uu * (2.0 * b + 3.0 * a * uu);
   };
-  const auto jacobian = [&](const PointPlace& p, double f, double dfdr, double dfdc) {
+  const auto jacobian = [&](const PointPlace& p, double f, double dfdr, double dfdc, V4d* jr)
+      __attribute__((always_inline)) {
     const double dwx_dtheta = -s * p.px - c * p.py;
     const double dwy_dtheta = c * p.px - s * p.py;
-    return V4d{k * dfdr, k * dfdc, k * (dfdr * dwx_dtheta + dfdc * dwy_dtheta), scale_ * f};
+    *jr = V4d{k * dfdr, k * dfdc, k * (dfdr * dwx_dtheta + dfdc * dwy_dtheta), scale_ * f};
   };
   // One point alone: the vertical spline of values (lane 0) and horizontal derivatives
   // (lane 1) at v, or the scalar path for non-finite or huge coordinates.
   bool finite = true;
-  const auto single = [&](std::size_t index, const PointPlace& p) {
+  const auto single = [&](std::size_t index, const PointPlace& p, V4d* jr)
+      __attribute__((always_inline)) {
     if (p.usable) [[likely]] {
       V4d f_rows, df_rows;
       horizontal(index, p, &f_rows, &df_rows);
@@ -211,18 +216,19 @@ template <bool kCached>
                   V2d(__builtin_shufflevector(f_rows, df_rows, 1, 5)),
                   V2d(__builtin_shufflevector(f_rows, df_rows, 2, 6)),
                   V2d(__builtin_shufflevector(f_rows, df_rows, 3, 7)), vv, &value, &derivative);
-      return jacobian(p, value[0], derivative[0], value[1]);
+      jacobian(p, value[0], derivative[0], value[1], jr);
+      return;
     }
     double r, j0, j1, j2;
     finite &= Linearize(points_[index], c, s, x, y, &r, &j0, &j1, &j2);
-    return V4d{j0, j1, j2, r};
+    *jr = V4d{j0, j1, j2, r};
   };
 
   V4d j0_times = sums->j0_times;
   V4d j1_times = sums->j1_times;
   V4d j2_times = sums->j2_times;
   V4d r_times = sums->r_times;
-  const auto add = [&](const V4d& jr) {
+  const auto add = [&](const V4d& jr) __attribute__((always_inline)) {
     j0_times += jr[0] * jr;
     j1_times += jr[1] * jr;
     j2_times += jr[2] * jr;
@@ -247,14 +253,24 @@ template <bool kCached>
       const V4d vv = {pa.v, pa.v, pb.v, pb.v};
       V4d value, derivative;
       SplineLanes(q0, q1, q2, q3, vv, &value, &derivative);
-      add(jacobian(pa, value[0], derivative[0], value[1]));
-      add(jacobian(pb, value[2], derivative[2], value[3]));
+      V4d jr;
+      jacobian(pa, value[0], derivative[0], value[1], &jr);
+      add(jr);
+      jacobian(pb, value[2], derivative[2], value[3], &jr);
+      add(jr);
     } else {
-      add(single(index, pa));
-      add(single(index + 1, pb));
+      V4d jr;
+      single(index, pa, &jr);
+      add(jr);
+      single(index + 1, pb, &jr);
+      add(jr);
     }
   }
-  if (index < n) add(single(index, place(points_[index])));
+  if (index < n) {
+    V4d jr;
+    single(index, place(points_[index]), &jr);
+    add(jr);
+  }
   sums->j0_times = j0_times;
   sums->j1_times = j1_times;
   sums->j2_times = j2_times;
