@@ -219,6 +219,20 @@ void Fields(JsonObject& j, const limo::Message& message) {
                    j.Hex("warning2", m.warning2, 2);
                  },
                  [&](const limo::VersionRequest& m) { j.Integer("request", m.request); },
+                 [&](const limo::VersionText& m) {
+                   std::string text;
+                   for (char c : m.text) {
+                     const auto u = static_cast<unsigned char>(c);
+                     if (u == 0) break;
+                     text += (u >= 0x20 && u < 0x7F) ? c : '?';
+                   }
+                   j.String("text", text);
+                 },
+                 [&](const limo::SteeringNeutral& m) { j.Hex("request", m.request, 2); },
+                 [&](const limo::SteeringNeutralReply& m) {
+                   j.Hex("result", m.result, 2);
+                   j.Bool("success", m.result == 0xEE);
+                 },
                  [&](const limo::VersionResponse& m) {
                    j.Hex("controller_hw", m.controller_hw, 4);
                    j.Hex("driver_hw", m.driver_hw, 4);

@@ -367,6 +367,7 @@ void Chassis::HandleFrame(const hal::CanFrame& frame) {
                  [&](const VersionRequest&) { ++counters_.unexpected; },
                  [&](const ControlModeConfig&) { ++counters_.unexpected; },
                  [&](const StateReset&) { ++counters_.unexpected; },
+                 [&](const SteeringNeutral&) { ++counters_.unexpected; },
                  [](const auto&) {},  // the rest is decoded and not needed here
              },
              r.message);

@@ -1,5 +1,6 @@
 #include "drivers/limo_base_can/limo_codec.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -218,6 +219,9 @@ bool IsKnownId(uint32_t id) {
     case kIdBmsExtended:
     case kIdVersionRequest:
     case kIdVersionResponse:
+    case kIdVersionText:
+    case kIdSteeringNeutral:
+    case kIdSteeringNeutralReply:
     case kIdControlMode:
     case kIdStateReset:
       return true;
@@ -260,6 +264,12 @@ std::string_view MessageName(uint32_t id) {
       return "version_request";
     case kIdVersionResponse:
       return "version_response";
+    case kIdVersionText:
+      return "version_text";
+    case kIdSteeringNeutral:
+      return "steering_neutral";
+    case kIdSteeringNeutralReply:
+      return "steering_neutral_reply";
     case kIdControlMode:
       return "control_mode";
     case kIdStateReset:
@@ -375,6 +385,18 @@ DecodeResult Decode(const hal::CanFrame& frame) {
     case kIdVersionResponse:
       r.message = VersionResponse{GetU16(d, 0), GetU16(d, 2), GetU16(d, 4), GetU16(d, 6)};
       return r;
+    case kIdVersionText: {
+      VersionText m;
+      std::copy(d.begin(), d.end(), m.text.begin());
+      r.message = m;
+      return r;
+    }
+    case kIdSteeringNeutral:
+      r.message = SteeringNeutral{d[0]};
+      return r;
+    case kIdSteeringNeutralReply:
+      r.message = SteeringNeutralReply{d[0]};
+      return r;
     case kIdControlMode:
       r.message = ControlModeConfig{d[0], d[2]};
       return r;
@@ -411,6 +433,9 @@ uint32_t IdOf(const Message& message) {
                         [](const BmsExtended&) { return kIdBmsExtended; },
                         [](const VersionRequest&) { return kIdVersionRequest; },
                         [](const VersionResponse&) { return kIdVersionResponse; },
+                        [](const VersionText&) { return kIdVersionText; },
+                        [](const SteeringNeutral&) { return kIdSteeringNeutral; },
+                        [](const SteeringNeutralReply&) { return kIdSteeringNeutralReply; },
                         [](const ControlModeConfig&) { return kIdControlMode; },
                         [](const StateReset&) { return kIdStateReset; },
                     },
@@ -516,6 +541,11 @@ std::optional<hal::CanFrame> Encode(const Message& message) {
                    w.RawU16(4, m.controller_sw);
                    w.RawU16(6, m.driver_sw);
                  },
+                 [&](const VersionText& m) {
+                   for (int i = 0; i < 8; ++i) w.Byte(i, static_cast<uint8_t>(m.text[i]));
+                 },
+                 [&](const SteeringNeutral& m) { w.Byte(0, m.request); },
+                 [&](const SteeringNeutralReply& m) { w.Byte(0, m.result); },
                  [&](const ControlModeConfig& m) {
                    w.Byte(0, m.control_mode);
                    w.Byte(2, m.mecanum_request);

@@ -44,7 +44,10 @@ inline constexpr uint32_t kIdBmsBasic = 0x361;
 inline constexpr uint32_t kIdBmsExtended = 0x362;
 inline constexpr uint32_t kIdVersionRequest = 0x411;
 inline constexpr uint32_t kIdVersionResponse = 0x41A;
+inline constexpr uint32_t kIdVersionText = 0x4A1;  // the SDK's response id (§2.12)
 inline constexpr uint32_t kIdControlMode = 0x421;
+inline constexpr uint32_t kIdSteeringNeutral = 0x431;
+inline constexpr uint32_t kIdSteeringNeutralReply = 0x43A;
 inline constexpr uint32_t kIdStateReset = 0x441;
 inline constexpr int kActuatorCount = 4;
 inline constexpr uint8_t kPayloadSize = 8;
@@ -231,6 +234,21 @@ struct VersionResponse {
   uint16_t driver_sw = 0;
 };
 
+// 0x4A1, B->H (ugv_sdk): 8 bytes of ASCII version text per frame, to be concatenated.
+struct VersionText {
+  std::array<char, 8> text{};
+};
+
+// 0x431, H->B (Hunter): set the steering neutral; D0 the request code (0xAA sheet, 0xEE SDK).
+struct SteeringNeutral {
+  uint8_t request = 0xEE;
+};
+
+// 0x43A, B->H (Hunter): D0 0xEE success, 0xFF failure.
+struct SteeringNeutralReply {
+  uint8_t result = 0;
+};
+
 // 0x421, H->B.
 struct ControlModeConfig {
   uint8_t control_mode = static_cast<uint8_t>(ControlMode::kCommand);
@@ -242,10 +260,11 @@ struct StateReset {
   uint8_t target = 0;
 };
 
-using Message = std::variant<MotionCommand, LightCommand, SetMotionMode, SystemState, MotionState,
-                             LightState, ActuatorHighSpeed, ActuatorLowSpeed, MotionModeState,
-                             WheelOdometry, ImuAccel, ImuGyro, ImuEuler, BmsBasic, BmsExtended,
-                             VersionRequest, VersionResponse, ControlModeConfig, StateReset>;
+using Message =
+    std::variant<MotionCommand, LightCommand, SetMotionMode, SystemState, MotionState, LightState,
+                 ActuatorHighSpeed, ActuatorLowSpeed, MotionModeState, WheelOdometry, ImuAccel,
+                 ImuGyro, ImuEuler, BmsBasic, BmsExtended, VersionRequest, VersionResponse,
+                 VersionText, SteeringNeutral, SteeringNeutralReply, ControlModeConfig, StateReset>;
 
 enum class DecodeStatus : uint8_t {
   kOk,

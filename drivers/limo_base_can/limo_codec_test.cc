@@ -241,6 +241,9 @@ TEST(LimoCodec, OtherMessagesRoundTrip) {
       BmsExtended{1, 2, 3, 0x80},
       VersionResponse{0x0102, 0x0304, 0x0205, 0x0001},
       StateReset{0x03},
+      VersionText{{'V', '2', '.', '2', '-', '3', '\0', '\0'}},
+      SteeringNeutral{0xEE},
+      SteeringNeutralReply{0xFF},
   };
   for (const Message& m : messages) {
     const auto f = Encode(m);
@@ -283,6 +286,9 @@ TEST(LimoCodec, UnknownIdsAndWrongLengthsAreRefused) {
   EXPECT_EQ(MessageName(0x221), "motion_state");
   EXPECT_EQ(MessageName(0x263), "actuator_low_speed_state");
   EXPECT_EQ(MessageName(0x500), "unknown");
+  EXPECT_EQ(MessageName(0x4A1), "version_text");
+  f.id = 0x131;  // Hunter's brake command: no layout in the reference
+  EXPECT_EQ(Decode(f).status, DecodeStatus::kUnknownId);
 }
 
 }  // namespace
