@@ -14,3 +14,15 @@ limo_test(NAME chassis_odometry_test SOURCES chassis_odometry_test.cc LIBS limo_
           LABELS chassis)
 limo_test(NAME chassis_test SOURCES chassis_test.cc LIBS limo_base_can LABELS chassis)
 limo_benchmark(NAME limo_codec_benchmark SOURCES limo_codec_benchmark.cc LIBS limo_base_can)
+
+if(LIMO_FUZZ)
+  # The driver sources are compiled into the target so that they carry the instrumentation.
+  add_executable(limo_uart_frame_fuzz uart_frame_fuzz.cc uart_frame.cc limo_codec.cc chassis.cc
+                                      chassis_odometry.cc)
+  target_compile_options(limo_uart_frame_fuzz PRIVATE -fsanitize=fuzzer,address,undefined
+                                                      -fno-omit-frame-pointer)
+  target_link_options(limo_uart_frame_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_include_directories(limo_uart_frame_fuzz PRIVATE
+      $<TARGET_PROPERTY:limo_base_can,INTERFACE_INCLUDE_DIRECTORIES>)
+  target_link_libraries(limo_uart_frame_fuzz PRIVATE limo_core limo_hal Boost::headers)
+endif()
