@@ -85,6 +85,7 @@ template <bool kCached>
   constexpr double kLow = static_cast<double>(INT_MIN) + 4.0;
   constexpr double kHigh = static_cast<double>(INT_MAX) - 4.0;
   const double k = -scale_ * inverse_resolution_;
+  const std::uint64_t generation = kCached ? cache_->generation : 0;
 
   const auto place = [&](const Eigen::Vector2f& point) __attribute__((always_inline)) {
     PointPlace p;
@@ -173,7 +174,7 @@ template <bool kCached>
     V4d a, b, cc, d;
     if constexpr (kCached) {
       OccupiedSpacePatchCache::Entry& entry = cache_->entries[index];
-      if (entry.j == p.j && entry.i == p.i) {
+      if (entry.j == p.j && entry.i == p.i && entry.generation == generation) {
         std::memcpy(&a, entry.coefficients, sizeof(V4d));
         std::memcpy(&b, entry.coefficients + 4, sizeof(V4d));
         std::memcpy(&cc, entry.coefficients + 8, sizeof(V4d));
@@ -186,6 +187,7 @@ template <bool kCached>
         std::memcpy(entry.coefficients + 12, &d, sizeof(V4d));
         entry.j = p.j;
         entry.i = p.i;
+        entry.generation = generation;
       }
     } else {
       (void)index;

@@ -21,6 +21,7 @@
 #include <Eigen/Core>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <span>
 
 #include "solvers/scan_match_problem.h"
@@ -40,17 +41,20 @@ namespace solvers::static_lm {
 // Allocates: never (fixed capacity; clouds beyond it are evaluated without the cache).
 struct OccupiedSpacePatchCache {
   static constexpr int kCapacity = 1024;
-  struct alignas(32) Entry {
+  struct Entry {
     double coefficients[16];  // a, b, c, d, each for rows 0..3
-    long j;                   // the cell; kInvalid when unknown
+    long j;                   // the cell
     long i;
+    std::uint64_t generation;  // valid when equal to the cache's generation
   };
-  static constexpr long kInvalid = -(1L << 40);
   Entry entries[kCapacity];
+  std::uint64_t generation = 1;
 
-  void Invalidate(std::size_t n) {
-    for (std::size_t k = 0; k < n && k < kCapacity; ++k) entries[k].j = kInvalid;
+  OccupiedSpacePatchCache() {
+    for (Entry& entry : entries) entry.generation = 0;
   }
+  // Forgets every entry (O(1): a new generation).
+  void Invalidate() { ++generation; }
 };
 
 class EdgeOccupiedSpace {
@@ -67,7 +71,7 @@ class EdgeOccupiedSpace {
         cache_(points.size() <= static_cast<std::size_t>(OccupiedSpacePatchCache::kCapacity)
                    ? cache
                    : nullptr) {
-    if (cache_ != nullptr) cache_->Invalidate(points.size());
+    if (cache_ != nullptr) cache_->Invalidate();
   }
 
   int num_residuals() const { return static_cast<int>(points_.size()); }

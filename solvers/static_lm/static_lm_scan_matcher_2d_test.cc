@@ -125,6 +125,38 @@ TEST_F(CartographerTestGridTest, PoseGraphOptionsRow) {
   EXPECT_EQ(result.summary.status, LevenbergMarquardtStatus::kMaxIterations);
 }
 
+// The matcher keeps per-point working storage between evaluations; a new solve on a new grid
+// must not see the old grid through it.
+TEST_F(CartographerTestGridTest, ANewGridIsNotSeenThroughStaleWorkingStorage) {
+  std::array<float, 400> first;
+  std::array<float, 400> second;
+  first.fill(kMaxCorrespondenceCost);
+  second.fill(kMaxCorrespondenceCost);
+  for (int k = 0; k < 400; ++k) {
+    first[k] = 0.1f + 0.8f * static_cast<float>((k * 37) % 101) / 100.f;
+    second[k] = 0.1f + 0.8f * static_cast<float>((k * 53) % 97) / 96.f;
+  }
+  std::array<Eigen::Vector2f, 40> points;
+  for (int k = 0; k < 40; ++k) {
+    points[k] = Eigen::Vector2f(-6.f + 0.3f * k, 4.f - 0.2f * k);
+  }
+  ScanMatchProblem problem = Problem(0.1, -0.2, ScanMatchWeights{});
+  problem.points = points;
+  problem.grid.correspondence_cost = first.data();
+  StaticLmScanMatcher2D reused;
+  (void)reused.Solve(problem);
+  problem.grid.correspondence_cost = second.data();
+  const auto again = reused.Solve(problem);
+  StaticLmScanMatcher2D fresh;
+  const auto reference = fresh.Solve(problem);
+  EXPECT_EQ(again.pose.x, reference.pose.x);
+  EXPECT_EQ(again.pose.y, reference.pose.y);
+  EXPECT_EQ(again.pose.theta, reference.pose.theta);
+  EXPECT_EQ(again.summary.final_cost, reference.summary.final_cost);
+  EXPECT_EQ(again.summary.iterations, reference.summary.iterations);
+  EXPECT_GT(reference.summary.iterations, 1);
+}
+
 TEST_F(CartographerTestGridTest, RefusesInvalidProblems) {
   StaticLmScanMatcher2D matcher;
   ScanMatchProblem problem = Problem(-0.3, 0.3, ScanMatchWeights{});
