@@ -11,12 +11,19 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <ostream>
 #include <vector>
 
 #include "solvers/ceres/internal/scan_match_cost_functors_2d.h"
 #include "solvers/ceres/tiny_solver_scan_matcher_2d.h"
 
 namespace solvers {
+
+// Test listings name a pose parameter by its values rather than its bytes.
+void PrintTo(const Pose2D& pose, std::ostream* os) {
+  *os << "(" << pose.x << ", " << pose.y << ", " << pose.theta << ")";
+}
+
 namespace {
 
 // Cartographer's kMaxProbability and the correspondence cost of a cell set to it.
@@ -140,6 +147,9 @@ struct ReferenceSolve {
   int unsuccessful;
   CeresScanMatcher2D::Termination termination;
 };
+
+// gtest names the parameter in test listings; print its name rather than its bytes.
+void PrintTo(const ReferenceSolve& solve, std::ostream* os) { *os << solve.name; }
 
 class ReferenceSolveTest : public CartographerFixture,
                            public ::testing::WithParamInterface<ReferenceSolve> {};
