@@ -248,10 +248,15 @@ template <bool kCached>
       V4d fa, dfa, fb, dfb;
       horizontal(index, pa, &fa, &dfa);
       horizontal(index + 1, pb, &fb, &dfb);
-      const V4d q0 = {fa[0], dfa[0], fb[0], dfb[0]};
-      const V4d q1 = {fa[1], dfa[1], fb[1], dfb[1]};
-      const V4d q2 = {fa[2], dfa[2], fb[2], dfb[2]};
-      const V4d q3 = {fa[3], dfa[3], fb[3], dfb[3]};
+      // The 4 x 4 transpose to q_k = (fa_k, dfa_k, fb_k, dfb_k).
+      const V4d t0 = __builtin_shufflevector(fa, dfa, 0, 4, 2, 6);
+      const V4d t1 = __builtin_shufflevector(fa, dfa, 1, 5, 3, 7);
+      const V4d t2 = __builtin_shufflevector(fb, dfb, 0, 4, 2, 6);
+      const V4d t3 = __builtin_shufflevector(fb, dfb, 1, 5, 3, 7);
+      const V4d q0 = __builtin_shufflevector(t0, t2, 0, 1, 4, 5);
+      const V4d q1 = __builtin_shufflevector(t1, t3, 0, 1, 4, 5);
+      const V4d q2 = __builtin_shufflevector(t0, t2, 2, 3, 6, 7);
+      const V4d q3 = __builtin_shufflevector(t1, t3, 2, 3, 6, 7);
       const V4d vv = {pa.v, pa.v, pb.v, pb.v};
       V4d value, derivative;
       SplineLanes(q0, q1, q2, q3, vv, &value, &derivative);
