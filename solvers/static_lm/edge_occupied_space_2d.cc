@@ -31,12 +31,13 @@ template <typename V>
 }  // namespace
 
 // Per-lane accumulators: row k of J^T [J f] for k = 0..2, and f^T f in lane 3 of the last.
+// Written (not added to) by AccumulateRange, so it needs no initialisation.
 struct EdgeOccupiedSpace::Sums {
-  V4d j0_times = {0, 0, 0, 0};  // (h00, h01, h02, g0)
-  V4d j1_times = {0, 0, 0, 0};  // (-, h11, h12, g1)
-  V4d j2_times = {0, 0, 0, 0};  // (-, -, h22, g2)
-  V4d r_times = {0, 0, 0, 0};   // (-, -, -, sum r^2)
-  bool finite = true;
+  V4d j0_times;  // (h00, h01, h02, g0)
+  V4d j1_times;  // (-, h11, h12, g1)
+  V4d j2_times;  // (-, -, h22, g2)
+  V4d r_times;   // (-, -, -, sum r^2)
+  bool finite;
 };
 
 // Ceres' horizontal spline coefficients of the four rows (lanes), from the 4 x 4 floats.
@@ -226,10 +227,10 @@ template <bool kCached>
     *jr = V4d{j0, j1, j2, r};
   };
 
-  V4d j0_times = sums->j0_times;
-  V4d j1_times = sums->j1_times;
-  V4d j2_times = sums->j2_times;
-  V4d r_times = sums->r_times;
+  V4d j0_times = {0.0, 0.0, 0.0, 0.0};
+  V4d j1_times = {0.0, 0.0, 0.0, 0.0};
+  V4d j2_times = {0.0, 0.0, 0.0, 0.0};
+  V4d r_times = {0.0, 0.0, 0.0, 0.0};
   const auto add = [&](const V4d& jr) __attribute__((always_inline)) {
     j0_times += jr[0] * jr;
     j1_times += jr[1] * jr;
@@ -282,7 +283,7 @@ template <bool kCached>
   sums->j1_times = j1_times;
   sums->j2_times = j2_times;
   sums->r_times = r_times;
-  sums->finite &= finite;
+  sums->finite = finite;
 }
 
 void EdgeOccupiedSpace::AccumulateDefault(double c, double s, double x, double y,
