@@ -9,7 +9,9 @@
 //
 // Units: metres, radians. The problem's points and grid belong to the caller and are read
 // only during Solve(). One matcher per thread. Allocates: never (the working storage, about
-// 130 KB, is inside the object; the point count is bounded by kMaxNumPoints).
+// 153 KB, is inside the object, so make it at start-up, not on a small stack; the point
+// count is bounded by kMaxNumPoints; clouds above OccupiedSpacePatchCache::kCapacity = 1024
+// points are solved without the patch cache, exactly but more slowly).
 
 #include <Eigen/Core>
 
