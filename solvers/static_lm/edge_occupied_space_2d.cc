@@ -242,36 +242,104 @@ template <bool kCached>
   // Two points at a time: their vertical splines share one 4-lane spline (value and
   // horizontal derivative of point A, then of point B). The sums still take the points in
   // order, so the result equals the one-at-a-time path bit for bit.
-  for (; index + 1 < n; index += 2) {
-    PointPlace pa, pb;
-    place2(&points_[index], &pa, &pb);
-    if (pa.usable && pb.usable) [[likely]] {
-      V4d fa, dfa, fb, dfb;
-      horizontal(index, pa, &fa, &dfa);
-      horizontal(index + 1, pb, &fb, &dfb);
-      // The 4 x 4 transpose to q_k = (fa_k, dfa_k, fb_k, dfb_k).
-      const V4d t0 = __builtin_shufflevector(fa, dfa, 0, 4, 2, 6);
-      const V4d t1 = __builtin_shufflevector(fa, dfa, 1, 5, 3, 7);
-      const V4d t2 = __builtin_shufflevector(fb, dfb, 0, 4, 2, 6);
-      const V4d t3 = __builtin_shufflevector(fb, dfb, 1, 5, 3, 7);
-      const V4d q0 = __builtin_shufflevector(t0, t2, 0, 1, 4, 5);
-      const V4d q1 = __builtin_shufflevector(t1, t3, 0, 1, 4, 5);
-      const V4d q2 = __builtin_shufflevector(t0, t2, 2, 3, 6, 7);
-      const V4d q3 = __builtin_shufflevector(t1, t3, 2, 3, 6, 7);
-      const V4d vv = {pa.v, pa.v, pb.v, pb.v};
-      V4d value, derivative;
-      SplineLanes(q0, q1, q2, q3, vv, &value, &derivative);
+  if constexpr (kCached) {
+    // Two passes, so that each has short, independent iterations: first place the pairs and
+    // run their horizontal splines, then their vertical splines, Jacobians and sums.
+    const std::size_t pairs = n / 2;
+    for (std::size_t k = 0; k < pairs; ++k) {
+      const std::size_t first = 2 * k;
+      OccupiedSpacePatchCache::Stage& stage = cache_->stages[k];
+      PointPlace pa, pb;
+      place2(&points_[first], &pa, &pb);
+      if (pa.usable && pb.usable) [[likely]] {
+        V4d fa, dfa, fb, dfb;
+        horizontal(first, pa, &fa, &dfa);
+        horizontal(first + 1, pb, &fb, &dfb);
+        const V4d t0 = __builtin_shufflevector(fa, dfa, 0, 4, 2, 6);
+        const V4d t1 = __builtin_shufflevector(fa, dfa, 1, 5, 3, 7);
+        const V4d t2 = __builtin_shufflevector(fb, dfb, 0, 4, 2, 6);
+        const V4d t3 = __builtin_shufflevector(fb, dfb, 1, 5, 3, 7);
+        const V4d q0 = __builtin_shufflevector(t0, t2, 0, 1, 4, 5);
+        const V4d q1 = __builtin_shufflevector(t1, t3, 0, 1, 4, 5);
+        const V4d q2 = __builtin_shufflevector(t0, t2, 2, 3, 6, 7);
+        const V4d q3 = __builtin_shufflevector(t1, t3, 2, 3, 6, 7);
+        const V4d vv = {pa.v, pa.v, pb.v, pb.v};
+        std::memcpy(stage.lanes, &q0, sizeof(V4d));
+        std::memcpy(stage.lanes + 4, &q1, sizeof(V4d));
+        std::memcpy(stage.lanes + 8, &q2, sizeof(V4d));
+        std::memcpy(stage.lanes + 12, &q3, sizeof(V4d));
+        std::memcpy(stage.lanes + 16, &vv, sizeof(V4d));
+        stage.direct = false;
+      } else {
+        V4d jr;
+        single(first, pa, &jr);
+        std::memcpy(stage.lanes, &jr, sizeof(V4d));
+        single(first + 1, pb, &jr);
+        std::memcpy(stage.lanes + 4, &jr, sizeof(V4d));
+        stage.direct = true;
+      }
+    }
+    for (std::size_t k = 0; k < pairs; ++k) {
+      const OccupiedSpacePatchCache::Stage& stage = cache_->stages[k];
       V4d jr;
-      jacobian(pa, value[0], derivative[0], value[1], &jr);
-      add(jr);
-      jacobian(pb, value[2], derivative[2], value[3], &jr);
-      add(jr);
-    } else {
-      V4d jr;
-      single(index, pa, &jr);
-      add(jr);
-      single(index + 1, pb, &jr);
-      add(jr);
+      if (!stage.direct) [[likely]] {
+        V4d q0, q1, q2, q3, vv;
+        std::memcpy(&q0, stage.lanes, sizeof(V4d));
+        std::memcpy(&q1, stage.lanes + 4, sizeof(V4d));
+        std::memcpy(&q2, stage.lanes + 8, sizeof(V4d));
+        std::memcpy(&q3, stage.lanes + 12, sizeof(V4d));
+        std::memcpy(&vv, stage.lanes + 16, sizeof(V4d));
+        V4d value, derivative;
+        SplineLanes(q0, q1, q2, q3, vv, &value, &derivative);
+        PointPlace pa, pb;
+        pa.px = static_cast<double>(points_[2 * k].x());
+        pa.py = static_cast<double>(points_[2 * k].y());
+        pb.px = static_cast<double>(points_[2 * k + 1].x());
+        pb.py = static_cast<double>(points_[2 * k + 1].y());
+        jacobian(pa, value[0], derivative[0], value[1], &jr);
+        add(jr);
+        jacobian(pb, value[2], derivative[2], value[3], &jr);
+        add(jr);
+      } else {
+        std::memcpy(&jr, stage.lanes, sizeof(V4d));
+        add(jr);
+        std::memcpy(&jr, stage.lanes + 4, sizeof(V4d));
+        add(jr);
+      }
+    }
+    index = 2 * pairs;
+  } else {
+    for (; index + 1 < n; index += 2) {
+      PointPlace pa, pb;
+      place2(&points_[index], &pa, &pb);
+      if (pa.usable && pb.usable) [[likely]] {
+        V4d fa, dfa, fb, dfb;
+        horizontal(index, pa, &fa, &dfa);
+        horizontal(index + 1, pb, &fb, &dfb);
+        // The 4 x 4 transpose to q_k = (fa_k, dfa_k, fb_k, dfb_k).
+        const V4d t0 = __builtin_shufflevector(fa, dfa, 0, 4, 2, 6);
+        const V4d t1 = __builtin_shufflevector(fa, dfa, 1, 5, 3, 7);
+        const V4d t2 = __builtin_shufflevector(fb, dfb, 0, 4, 2, 6);
+        const V4d t3 = __builtin_shufflevector(fb, dfb, 1, 5, 3, 7);
+        const V4d q0 = __builtin_shufflevector(t0, t2, 0, 1, 4, 5);
+        const V4d q1 = __builtin_shufflevector(t1, t3, 0, 1, 4, 5);
+        const V4d q2 = __builtin_shufflevector(t0, t2, 2, 3, 6, 7);
+        const V4d q3 = __builtin_shufflevector(t1, t3, 2, 3, 6, 7);
+        const V4d vv = {pa.v, pa.v, pb.v, pb.v};
+        V4d value, derivative;
+        SplineLanes(q0, q1, q2, q3, vv, &value, &derivative);
+        V4d jr;
+        jacobian(pa, value[0], derivative[0], value[1], &jr);
+        add(jr);
+        jacobian(pb, value[2], derivative[2], value[3], &jr);
+        add(jr);
+      } else {
+        V4d jr;
+        single(index, pa, &jr);
+        add(jr);
+        single(index + 1, pb, &jr);
+        add(jr);
+      }
     }
   }
   if (index < n) {

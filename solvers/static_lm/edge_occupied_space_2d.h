@@ -48,6 +48,12 @@ struct OccupiedSpacePatchCache {
     std::uint64_t generation;  // valid when equal to the cache's generation
   };
   Entry entries[kCapacity];
+  // Per pair of points, what the first pass over the cloud leaves for the second.
+  struct Stage {
+    double lanes[20];  // q0..q3 and v of the paired vertical spline, or the two rows
+    bool direct;       // lanes hold the two finished (j0, j1, j2, r) rows
+  };
+  Stage stages[kCapacity / 2];
   std::uint64_t generation = 1;
 
   OccupiedSpacePatchCache() {
