@@ -3,6 +3,7 @@
 #include <climits>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 // The 4-lane vector types are used only inside this file (never across a non-inline call),
 // so the note that their ABI differs without AVX does not apply.
@@ -401,10 +402,12 @@ bool EdgeOccupiedSpace::Accumulate(const VertexPose2D& vertex, NormalEquations<3
   const double h11 = sums.j1_times[1], h12 = sums.j1_times[2], h22 = sums.j2_times[2];
   const double g0 = sums.j0_times[3], g1 = sums.j1_times[3], g2 = sums.j2_times[3];
   const double sum_sq = sums.r_times[3];
-  // NaN propagates through the sums: one test at the end instead of one per point.
-  if (!sums.finite || !std::isfinite(sum_sq + h00 + h11 + h22 + g0 + g1 + g2 + h01 + h02 + h12)) {
-    return false;
-  }
+  // NaN propagates through the sums: one test at the end instead of one per point (the
+  // tests are independent, no chain of additions).
+  const auto bounded = [](double v) { return std::abs(v) <= std::numeric_limits<double>::max(); };
+  const bool finite = bounded(h00) & bounded(h01) & bounded(h02) & bounded(h11) & bounded(h12) &
+                      bounded(h22) & bounded(g0) & bounded(g1) & bounded(g2) & bounded(sum_sq);
+  if (!sums.finite || !finite) return false;
   out->jtj(0, 0) += h00;
   out->jtj(0, 1) += h01;
   out->jtj(0, 2) += h02;

@@ -208,7 +208,7 @@ class LevenbergMarquardt {
       reuse_diagonal_ = true;
       // Ceres' D = sqrt(diag / radius) enters the normal equations as D^2.
       augmented_ = scaled_jtj_;
-      augmented_.diagonal() += diagonal_ / radius_;
+      augmented_.diagonal() += diagonal_ * (1.0 / radius_);
       bool solved = CholeskySolve(augmented_, scaled_jtf_, &step_);
       if (solved) {
         step_ = -step_;
