@@ -77,7 +77,7 @@ struct PointPlace {
   bool interior;  // the neighbourhood lies inside the grid (else: gathered sample by sample)
 };
 
-template <bool kCached>
+template <bool kCached, bool kAvx2>
 [[gnu::always_inline]] inline void EdgeOccupiedSpace::AccumulateRange(double c, double s, double x,
                                                                       double y, Sums* sums) const {
   const GridView2D& g = grid_.grid();
@@ -126,10 +126,18 @@ template <bool kCached>
     const V4d rc = (lane_max - w) * lane_inverse_resolution - 0.5 + kPaddingD;
     const V4l in_range = (rc > kLow) & (rc < kHigh);
     const V4d safe = in_range ? rc : V4d{0.0, 0.0, 0.0, 0.0};
-    const V4i truncated = __builtin_convertvector(safe, V4i);
-    const V4d truncated_d = __builtin_convertvector(truncated, V4d);
-    const V4i floor_i = truncated + __builtin_convertvector(safe < truncated_d, V4i);
-    const V4d floor_d = __builtin_convertvector(floor_i, V4d);
+    V4d floor_d;
+    if constexpr (kAvx2) {
+      // With AVX (SSE4.1 round) the compiler makes this one instruction per lane.
+      floor_d = V4d{__builtin_floor(safe[0]), __builtin_floor(safe[1]), __builtin_floor(safe[2]),
+                    __builtin_floor(safe[3])};
+    } else {
+      // Truncate, then step down where that rounded up (negative non-integers).
+      const V4d truncated_d = __builtin_convertvector(__builtin_convertvector(safe, V4i), V4d);
+      const V4d one = {1.0, 1.0, 1.0, 1.0};
+      floor_d = truncated_d - (safe < truncated_d ? one : V4d{0.0, 0.0, 0.0, 0.0});
+    }
+    const V4i floor_i = __builtin_convertvector(floor_d, V4i);  // exact: integral values
     const V4d fraction = safe - floor_d;
     const V4i cell = floor_i - BicubicGrid2D::kPadding;  // (j A, i A, j B, i B)
     const V4i low = {1, 1, 1, 1};
@@ -358,9 +366,9 @@ template <bool kCached>
 void EdgeOccupiedSpace::AccumulateDefault(double c, double s, double x, double y,
                                           Sums* sums) const {
   if (cache_ != nullptr) {
-    AccumulateRange<true>(c, s, x, y, sums);
+    AccumulateRange<true, false>(c, s, x, y, sums);
   } else {
-    AccumulateRange<false>(c, s, x, y, sums);
+    AccumulateRange<false, false>(c, s, x, y, sums);
   }
 }
 
@@ -368,9 +376,9 @@ void EdgeOccupiedSpace::AccumulateDefault(double c, double s, double x, double y
 __attribute__((target("avx2"))) void EdgeOccupiedSpace::AccumulateAvx2(double c, double s, double x,
                                                                        double y, Sums* sums) const {
   if (cache_ != nullptr) {
-    AccumulateRange<true>(c, s, x, y, sums);
+    AccumulateRange<true, true>(c, s, x, y, sums);
   } else {
-    AccumulateRange<false>(c, s, x, y, sums);
+    AccumulateRange<false, true>(c, s, x, y, sums);
   }
 }
 namespace {

@@ -129,7 +129,7 @@ class EdgeOccupiedSpace {
 
  private:
   struct Sums;
-  template <bool kCached>
+  template <bool kCached, bool kAvx2>
   void AccumulateRange(double c, double s, double x, double y, Sums* sums) const;
   void AccumulateDefault(double c, double s, double x, double y, Sums* sums) const;
   void AccumulateAvx2(double c, double s, double x, double y, Sums* sums) const;
