@@ -343,6 +343,9 @@ class LevenbergMarquardt {
   double StepQuality(double cost, double model_cost_change) const {
     if (cost >= std::numeric_limits<double>::max()) return std::numeric_limits<double>::lowest();
     const double relative_decrease = (current_reference_cost_ - cost) / model_cost_change;
+    // Monotonic: the reference is the current point and its accumulated change is zero, so
+    // the historical ratio equals the relative one exactly.
+    if (!options_.use_nonmonotonic_steps) return relative_decrease;
     const double historical_relative_decrease =
         (reference_cost_ - cost) / (accumulated_reference_model_cost_change_ + model_cost_change);
     return std::max(relative_decrease, historical_relative_decrease);
