@@ -4,6 +4,7 @@ add_subdirectory(support)
 add_subdirectory(static_lm)
 add_subdirectory(alloc_guard)
 add_subdirectory(lidar)
+
 add_test(NAME include_boundaries
          COMMAND "${PROJECT_SOURCE_DIR}/scripts/check_includes" "${PROJECT_SOURCE_DIR}")
 # The check must be able to fail: a fixture tree with crossing includes is rejected.
