@@ -15,6 +15,12 @@
 namespace app {
 namespace {
 
+// Keeps the compiler from discarding a result that is only timed.
+template <typename T>
+inline void DoNotOptimize(const T& value) {
+  asm volatile("" : : "r"(&value) : "memory");
+}
+
 struct SolveOutcome {
   solvers::Pose2D pose;
   int iterations = 0;
@@ -114,6 +120,7 @@ const char* BenchSolverName(const BenchSolver solver) {
 
 WorkloadReport RunSolverBench(const BenchWorkload& workload, const int repetitions) {
   using Clock = std::chrono::steady_clock;
+  constexpr int kBatch = 20;
   WorkloadReport report;
   report.name = workload.name;
   report.source = workload.source;
@@ -138,15 +145,25 @@ WorkloadReport RunSolverBench(const BenchWorkload& workload, const int repetitio
     sum_sq_initial += std::pow(c.init.x - c.truth.x, 2) + std::pow(c.init.y - c.truth.y, 2);
     std::array<double, 3> total_ns{};
     std::array<SolveOutcome, 3> outcome;
-    for (int r = 0; r < repetitions; ++r) {
+    for (std::size_t s = 0; s < 3; ++s)
+      outcome[s] = solvers_under_test.Solve(kBenchSolvers[s], problem);
+    // The repetitions run in rounds; in each round every solver (in a rotating order) runs a
+    // batch of back-to-back solves between two clock reads, so that the clock's own cost
+    // (about 26 ns here) stays out of a 1.5 us solve.
+    int done = 0;
+    for (int round = 0; done < repetitions; ++round) {
+      const int batch = std::min(kBatch, repetitions - done);
       for (std::size_t s0 = 0; s0 < 3; ++s0) {
-        const std::size_t s = (s0 + static_cast<std::size_t>(r)) % 3;  // rotate the order
+        const std::size_t s = (s0 + static_cast<std::size_t>(round)) % 3;  // rotate the order
         const auto start = Clock::now();
-        const SolveOutcome result = solvers_under_test.Solve(kBenchSolvers[s], problem);
+        for (int b = 0; b < batch; ++b) {
+          const SolveOutcome result = solvers_under_test.Solve(kBenchSolvers[s], problem);
+          DoNotOptimize(result);
+        }
         const auto stop = Clock::now();
         total_ns[s] += std::chrono::duration<double, std::nano>(stop - start).count();
-        if (r == 0) outcome[s] = result;
       }
+      done += batch;
     }
     for (std::size_t s = 0; s < 3; ++s) {
       SolverStats& stats = report.solvers[s];
