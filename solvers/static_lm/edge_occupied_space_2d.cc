@@ -70,11 +70,12 @@ struct EdgeOccupiedSpace::Sums {
 
 // Where one point falls: its padded grid coordinates split into cell and fraction.
 struct PointPlace {
-  double px, py;  // the point, in double
-  double u, v;    // fractions along the column and the row
-  long j, i;      // the cell (unpadded); the 4 x 4 neighbourhood starts at (j - 1, i - 1)
-  bool usable;    // finite and inside the int range (else: the scalar path)
-  bool interior;  // the neighbourhood lies inside the grid (else: gathered sample by sample)
+  double px, py;      // the point, in double
+  double u, v;        // fractions along the column and the row
+  long j, i;          // the cell (unpadded); the 4 x 4 neighbourhood starts at (j - 1, i - 1)
+  std::uint64_t key;  // the cell's two int lanes as one word (the patch cache's tag)
+  bool usable;        // finite and inside the int range (else: the scalar path)
+  bool interior;      // the neighbourhood lies inside the grid (else: gathered sample by sample)
 };
 
 template <bool kCached, bool kAvx2>
@@ -87,25 +88,12 @@ template <bool kCached, bool kAvx2>
   constexpr double kLow = static_cast<double>(INT_MIN) + 4.0;
   constexpr double kHigh = static_cast<double>(INT_MAX) - 4.0;
   const double k = -scale_ * inverse_resolution_;
-  const std::uint64_t generation = kCached ? cache_->generation : 0;
 
-  const auto place = [&](const Eigen::Vector2f& point) __attribute__((always_inline)) {
-    PointPlace p;
-    p.px = static_cast<double>(point.x());
-    p.py = static_cast<double>(point.y());
-    const double wx = c * p.px + (-s) * p.py + x;
-    const double wy = s * p.px + c * p.py + y;
-    const double row = (max_x_ - wx) * inverse_resolution_ - 0.5 + kPaddingD;
-    const double col = (max_y_ - wy) * inverse_resolution_ - 0.5 + kPaddingD;
-    p.usable = row > kLow && row < kHigh && col > kLow && col < kHigh;
-    const int row_i = p.usable ? BicubicGrid2D::Floor(row) : 0;
-    const int col_i = p.usable ? BicubicGrid2D::Floor(col) : 0;
-    p.j = static_cast<long>(row_i) - BicubicGrid2D::kPadding;
-    p.i = static_cast<long>(col_i) - BicubicGrid2D::kPadding;
-    p.u = col - col_i;
-    p.v = row - row_i;
-    p.interior = p.j >= 1 && p.i >= 1 && p.j + 2 < num_y && p.i + 2 < num_x;
-    return p;
+  // Points index and index + 1 as (xa, ya, xb, yb).
+  const auto load2 = [&](std::size_t index) __attribute__((always_inline)) {
+    V4f xy;
+    std::memcpy(&xy, &points_[index], sizeof(V4f));
+    return xy;
   };
   // place() for two points at once, lanes (row A, col A, row B, col B): the same operations
   // per lane as place(), so the same results.
@@ -115,10 +103,12 @@ template <bool kCached, bool kAvx2>
   const V4d lane_max = {max_x_, max_y_, max_x_, max_y_};
   const V4d lane_inverse_resolution = {inverse_resolution_, inverse_resolution_,
                                        inverse_resolution_, inverse_resolution_};
-  const auto place2 = [&](const Eigen::Vector2f* two, PointPlace* pa, PointPlace* pb)
+  const V4i low = {1, 1, 1, 1};
+  const V4i high = {static_cast<int>(num_y - 2), static_cast<int>(num_x - 2),
+                    static_cast<int>(num_y - 2), static_cast<int>(num_x - 2)};
+  const auto place2 = [&](const V4f& xy, PointPlace* pa, PointPlace* pb)
       __attribute__((always_inline)) {
-    V4f xy;  // (xa, ya, xb, yb)
-    std::memcpy(&xy, two, sizeof(V4f));
+    // xy = (xa, ya, xb, yb)
     const V4d pxy = __builtin_convertvector(xy, V4d);
     const V4d px = __builtin_shufflevector(pxy, pxy, 0, 0, 2, 2);
     const V4d py = __builtin_shufflevector(pxy, pxy, 1, 1, 3, 3);
@@ -140,9 +130,6 @@ template <bool kCached, bool kAvx2>
     const V4i floor_i = __builtin_convertvector(floor_d, V4i);  // exact: integral values
     const V4d fraction = safe - floor_d;
     const V4i cell = floor_i - BicubicGrid2D::kPadding;  // (j A, i A, j B, i B)
-    const V4i low = {1, 1, 1, 1};
-    const V4i high = {static_cast<int>(num_y - 2), static_cast<int>(num_x - 2),
-                      static_cast<int>(num_y - 2), static_cast<int>(num_x - 2)};
     const V4i inside = (cell >= low) & (cell < high);
     pa->px = pxy[0];
     pa->py = pxy[1];
@@ -156,10 +143,15 @@ template <bool kCached, bool kAvx2>
     pa->i = cell[1];
     pb->j = cell[2];
     pb->i = cell[3];
-    pa->usable = in_range[0] && in_range[1];
-    pb->usable = in_range[2] && in_range[3];
-    pa->interior = inside[0] && inside[1];
-    pb->interior = inside[2] && inside[3];
+    using V2u = std::uint64_t __attribute__((vector_size(16)));
+    const V2u keys = (V2u)cell;  // lanes (j A, i A), (j B, i B)
+    pa->key = keys[0];
+    pb->key = keys[1];
+    // Lanes are 0 or all ones: bitwise and, no branches.
+    pa->usable = (in_range[0] & in_range[1]) != 0;
+    pb->usable = (in_range[2] & in_range[3]) != 0;
+    pa->interior = (inside[0] & inside[1]) != 0;
+    pb->interior = (inside[2] & inside[3]) != 0;
   };
   // Ceres' coefficients from the grid, or from the samples one by one (padding outside).
   const auto coefficients = [&](const PointPlace& p, V4d* a, V4d* b, V4d* cc, V4d* d)
@@ -184,7 +176,7 @@ template <bool kCached, bool kAvx2>
     V4d a, b, cc, d;
     if constexpr (kCached) {
       OccupiedSpacePatchCache::Entry& entry = cache_->entries[index];
-      if (entry.j == p.j && entry.i == p.i && entry.generation == generation) {
+      if (entry.key == p.key) {
         std::memcpy(&a, entry.coefficients, sizeof(V4d));
         std::memcpy(&b, entry.coefficients + 4, sizeof(V4d));
         std::memcpy(&cc, entry.coefficients + 8, sizeof(V4d));
@@ -195,9 +187,7 @@ template <bool kCached, bool kAvx2>
         std::memcpy(entry.coefficients + 4, &b, sizeof(V4d));
         std::memcpy(entry.coefficients + 8, &cc, sizeof(V4d));
         std::memcpy(entry.coefficients + 12, &d, sizeof(V4d));
-        entry.j = p.j;
-        entry.i = p.i;
-        entry.generation = generation;
+        entry.key = p.key;
       }
     } else {
       (void)index;
@@ -213,6 +203,23 @@ template <bool kCached, bool kAvx2>
     const double dwx_dtheta = -s * p.px - c * p.py;
     const double dwy_dtheta = c * p.px - s * p.py;
     *jr = V4d{k * dfdr, k * dfdc, k * (dfdr * dwx_dtheta + dfdc * dwy_dtheta), scale_ * f};
+  };
+  // jacobian() for the two points of a pair, lanes of pxy = (xa, ya, xb, yb), value =
+  // (f A, dfdc A, f B, dfdc B), derivative = (dfdr A, -, dfdr B, -): the same operations per
+  // lane, so the same results.
+  const V4d lane_minus_s_c = {-s, c, -s, c};
+  const V4d lane_c_s = {c, s, c, s};
+  const V4d lane_k = {k, k, k, scale_};
+  const auto jacobian2 =
+      [ lane_minus_s_c, lane_c_s, lane_k ](const V4d& pxy, const V4d& value, const V4d& derivative,
+                                           V4d* jra, V4d* jrb) __attribute__((always_inline)) {
+    const V4d px = __builtin_shufflevector(pxy, pxy, 0, 0, 2, 2);
+    const V4d py = __builtin_shufflevector(pxy, pxy, 1, 1, 3, 3);
+    const V4d dw = lane_minus_s_c * px - lane_c_s * py;  // (dwx/dtheta, dwy/dtheta) of A, B
+    const V4d grad = __builtin_shufflevector(derivative, value, 0, 5, 2, 7);
+    const V4d product = grad * dw;
+    *jra = lane_k * V4d{grad[0], grad[1], product[0] + product[1], value[0]};
+    *jrb = lane_k * V4d{grad[2], grad[3], product[2] + product[3], value[2]};
   };
   // One point alone: the vertical spline of values (lane 0) and horizontal derivatives
   // (lane 1) at v, or the scalar path for non-finite or huge coordinates.
@@ -259,7 +266,7 @@ template <bool kCached, bool kAvx2>
       const std::size_t first = 2 * k;
       OccupiedSpacePatchCache::Stage& stage = cache_->stages[k];
       PointPlace pa, pb;
-      place2(&points_[first], &pa, &pb);
+      place2(load2(first), &pa, &pb);
       if (pa.usable && pb.usable) [[likely]] {
         V4d fa, dfa, fb, dfb;
         horizontal(first, pa, &fa, &dfa);
@@ -300,15 +307,10 @@ template <bool kCached, bool kAvx2>
         std::memcpy(&vv, stage.lanes + 16, sizeof(V4d));
         V4d value, derivative;
         SplineLanes(q0, q1, q2, q3, vv, &value, &derivative);
-        PointPlace pa, pb;
-        pa.px = static_cast<double>(points_[2 * k].x());
-        pa.py = static_cast<double>(points_[2 * k].y());
-        pb.px = static_cast<double>(points_[2 * k + 1].x());
-        pb.py = static_cast<double>(points_[2 * k + 1].y());
-        jacobian(pa, value[0], derivative[0], value[1], &jr);
+        V4d jrb;
+        jacobian2(__builtin_convertvector(load2(2 * k), V4d), value, derivative, &jr, &jrb);
         add(jr);
-        jacobian(pb, value[2], derivative[2], value[3], &jr);
-        add(jr);
+        add(jrb);
       } else {
         std::memcpy(&jr, stage.lanes, sizeof(V4d));
         add(jr);
@@ -320,7 +322,7 @@ template <bool kCached, bool kAvx2>
   } else {
     for (; index + 1 < n; index += 2) {
       PointPlace pa, pb;
-      place2(&points_[index], &pa, &pb);
+      place2(load2(index), &pa, &pb);
       if (pa.usable && pb.usable) [[likely]] {
         V4d fa, dfa, fb, dfb;
         horizontal(index, pa, &fa, &dfa);
@@ -337,11 +339,10 @@ template <bool kCached, bool kAvx2>
         const V4d vv = {pa.v, pa.v, pb.v, pb.v};
         V4d value, derivative;
         SplineLanes(q0, q1, q2, q3, vv, &value, &derivative);
-        V4d jr;
-        jacobian(pa, value[0], derivative[0], value[1], &jr);
+        V4d jr, jrb;
+        jacobian2(__builtin_convertvector(load2(index), V4d), value, derivative, &jr, &jrb);
         add(jr);
-        jacobian(pb, value[2], derivative[2], value[3], &jr);
-        add(jr);
+        add(jrb);
       } else {
         V4d jr;
         single(index, pa, &jr);
@@ -352,8 +353,30 @@ template <bool kCached, bool kAvx2>
     }
   }
   if (index < n) {
+    // The last point of an odd cloud in both halves of the pair path (computed once): the
+    // same lanes as a pair, so no scalar placement.
+    const Eigen::Vector2f& point = points_[index];
+    const V4f xy = {point.x(), point.y(), point.x(), point.y()};
+    PointPlace pa, pb;
+    place2(xy, &pa, &pb);
     V4d jr;
-    single(index, place(points_[index]), &jr);
+    if (pa.usable) [[likely]] {
+      V4d fa, dfa;
+      horizontal(index, pa, &fa, &dfa);
+      const V4d t0 = __builtin_shufflevector(fa, dfa, 0, 4, 2, 6);
+      const V4d t1 = __builtin_shufflevector(fa, dfa, 1, 5, 3, 7);
+      const V4d q0 = __builtin_shufflevector(t0, t0, 0, 1, 4, 5);
+      const V4d q1 = __builtin_shufflevector(t1, t1, 0, 1, 4, 5);
+      const V4d q2 = __builtin_shufflevector(t0, t0, 2, 3, 6, 7);
+      const V4d q3 = __builtin_shufflevector(t1, t1, 2, 3, 6, 7);
+      const V4d vv = {pa.v, pa.v, pa.v, pa.v};
+      V4d value, derivative;
+      SplineLanes(q0, q1, q2, q3, vv, &value, &derivative);
+      V4d twin;  // the same row again
+      jacobian2(__builtin_convertvector(xy, V4d), value, derivative, &jr, &twin);
+    } else {
+      single(index, pa, &jr);
+    }
     add(jr);
   }
   sums->j0_times = j0_times;

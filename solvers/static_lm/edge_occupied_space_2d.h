@@ -19,6 +19,7 @@
 // both must outlive the edge. Const methods, any thread. Allocates: never.
 
 #include <Eigen/Core>
+#include <climits>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -43,9 +44,8 @@ struct OccupiedSpacePatchCache {
   static constexpr int kCapacity = 1024;
   struct Entry {
     double coefficients[16];  // a, b, c, d, each for rows 0..3
-    long j;                   // the cell
-    long i;
-    std::uint64_t generation;  // valid when equal to the cache's generation
+    // The cell: its int row and column lanes as one word (row in the low half).
+    std::uint64_t key;
   };
   Entry entries[kCapacity];
   // Per pair of points, what the first pass over the cloud leaves for the second.
@@ -54,13 +54,17 @@ struct OccupiedSpacePatchCache {
     bool direct;       // lanes hold the two finished (j0, j1, j2, r) rows
   };
   Stage stages[kCapacity / 2];
-  std::uint64_t generation = 1;
+  // No cell: a row of INT_MAX - kPadding needs a padded floor of INT_MAX, which the
+  // placement refuses (it takes only coordinates below INT_MAX - 4).
+  static constexpr std::uint64_t kNoCell =
+      static_cast<std::uint32_t>(INT_MAX - BicubicGrid2D::kPadding);
 
-  OccupiedSpacePatchCache() {
-    for (Entry& entry : entries) entry.generation = 0;
+  OccupiedSpacePatchCache() { Invalidate(kCapacity); }
+  // Forgets the first count entries (those of a cloud of count points): one store each per
+  // solve, so the per-evaluation test compares the cell only.
+  void Invalidate(std::size_t count) {
+    for (std::size_t k = 0; k < count; ++k) entries[k].key = kNoCell;
   }
-  // Forgets every entry (O(1): a new generation).
-  void Invalidate() { ++generation; }
 };
 
 class EdgeOccupiedSpace {
@@ -77,7 +81,7 @@ class EdgeOccupiedSpace {
         cache_(points.size() <= static_cast<std::size_t>(OccupiedSpacePatchCache::kCapacity)
                    ? cache
                    : nullptr) {
-    if (cache_ != nullptr) cache_->Invalidate();
+    if (cache_ != nullptr) cache_->Invalidate(points.size());
   }
 
   int num_residuals() const { return static_cast<int>(points_.size()); }
