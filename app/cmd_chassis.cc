@@ -119,37 +119,32 @@ void ErrorNames(JsonObject& j, uint16_t code) {
   j.StringList("errors", names);
 }
 
+// The fields that a command and its state report share.
+template <typename Motion>
+void MotionFields(JsonObject& j, const Motion& m) {
+  j.Number("linear_velocity_mps", m.linear_mps);
+  j.Number("angular_velocity_radps", m.angular_radps);
+  j.Number("lateral_velocity_mps", m.lateral_mps);
+  j.Number("steering_raw", m.steering);
+}
+
+template <typename Light>
+void LightFields(JsonObject& j, const Light& m) {
+  j.Bool("enable", m.enable);
+  j.Integer("front_mode", m.front_mode);
+  j.Integer("front_brightness_pct", m.front_brightness_pct);
+  j.Integer("rear_mode", m.rear_mode);
+  j.Integer("rear_brightness_pct", m.rear_brightness_pct);
+  j.Integer("count", m.count);
+}
+
 // Every field of a message, in SI units.
 void Fields(JsonObject& j, const limo::Message& message) {
   std::visit(Overloaded{
-                 [&](const limo::MotionCommand& m) {
-                   j.Number("linear_velocity_mps", m.linear_mps);
-                   j.Number("angular_velocity_radps", m.angular_radps);
-                   j.Number("lateral_velocity_mps", m.lateral_mps);
-                   j.Number("steering_raw", m.steering);
-                 },
-                 [&](const limo::MotionState& m) {
-                   j.Number("linear_velocity_mps", m.linear_mps);
-                   j.Number("angular_velocity_radps", m.angular_radps);
-                   j.Number("lateral_velocity_mps", m.lateral_mps);
-                   j.Number("steering_raw", m.steering);
-                 },
-                 [&](const limo::LightCommand& m) {
-                   j.Bool("enable", m.enable);
-                   j.Integer("front_mode", m.front_mode);
-                   j.Integer("front_brightness_pct", m.front_brightness_pct);
-                   j.Integer("rear_mode", m.rear_mode);
-                   j.Integer("rear_brightness_pct", m.rear_brightness_pct);
-                   j.Integer("count", m.count);
-                 },
-                 [&](const limo::LightState& m) {
-                   j.Bool("enable", m.enable);
-                   j.Integer("front_mode", m.front_mode);
-                   j.Integer("front_brightness_pct", m.front_brightness_pct);
-                   j.Integer("rear_mode", m.rear_mode);
-                   j.Integer("rear_brightness_pct", m.rear_brightness_pct);
-                   j.Integer("count", m.count);
-                 },
+                 [&](const limo::MotionCommand& m) { MotionFields(j, m); },
+                 [&](const limo::MotionState& m) { MotionFields(j, m); },
+                 [&](const limo::LightCommand& m) { LightFields(j, m); },
+                 [&](const limo::LightState& m) { LightFields(j, m); },
                  [&](const limo::SetMotionMode& m) { j.Integer("mode", m.mode); },
                  [&](const limo::SystemState& m) {
                    j.String("vehicle_state",
