@@ -55,7 +55,7 @@ struct WorkloadReport {
 
 WorkloadReport RunSolverBench(const BenchWorkload& workload, int repetitions);
 
-// The JSON document of the brief: {"workloads": {...}, "cpu": "..."}.
+// The JSON document that issue 5 specifies: {"workloads": {...}, "cpu": "..."}.
 std::string BenchReportJson(const std::vector<WorkloadReport>& reports, const std::string& cpu);
 // A human-readable table; the paper workload is printed beside the paper's Tables I and II.
 std::string BenchReportText(const std::vector<WorkloadReport>& reports, const std::string& cpu);

@@ -1,7 +1,7 @@
 // `limo-mapper bench solvers` end to end on a few cases: the JSON document has the structure
-// of the brief, all three solvers reach sane results (no failures, poses no worse than the
-// initial guesses, the static LM at Ceres' cost), --plot writes a PNG, bad arguments are
-// refused with a message naming them, and with Cartographer's dumps the Ceres backend agrees
+// that docs/benchmarks.md documents, all three solvers reach sane results (no failures, poses no
+// worse than the initial guesses, the static LM at Ceres' cost), --plot writes a PNG, bad arguments
+// are refused with a message naming them, and with Cartographer's dumps the Ceres backend agrees
 // with every dumped result. Speeds are not asserted.
 
 #include <gtest/gtest.h>
