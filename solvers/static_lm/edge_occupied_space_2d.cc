@@ -421,8 +421,11 @@ bool CpuHasAvx2() { return false; }
 
 bool EdgeOccupiedSpace::Accumulate(const VertexPose2D& vertex, NormalEquations<3>* out) const {
   const Eigen::Vector3d& x = vertex.estimate();
-  const double c = std::cos(x[2]);
-  const double s = std::sin(x[2]);
+  return AccumulateRotated(x, std::cos(x[2]), std::sin(x[2]), out);
+}
+
+bool EdgeOccupiedSpace::AccumulateRotated(const Eigen::Vector3d& x, double c, double s,
+                                          NormalEquations<3>* out) const {
   Sums sums;
   if (CpuHasAvx2()) {
     AccumulateAvx2(c, s, x[0], x[1], &sums);

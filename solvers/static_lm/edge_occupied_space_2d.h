@@ -128,6 +128,11 @@ class EdgeOccupiedSpace {
   // SSE2 otherwise; never FMA (it would change the rounding).
   bool Accumulate(const VertexPose2D& vertex, NormalEquations<3>* out) const;
 
+  // Accumulate() at the pose x with the given c = cos(x[2]) and s = sin(x[2]) (the caller
+  // may have them more cheaply than std::cos and std::sin).
+  bool AccumulateRotated(const Eigen::Vector3d& x, double c, double s,
+                         NormalEquations<3>* out) const;
+
   // The same sums by the scalar EvaluatePoint() path (the reference for tests).
   bool AccumulateScalar(const VertexPose2D& vertex, NormalEquations<3>* out) const;
 

@@ -164,6 +164,7 @@ class LevenbergMarquardt {
     }
     ScaleCurrent();
     radius_ = options_.initial_trust_region_radius;
+    inverse_radius_ = 1.0 / radius_;
     decrease_factor_ = 2.0;
     reuse_diagonal_ = false;
     num_consecutive_invalid_steps_ = 0;
@@ -208,7 +209,8 @@ class LevenbergMarquardt {
       reuse_diagonal_ = true;
       // Ceres' D = sqrt(diag / radius) enters the normal equations as D^2.
       augmented_ = scaled_jtj_;
-      augmented_.diagonal() += diagonal_ * (1.0 / radius_);
+      // 1 / radius is kept alongside the radius, so no division waits here.
+      augmented_.diagonal() += diagonal_ * inverse_radius_;
       bool solved = CholeskySolve(augmented_, scaled_jtf_, &step_);
       if (solved) {
         step_ = -step_;
@@ -229,6 +231,9 @@ class LevenbergMarquardt {
       }
       num_consecutive_invalid_steps_ = 0;
 
+      // The ratio's divisor is known before the candidate is evaluated: its reciprocal is
+      // taken here, off the chain that waits for the candidate's cost.
+      const double inverse_model_cost_change = 1.0 / model_cost_change;
       delta_ = step_.cwiseProduct(scale_);
       candidate_x_ = x_ + delta_;
       double candidate_cost = std::numeric_limits<double>::max();
@@ -241,7 +246,7 @@ class LevenbergMarquardt {
       if (std::abs(cost_ - candidate_cost) <= options_.function_tolerance * cost_) {
         return Finish(Status::kFunctionTolerance);
       }
-      const double rho = StepQuality(candidate_cost, model_cost_change);
+      const double rho = StepQuality(candidate_cost, model_cost_change, inverse_model_cost_change);
       if (rho > options_.min_relative_decrease) {
         x_ = candidate_x_;
         x_norm_ = x_.norm();
@@ -250,9 +255,18 @@ class LevenbergMarquardt {
         ScaleCurrent();
         step_is_successful = true;
         // Ceres: 1 - pow(2 rho - 1, 3); the cube by multiplication (within an ulp).
+        // The new 1 / radius by a multiplication (within an ulp of the reciprocal of the
+        // new radius), so the next step does not wait for a second division.
         const double t = 2.0 * rho - 1.0;
-        radius_ = std::min(options_.max_trust_region_radius,
-                           radius_ / std::max(1.0 / 3.0, 1.0 - t * t * t));
+        const double factor = std::max(1.0 / 3.0, 1.0 - t * t * t);
+        const double grown = radius_ / factor;
+        if (grown < options_.max_trust_region_radius) {
+          radius_ = grown;
+          inverse_radius_ *= factor;
+        } else {
+          radius_ = options_.max_trust_region_radius;
+          inverse_radius_ = 1.0 / radius_;
+        }
         decrease_factor_ = 2.0;
         reuse_diagonal_ = false;
         StepEvaluatorAccepted(cost_, model_cost_change);
@@ -326,6 +340,7 @@ class LevenbergMarquardt {
 
   void RejectStep() {
     radius_ /= decrease_factor_;
+    inverse_radius_ *= decrease_factor_;  // a power of two: exact
     decrease_factor_ *= 2.0;
   }
 
@@ -340,9 +355,10 @@ class LevenbergMarquardt {
     num_consecutive_nonmonotonic_steps_ = 0;
   }
 
-  double StepQuality(double cost, double model_cost_change) const {
+  double StepQuality(double cost, double model_cost_change,
+                     double inverse_model_cost_change) const {
     if (cost >= std::numeric_limits<double>::max()) return std::numeric_limits<double>::lowest();
-    const double relative_decrease = (current_reference_cost_ - cost) / model_cost_change;
+    const double relative_decrease = (current_reference_cost_ - cost) * inverse_model_cost_change;
     // Monotonic: the reference is the current point and its accumulated change is zero, so
     // the historical ratio equals the relative one exactly.
     if (!options_.use_nonmonotonic_steps) return relative_decrease;
@@ -402,6 +418,7 @@ class LevenbergMarquardt {
   double x_norm_ = -1.0;
   double gradient_max_norm_ = 0.0;
   double radius_ = 0.0;
+  double inverse_radius_ = 0.0;
   double decrease_factor_ = 2.0;
   bool reuse_diagonal_ = false;
   int num_consecutive_invalid_steps_ = 0;
