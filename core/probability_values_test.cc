@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <optional>
 #include <sstream>
@@ -149,8 +150,12 @@ std::optional<std::string> ReadBz2(const std::string& path) {
 TEST(ProbabilityValuesTest, MatchesCartographerSubmapBitForBit) {
   const std::string path =
       std::string(LIMO_SHARED_DATA_DIR) + "/cartographer-scan-matcher/workload_b_grid.txt.bz2";
+  // The dumped workloads live in ../shared/data beside the checkout, not in the repository;
+  // without them there is nothing to compare against, so the test says so and skips.
+  if (!std::filesystem::exists(path))
+    GTEST_SKIP() << "Cartographer workload grid not found at " << path;
   const std::optional<std::string> text = ReadBz2(path);
-  if (!text) GTEST_SKIP() << "Cartographer workload grid not found at " << path;
+  ASSERT_TRUE(text.has_value()) << "cannot decompress " << path;  // present but unreadable
   std::istringstream in(*text);
   std::string comment;
   std::getline(in, comment);

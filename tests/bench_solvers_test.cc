@@ -198,6 +198,8 @@ TEST(BenchSolversTest, JsonReportOfBothSyntheticWorkloads) {
 
 TEST(BenchSolversTest, CartographerDumpsAgreeWithTheCeresBackend) {
   const std::string dir = std::string(LIMO_SHARED_DATA_DIR) + "/cartographer-scan-matcher";
+  // The dumped workloads live in ../shared/data beside the checkout, not in the repository;
+  // without them there is nothing to compare against, so the test says so and skips.
   if (!std::filesystem::exists(dir + "/workload_a_cases.txt.bz2")) {
     GTEST_SKIP() << "Cartographer workloads not found in " << dir;
   }

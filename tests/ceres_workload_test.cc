@@ -8,6 +8,7 @@
 
 #include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <string>
 
 #include "solvers/ceres/ceres_scan_matcher_2d.h"
@@ -27,11 +28,17 @@ constexpr std::size_t kCaseStride = 1;
 class CeresWorkloadTest : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(CeresWorkloadTest, ReproducesCartographerOnEveryCase) {
+  const std::string cases = std::string(LIMO_SHARED_DATA_DIR) +
+                            "/cartographer-scan-matcher/workload_" + GetParam() + "_cases.txt.bz2";
+  // The dumped workloads live in ../shared/data beside the checkout, not in the repository;
+  // without them there is nothing to compare against, so the test says so and skips.
+  if (!std::filesystem::exists(cases)) {
+    GTEST_SKIP() << "Cartographer workload '" << GetParam() << "' not found at " << cases;
+  }
+  // Present but unreadable is a failure, never a skip.
   std::string error;
   const auto workload = tests::LoadCartographerWorkload(LIMO_SHARED_DATA_DIR, GetParam(), &error);
-  if (!workload) {
-    GTEST_SKIP() << "Cartographer workload '" << GetParam() << "' not available: " << error;
-  }
+  ASSERT_TRUE(workload.has_value()) << error;
   ASSERT_FALSE(workload->cases.empty());
   const solvers::CeresScanMatcher2D matcher(solvers::CeresScanMatcher2D::Options{});
   int pose_mismatches = 0;

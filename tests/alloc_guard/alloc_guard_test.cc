@@ -97,6 +97,8 @@ TEST(AllocGuardTest, StaticLmSolveOfWorkloadBSizeDoesNotAllocate) {
 
 TEST(AllocGuardTest, StaticLmOnCartographerWorkloadBDoesNotAllocate) {
   const std::string dir = LIMO_SHARED_DATA_DIR;
+  // The dumped workloads live in ../shared/data beside the checkout, not in the repository;
+  // without them there is nothing to compare against, so the test says so and skips.
   if (!std::filesystem::exists(dir + "/cartographer-scan-matcher/workload_b_cases.txt.bz2")) {
     GTEST_SKIP() << "no Cartographer workload B in " << dir << " (LIMO_SHARED_DATA_DIR)";
   }

@@ -18,6 +18,8 @@ using solvers::static_lm::StaticLmScanMatcher2D;
 
 void CheckWorkload(const std::string& name) {
   const std::string dir = LIMO_SHARED_DATA_DIR;
+  // The dumped workloads live in ../shared/data beside the checkout, not in the repository;
+  // without them there is nothing to compare against, so the test says so and skips.
   if (!std::filesystem::exists(dir + "/cartographer-scan-matcher/workload_" + name +
                                "_cases.txt.bz2")) {
     GTEST_SKIP() << "no Cartographer workload in " << dir

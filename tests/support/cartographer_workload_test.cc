@@ -8,6 +8,8 @@
 namespace tests {
 namespace {
 
+// The dumped workloads live in ../shared/data beside the checkout, not in the repository;
+// the loader tests skip, saying so, where they are absent.
 bool HaveData() {
   return std::filesystem::exists(std::string(LIMO_SHARED_DATA_DIR) +
                                  "/cartographer-scan-matcher/workload_a_grid.txt.bz2");
