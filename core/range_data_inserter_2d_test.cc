@@ -2,31 +2,10 @@
 
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <memory>
-#include <new>
 #include <random>
-
-// A minimal allocation counter for this test binary: counts operator new while armed.
-// (The project-wide guard in tests/alloc_guard/ also covers malloc; this one is enough to
-// show that Insert() does not use operator new.)
-namespace {
-std::atomic<bool> g_armed{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-// GCC flags malloc/free inside replaced operators as mismatched; they are the pair here.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-void* operator new(std::size_t size) {
-  if (g_armed.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace core {
 namespace {
@@ -265,8 +244,8 @@ TEST(RangeDataInserter2DWindowTest, SmallGridEqualsTheSameCellsOfALargeOne) {
 
 // A 360-degree scan of a 6.05 m x 4.05 m room, 400 beams, inserted 20 times from nearby origins
 // into a default-sized grid: the walls end up occupied, the room's interior free, the view
-// agrees with every cell, and Insert() never calls operator new.
-TEST(RangeDataInserter2DRoomTest, RoomScansAllocationFreeAndViewAgrees) {
+// agrees with every cell. (That Insert() does not allocate is tests/alloc_guard/core_alloc_test.)
+TEST(RangeDataInserter2DRoomTest, RoomScansViewAgrees) {
   ProbabilityGrid2DOptions grid_options;
   grid_options.num_x_cells = 200;
   grid_options.num_y_cells = 200;
@@ -274,7 +253,6 @@ TEST(RangeDataInserter2DRoomTest, RoomScansAllocationFreeAndViewAgrees) {
   RangeDataInserter2D inserter{RangeDataInserter2DOptions{}};
   auto range_data = std::make_unique<RangeData2D>();
   const float half_x = 3.025f, half_y = 2.025f;  // walls through cell centres
-  long allocations = 0;
   for (int scan = 0; scan < 20; ++scan) {
     range_data->returns.clear();
     range_data->misses.clear();
@@ -290,14 +268,9 @@ TEST(RangeDataInserter2DRoomTest, RoomScansAllocationFreeAndViewAgrees) {
       if (d.y() < 0) t = std::min(t, (-half_y - o.y()) / d.y());
       range_data->returns.push_back(o + t * d);
     }
-    g_allocations = 0;
-    g_armed = true;
     const RangeDataInsertCounts counts = inserter.Insert(*range_data, &grid);
-    g_armed = false;
-    allocations += g_allocations.load();
     ASSERT_EQ(counts.hits_inserted, 400u);
   }
-  EXPECT_EQ(allocations, 0);
   const MapLimits2D& limits = grid.limits();
   EXPECT_GT(grid.GetProbability(limits.GetCellIndex(Eigen::Vector2f(3.02f, 0.5f))), 0.6f);
   EXPECT_GT(grid.GetProbability(limits.GetCellIndex(Eigen::Vector2f(-1.f, -2.02f))), 0.6f);
@@ -311,13 +284,6 @@ TEST(RangeDataInserter2DRoomTest, RoomScansAllocationFreeAndViewAgrees) {
                 grid.GetCorrespondenceCost(Eigen::Array2i(i, j)));
     }
   }
-  // The counter is live: an allocation while armed is seen.
-  g_allocations = 0;
-  g_armed = true;
-  auto* probe = new int(1);
-  g_armed = false;
-  delete probe;
-  EXPECT_EQ(g_allocations.load(), 1);
 }
 
 }  // namespace

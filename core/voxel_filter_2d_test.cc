@@ -3,31 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <map>
 #include <memory>
-#include <new>
 #include <random>
 #include <vector>
-
-// A minimal allocation counter for this test binary: counts operator new while armed.
-namespace {
-std::atomic<bool> g_armed{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-// GCC flags malloc/free inside replaced operators as mismatched; they are the pair here.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-void* operator new(std::size_t size) {
-  if (g_armed.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace core {
 namespace {
@@ -234,30 +215,7 @@ TEST(AdaptiveVoxelFilter2DTest, SparseCloudPassesAndFarPointsDrop) {
   EXPECT_EQ(std::count(out->begin(), out->end(), Eigen::Vector2f(6.f, 0.f)), 0);
 }
 
-TEST(AdaptiveVoxelFilter2DTest, FiltersDoNotAllocate) {
-  const std::vector<Eigen::Vector2f> points = RandomCloud(2000, 2.f, 11);
-  VoxelFilter2D voxel_filter;
-  AdaptiveVoxelFilter2D adaptive_filter{AdaptiveVoxelFilterOptions{}};
-  auto out = std::make_unique<PointSet2D>();
-  auto filtered = std::make_unique<PointSet2D>();
-  g_allocations = 0;
-  g_armed = true;
-  const VoxelFilterStatus first = voxel_filter.Filter(points, 0.025f, out.get());
-  const VoxelFilterStatus second = adaptive_filter.Filter(AsSpan(*out), filtered.get());
-  g_armed = false;
-  EXPECT_EQ(first, VoxelFilterStatus::kOk);
-  EXPECT_EQ(second, VoxelFilterStatus::kOk);
-  EXPECT_EQ(g_allocations.load(), 0);
-  EXPECT_GE(filtered->size(), 200u);
-  EXPECT_LT(filtered->size(), out->size());
-  // The counter is live.
-  g_allocations = 0;
-  g_armed = true;
-  auto* probe = new int(2);
-  g_armed = false;
-  delete probe;
-  EXPECT_EQ(g_allocations.load(), 1);
-}
+// That both filters do not allocate is tests/alloc_guard/core_alloc_test.
 
 TEST(AdaptiveVoxelFilter2DTest, Validation) {
   EXPECT_TRUE(ValidateAdaptiveVoxelFilterOptions(AdaptiveVoxelFilterOptions{}).empty());

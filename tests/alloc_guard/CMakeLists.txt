@@ -6,6 +6,8 @@ if(NOT LIMO_SANITIZE)
   target_include_directories(limo_alloc_guard PUBLIC "${PROJECT_SOURCE_DIR}")
   limo_test(NAME alloc_guard_test SOURCES alloc_guard_test.cc
             LIBS limo_alloc_guard limo_static_lm limo_test_workloads LABELS alloc)
+  limo_test(NAME core_alloc_test SOURCES core_alloc_test.cc
+            LIBS limo_alloc_guard limo_core LABELS alloc)
 endif()
 
 # Eigen's runtime allocation check around a static LM solve, with assertions on.
