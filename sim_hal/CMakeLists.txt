@@ -8,6 +8,7 @@ limo_library(NAME limo_sim_hal FOLDER sim_hal
     limo_base_model.cc
     tmini_pro_model.cc
     world_2d.cc
+    world_file.cc
   PUBLIC_LIBS limo_hal limo_core)
 
 limo_test(NAME sim_clock_test SOURCES sim_clock_test.cc LIBS limo_sim_hal LABELS sim_hal)
@@ -17,3 +18,4 @@ limo_test(NAME sim_can_bus_test SOURCES sim_can_bus_test.cc LIBS limo_sim_hal LA
 limo_test(NAME sim_gpio_test SOURCES sim_gpio_test.cc LIBS limo_sim_hal LABELS sim_hal)
 limo_test(NAME limo_base_model_test SOURCES limo_base_model_test.cc LIBS limo_sim_hal
           LABELS sim_hal chassis)
+limo_test(NAME world_file_test SOURCES world_file_test.cc LIBS limo_sim_hal LABELS sim_hal)
