@@ -25,6 +25,9 @@ void AddLidarCommand(CLI::App& parent, int* exit_code);
 // limo-mapper chassis decode (app/cmd_chassis.cc).
 void AddChassisCommand(CLI::App& parent, int* exit_code);
 
+// limo-mapper eval (app/cmd_eval.cc).
+void AddEvalCommand(CLI::App& parent, int* exit_code);
+
 }  // namespace app
 
 #endif  // LIMO_APP_COMMANDS_H_
