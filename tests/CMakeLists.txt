@@ -45,6 +45,9 @@ limo_test(NAME limo_chassis_sim_test SOURCES limo_chassis_sim_test.cc
 limo_test(NAME limo_chassis_cli_test
           SOURCES limo_chassis_cli_test.cc ${PROJECT_SOURCE_DIR}/app/cmd_chassis.cc
           LIBS limo_app limo_hal_linux LABELS chassis cli)
+limo_test(NAME map_files_test
+          SOURCES ${PROJECT_SOURCE_DIR}/app/map_files_test.cc ${PROJECT_SOURCE_DIR}/app/map_files.cc
+          LIBS limo_app PNG::PNG LABELS map)
 if(TARGET limo_alloc_guard)
   limo_test(NAME limo_chassis_alloc_test SOURCES limo_chassis_alloc_test.cc
             LIBS limo_alloc_guard limo_base_can limo_sim_hal LABELS alloc chassis)
