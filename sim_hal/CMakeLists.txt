@@ -9,7 +9,9 @@ limo_library(NAME limo_sim_hal FOLDER sim_hal
     tmini_pro_model.cc
     world_2d.cc
     world_file.cc
-  PUBLIC_LIBS limo_hal limo_core)
+    carmen_log.cc
+  PUBLIC_LIBS limo_hal limo_core
+  PRIVATE_LIBS BZip2::BZip2)
 
 limo_test(NAME sim_clock_test SOURCES sim_clock_test.cc LIBS limo_sim_hal LABELS sim_hal)
 limo_test(NAME sim_serial_port_test SOURCES sim_serial_port_test.cc LIBS limo_sim_hal
@@ -19,3 +21,5 @@ limo_test(NAME sim_gpio_test SOURCES sim_gpio_test.cc LIBS limo_sim_hal LABELS s
 limo_test(NAME limo_base_model_test SOURCES limo_base_model_test.cc LIBS limo_sim_hal
           LABELS sim_hal chassis)
 limo_test(NAME world_file_test SOURCES world_file_test.cc LIBS limo_sim_hal LABELS sim_hal)
+limo_test(NAME carmen_log_test SOURCES carmen_log_test.cc LIBS limo_sim_hal BZip2::BZip2
+          LABELS sim_hal carmen)
