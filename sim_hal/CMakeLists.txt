@@ -23,3 +23,9 @@ limo_test(NAME limo_base_model_test SOURCES limo_base_model_test.cc LIBS limo_si
 limo_test(NAME world_file_test SOURCES world_file_test.cc LIBS limo_sim_hal LABELS sim_hal)
 limo_test(NAME carmen_log_test SOURCES carmen_log_test.cc LIBS limo_sim_hal BZip2::BZip2
           LABELS sim_hal carmen)
+limo_benchmark(NAME carmen_log_benchmark SOURCES carmen_log_benchmark.cc
+               LIBS limo_sim_hal BZip2::BZip2)
+if(TARGET carmen_log_benchmark)
+  target_compile_definitions(carmen_log_benchmark PRIVATE
+      LIMO_SHARED_DATA_DIR="${LIMO_SHARED_DATA_DIR}" LIMO_TEST_TMP_DIR="${CMAKE_BINARY_DIR}/test_tmp")
+endif()
