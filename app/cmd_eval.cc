@@ -152,7 +152,7 @@ void AddEvalCommand(CLI::App& parent, int* exit_code) {
       ->required();
   eval->add_option("--max-scan-gap", args->max_scan_gap,
                    "use only relations whose ends are at most N trajectory lines apart")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(int64_t{0}, int64_t{1000000000}));
   eval->add_option("--composition", args->composition,
                    "error = E * true^-1 (cartographer, as compute_relations_metrics) or "
                    "true^-1 * E (kuemmerle)")

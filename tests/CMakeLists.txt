@@ -40,6 +40,19 @@ target_compile_definitions(bench_solvers_test PRIVATE
                            LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
 add_dependencies(bench_solvers_test limo-mapper)
 
+# The relations metric and the trajectory file (app/), with the raw odometry of the Intel and
+# ACES logs (skips when the data is absent); `limo-mapper eval` end to end.
+limo_test(NAME relations_metric_test
+          SOURCES ${PROJECT_SOURCE_DIR}/app/relations_metric_test.cc
+                  ${PROJECT_SOURCE_DIR}/app/relations_metric.cc
+                  ${PROJECT_SOURCE_DIR}/app/trajectory_file.cc
+          LIBS limo_app BZip2::BZip2 LABELS eval)
+limo_test(NAME eval_cli_test SOURCES eval_cli_test.cc LABELS eval cli)
+if(TARGET eval_cli_test)
+  target_compile_definitions(eval_cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
+  add_dependencies(eval_cli_test limo-mapper)
+endif()
+
 limo_test(NAME limo_chassis_sim_test SOURCES limo_chassis_sim_test.cc
           LIBS limo_base_can limo_sim_hal LABELS chassis)
 limo_test(NAME limo_chassis_cli_test
