@@ -422,6 +422,57 @@ TEST(CarmenLogTest, OverLongLineIsSkippedAndTheNextLineRead) {
   EXPECT_EQ(r.stats.lines, 2u);
 }
 
+TEST(CarmenLogTest, LineOfExactlyTheLimitIsAcceptedOneMoreIsNot) {
+  const std::string head = "PARAM x ";
+  std::string at_limit = head + std::string(CarmenLogReader::kMaxLineBytes - head.size(), '7');
+  ASSERT_EQ(at_limit.size(), CarmenLogReader::kMaxLineBytes);
+  std::string text = at_limit + "\n" + at_limit + "7\n";
+  text += OdomLine("0 0 0 0 0 0", "1.0");
+  const ReadResult r = ReadText("limit_line.clf", text);
+  ASSERT_EQ(r.records.size(), 1u);
+  EXPECT_EQ(r.stats.skipped_lines, 1u);
+  EXPECT_EQ(r.stats.malformed_lines, 1u);
+  EXPECT_EQ(r.stats.first_malformed[0].line_number, 2u);
+  EXPECT_EQ(r.records[0].line_number, 3u);
+}
+
+TEST(CarmenLogTest, LinesAcrossBufferRefillsAreReadWhole) {
+  // About 2.5 MB of lines of random lengths (runs of spaces inside), so that many lines
+  // straddle the reader's buffer boundaries, plain and compressed.
+  std::mt19937 random(3);
+  std::string text;
+  const int kLines = 2500;
+  for (int i = 0; i < kLines; ++i) {
+    text += "ODOM " + std::to_string(i) + std::string(random() % 2000 + 1, ' ') + "0 0 0 0 0 " +
+            std::to_string(i) + ".5 nohost 0\n";
+  }
+  ASSERT_GT(text.size(), 2'000'000u);
+  const std::string plain_path = TempPath("refills.clf");
+  const std::string bz_path = TempPath("refills.clf.bz2");
+  WriteFile(plain_path, text);
+  WriteBzip2(bz_path, text);
+  for (const std::string& path : {plain_path, bz_path}) {
+    // Checked on the fly: a vector of 2500 records would hold 2500 scan buffers.
+    CarmenLogReader reader;
+    ASSERT_EQ(reader.Open(path), CarmenStatus::kOk);
+    auto rec = std::make_unique<CarmenRecord>();
+    int count = 0;
+    std::size_t wrong = 0;
+    CarmenStatus status;
+    while ((status = reader.Next(rec.get())) == CarmenStatus::kOk) {
+      if (rec->odometry.x_m != count || rec->label_time_s != count + 0.5 ||
+          rec->line_number != static_cast<uint64_t>(count + 1)) {
+        ++wrong;
+      }
+      ++count;
+    }
+    EXPECT_EQ(status, CarmenStatus::kEndOfLog) << reader.error_message();
+    EXPECT_EQ(count, kLines) << FormatCarmenLogStats(reader.stats());
+    EXPECT_EQ(wrong, 0u);
+    EXPECT_EQ(reader.stats().bytes, text.size());
+  }
+}
+
 TEST(CarmenLogTest, LastLineWithoutNewlineAndCrlfLinesAreRead) {
   const std::string text = "ODOM 0 0 0 0 0 0 1.0 nohost 0\r\nODOM 1 0 0 0 0 0 2.0 nohost 0";
   const ReadResult r = ReadText("crlf.clf", text);
