@@ -12,6 +12,8 @@
 #include <numbers>
 #include <system_error>
 
+#include "core/check.h"
+
 namespace sim {
 namespace {
 
@@ -602,6 +604,7 @@ bool CarmenLogReader::FillBzip2(char* out, std::size_t capacity, std::size_t* ad
 bool CarmenLogReader::Fill(std::size_t* added) {
   char* out = buffer_.get() + end_;
   const std::size_t capacity = kBufferBytes - end_;
+  LIMO_CHECK(capacity >= kMaxLineBytes);  // NextLine() refills only after making room
   if (compressed_) {
     if (!FillBzip2(out, capacity, added)) return false;
   } else {

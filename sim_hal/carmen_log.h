@@ -44,7 +44,9 @@
 // Ownership: the reader owns its file and buffers; Next() fills a record the caller owns
 // (a CarmenRecord holds a whole scan, about 50 KB: keep one and reuse it).
 // Threads: one thread at a time per reader.
-// Allocates: Open() (the read buffer and the bzip2 state); Next() never.
+// Allocates: Open() (the read buffer and libbz2's stream state); otherwise Next() never,
+// except inside libbz2, which allocates its block buffer (up to 3.6 MB) at the first read
+// of each bzip2 stream and frees it when the stream ends.
 
 #include <array>
 #include <boost/container/static_vector.hpp>
