@@ -10,6 +10,9 @@ limo_library(NAME limo_core FOLDER core
     scan_matcher_2d.cc
     internal/correlative_scan_matcher_2d.cc
     real_time_correlative_scan_matcher_2d.cc
+    pose_extrapolator_2d.cc
+    submaps_2d.cc
+    local_slam_2d.cc
     map_renderer_2d.cc
   PUBLIC_LIBS limo_solvers limo_static_lm limo_ceres_scan_matcher Eigen3::Eigen Boost::headers)
 

@@ -50,6 +50,21 @@ ProbabilityGrid2D::ProbabilityGrid2D(const MapLimits2D& limits)
   update_indices_.assign(num_cells, 0);
 }
 
+ProbabilityGrid2D::ProbabilityGrid2D(const MapLimits2D& limits, std::span<const uint16_t> cells)
+    : ProbabilityGrid2D(limits) {
+  LIMO_CHECK(cells.size() == cells_.size());
+  const int num_x = limits.cell_limits().num_x_cells;
+  for (std::size_t flat = 0; flat < cells.size(); ++flat) {
+    const uint16_t value = static_cast<uint16_t>(cells[flat] & ~kUpdateMarker);
+    cells_[flat] = value;
+    mirror_[flat] = value_to_cost_[value];
+    if (value != kUnknownCorrespondenceValue) {
+      known_cells_box_.extend(
+          Eigen::Vector2i(static_cast<int>(flat) % num_x, static_cast<int>(flat) / num_x));
+    }
+  }
+}
+
 void ProbabilityGrid2D::Reset(const MapLimits2D& limits) {
   LIMO_CHECK(ValidLimits(limits));
   LIMO_CHECK(limits.cell_limits().num_x_cells == limits_.cell_limits().num_x_cells &&

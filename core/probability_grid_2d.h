@@ -64,6 +64,9 @@ class ProbabilityGrid2D {
  public:
   // The limits must be valid (positive resolution, 1..kMaxGridCellsPerAxis cells per axis).
   explicit ProbabilityGrid2D(const MapLimits2D& limits);
+  // A grid holding `cells` (correspondence-cost values without update markers, flat index
+  // order, limits.num_cells() of them), e.g. a finished submap's cropped cells.
+  ProbabilityGrid2D(const MapLimits2D& limits, std::span<const uint16_t> cells);
 
   const MapLimits2D& limits() const { return limits_; }
 

@@ -1,0 +1,107 @@
+#ifndef LIMO_CORE_POSE_EXTRAPOLATOR_2D_H_
+#define LIMO_CORE_POSE_EXTRAPOLATOR_2D_H_
+
+// core::PoseExtrapolator2D: Cartographer's constant-velocity PoseExtrapolator
+// (mapping/pose_extrapolator.cc; reference cartographer_2d.md section 4.6) restricted to the
+// plane, where the gravity alignment is the identity.
+//
+// It keeps the scan-matched poses of the last pose_queue_duration (at least two), the
+// odometry samples since just before the last pose, and the gyro's yaw rate when an IMU
+// feeds it. ExtrapolatePose(t) moves the last pose forward to t:
+//   * translation: Cartographer's rule, the last pose plus (t - t_last) times the odometry
+//     velocity (from the oldest and newest kept odometry samples, rotated into the local
+//     frame) when two odometry samples exist, else the velocity of the pose queue;
+//   * rotation: the last angle plus (t - t_last) times the yaw rate: the gyro's when IMU
+//     samples came, else the odometry's, else the pose queue's.
+// With `integrate_odometry` (ours, off in Cartographer), the motion between t_last and t is
+// instead the odometry's own pose change between those times (interpolated between samples,
+// extrapolated at the newest samples' velocity beyond them), which follows a turning robot
+// more closely than a constant velocity.
+//
+// Units: nanoseconds of the monotonic clock, metres, radians (angles not wrapped). Owns
+// fixed-capacity queues (kMaxQueuedPoses, kMaxQueuedOdometry; the oldest entries are dropped
+// when full). Not thread safe. Allocates: never.
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+#include "core/odometry_sample.h"
+#include "solvers/scan_match_problem.h"
+
+namespace core {
+
+// trajectory_builder_2d.pose_extrapolator.* (the constant_velocity type, the only one in 2D).
+struct PoseExtrapolatorOptions2D {
+  struct ConstantVelocity {
+    double imu_gravity_time_constant = 10.0;  // parsed for compatibility; no effect in 2D
+    double pose_queue_duration = 0.001;       // seconds
+  } constant_velocity;
+  // Ours: move by the odometry's own pose change rather than its velocity.
+  bool integrate_odometry = false;
+};
+
+[[nodiscard]] std::string_view ValidatePoseExtrapolatorOptions2D(
+    const PoseExtrapolatorOptions2D& options);
+
+class PoseExtrapolator2D {
+ public:
+  static constexpr int kMaxQueuedPoses = 64;
+  static constexpr int kMaxQueuedOdometry = 256;
+
+  explicit PoseExtrapolator2D(const PoseExtrapolatorOptions2D& options);
+
+  bool initialized() const { return num_poses_ > 0; }
+  // Time of the last pose added; only when initialized().
+  int64_t last_pose_time_ns() const;
+
+  // A scan-matched (or initial) pose at `time_ns`, which must not be before the last one
+  // (earlier poses are ignored and counted in rejected_samples()).
+  void AddPose(int64_t time_ns, const solvers::Pose2D& pose);
+  // Samples older than the newest one already added are ignored and counted.
+  void AddOdometry(const OdometrySample& sample);
+  void AddImu(const ImuSample& sample);
+
+  // The pose at `time_ns`; only when initialized(). Times before the last pose are
+  // extrapolated from the last pose as if they were at it (Cartographer CHECKs instead).
+  solvers::Pose2D ExtrapolatePose(int64_t time_ns) const;
+
+  uint64_t rejected_samples() const { return rejected_samples_; }
+
+ private:
+  struct TimedPose {
+    int64_t time_ns = 0;
+    solvers::Pose2D pose;
+  };
+  const TimedPose& pose_at(int i) const { return poses_[(pose_head_ + i) % kMaxQueuedPoses]; }
+  const OdometrySample& odom_at(int i) const {
+    return odometry_[(odom_head_ + i) % kMaxQueuedOdometry];
+  }
+  void TrimPoses();
+  void TrimOdometry();
+  void UpdatePoseVelocity();
+  double YawRate() const;
+  // The odometry pose at `time_ns` (interpolated, or extrapolated from the last two samples).
+  solvers::Pose2D OdometryPoseAt(int64_t time_ns) const;
+
+  const PoseExtrapolatorOptions2D options_;
+  const int64_t pose_queue_duration_ns_;
+  std::array<TimedPose, kMaxQueuedPoses> poses_{};
+  int pose_head_ = 0;
+  int num_poses_ = 0;
+  std::array<OdometrySample, kMaxQueuedOdometry> odometry_{};
+  int odom_head_ = 0;
+  int num_odometry_ = 0;
+  Eigen::Vector2d pose_linear_velocity_ = Eigen::Vector2d::Zero();  // local frame
+  double pose_angular_velocity_ = 0.0;
+  bool have_odometry_velocity_ = false;
+  Eigen::Vector2d odometry_linear_velocity_ = Eigen::Vector2d::Zero();  // local frame
+  double odometry_angular_velocity_ = 0.0;
+  std::optional<double> imu_yaw_rate_;
+  uint64_t rejected_samples_ = 0;
+};
+
+}  // namespace core
+
+#endif  // LIMO_CORE_POSE_EXTRAPOLATOR_2D_H_
