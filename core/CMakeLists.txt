@@ -29,3 +29,5 @@ limo_test(NAME map_renderer_2d_test SOURCES map_renderer_2d_test.cc LIBS limo_co
 limo_test(NAME real_time_correlative_scan_matcher_2d_test
           SOURCES real_time_correlative_scan_matcher_2d_test.cc LIBS limo_core)
 limo_benchmark(NAME grid_benchmark SOURCES grid_benchmark.cc LIBS limo_core)
+limo_test(NAME pose_extrapolator_2d_test SOURCES pose_extrapolator_2d_test.cc LIBS limo_core)
+limo_test(NAME submaps_2d_test SOURCES submaps_2d_test.cc LIBS limo_core)

@@ -1,0 +1,119 @@
+#include "core/pose_extrapolator_2d.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace core {
+namespace {
+
+constexpr int64_t kSecond = 1'000'000'000;
+
+OdometrySample Odom(int64_t time_ns, double x, double y, double heading) {
+  OdometrySample sample;
+  sample.time_ns = time_ns;
+  sample.x_m = x;
+  sample.y_m = y;
+  sample.heading_rad = heading;
+  return sample;
+}
+
+// Cartographer's ExtrapolateWithPoses in the plane: 5 poses at v = (0, 0.1) m/s and a yaw
+// rate of 0.1 rad/s, queue 0.5 s; extrapolating 0.1 s matches within 1e-2.
+TEST(PoseExtrapolator2DTest, ExtrapolatesFromPoses) {
+  PoseExtrapolatorOptions2D options;
+  options.constant_velocity.pose_queue_duration = 0.5;
+  PoseExtrapolator2D extrapolator(options);
+  for (int i = 0; i < 5; ++i) {
+    const double t = 0.2 * i;
+    extrapolator.AddPose(static_cast<int64_t>(t * kSecond), {0.0, 0.1 * t, 0.1 * t});
+  }
+  const solvers::Pose2D pose = extrapolator.ExtrapolatePose(static_cast<int64_t>(0.9 * kSecond));
+  EXPECT_NEAR(pose.x, 0.0, 1e-2);
+  EXPECT_NEAR(pose.y, 0.09, 1e-2);
+  EXPECT_NEAR(pose.theta, 0.09, 1e-2);
+  EXPECT_NEAR(pose.y, 0.09, 1e-9);
+  EXPECT_NEAR(pose.theta, 0.09, 1e-9);
+}
+
+// With two odometry samples, the odometry's forward velocity (robot frame) is applied along
+// the last pose's heading, not the pose queue's velocity.
+TEST(PoseExtrapolator2DTest, OdometryVelocityReplacesPoseVelocity) {
+  PoseExtrapolator2D extrapolator(PoseExtrapolatorOptions2D{});
+  extrapolator.AddPose(0, {1.0, 2.0, M_PI / 2});
+  // The odometry frame differs from the local frame: only its motion matters.
+  extrapolator.AddOdometry(Odom(0, 10.0, 0.0, 0.0));
+  extrapolator.AddOdometry(Odom(kSecond / 2, 10.25, 0.0, 0.0));  // 0.5 m/s forward
+  const solvers::Pose2D pose = extrapolator.ExtrapolatePose(kSecond);
+  EXPECT_NEAR(pose.x, 1.0, 1e-9);
+  EXPECT_NEAR(pose.y, 2.5, 1e-9);
+  EXPECT_NEAR(pose.theta, M_PI / 2, 1e-9);
+}
+
+// On an arc, constant velocity cuts the corner; integrating the odometry follows it.
+TEST(PoseExtrapolator2DTest, IntegratedOdometryFollowsAnArc) {
+  const double radius = 2.0;
+  const double rate = 1.0;  // rad/s
+  auto on_arc = [&](double t) {
+    return Odom(static_cast<int64_t>(t * kSecond), radius * std::sin(rate * t),
+                radius * (1.0 - std::cos(rate * t)), rate * t);
+  };
+  for (const bool integrate : {false, true}) {
+    PoseExtrapolatorOptions2D options;
+    options.integrate_odometry = integrate;
+    PoseExtrapolator2D extrapolator(options);
+    extrapolator.AddPose(0, {0.0, 0.0, 0.0});
+    for (int i = 0; i <= 10; ++i) extrapolator.AddOdometry(on_arc(0.1 * i));
+    // Halfway: constant velocity lands on the chord's middle, inside the arc.
+    const solvers::Pose2D pose = extrapolator.ExtrapolatePose(kSecond / 2);
+    const OdometrySample truth = on_arc(0.5);
+    const double error = std::hypot(pose.x - truth.x_m, pose.y - truth.y_m);
+    if (integrate) {
+      EXPECT_LT(error, 1e-9);
+      EXPECT_NEAR(pose.theta, 0.5, 1e-9);
+    } else {
+      EXPECT_GT(error, 0.05);
+    }
+  }
+}
+
+TEST(PoseExtrapolator2DTest, GyroYawRateDrivesRotation) {
+  PoseExtrapolator2D extrapolator(PoseExtrapolatorOptions2D{});
+  extrapolator.AddPose(0, {0.0, 0.0, 0.0});
+  extrapolator.AddPose(kSecond, {0.0, 0.0, 0.5});  // the poses turn at 0.5 rad/s
+  EXPECT_NEAR(extrapolator.ExtrapolatePose(2 * kSecond).theta, 1.0, 1e-9);
+  ImuSample imu;
+  imu.angular_velocity_radps[2] = -0.25;
+  extrapolator.AddImu(imu);
+  EXPECT_NEAR(extrapolator.ExtrapolatePose(2 * kSecond).theta, 0.25, 1e-9);
+}
+
+TEST(PoseExtrapolator2DTest, RefusesSamplesFromThePast) {
+  PoseExtrapolator2D extrapolator(PoseExtrapolatorOptions2D{});
+  EXPECT_FALSE(extrapolator.initialized());
+  extrapolator.AddPose(kSecond, {0.0, 0.0, 0.0});
+  extrapolator.AddPose(kSecond / 2, {5.0, 0.0, 0.0});
+  EXPECT_EQ(extrapolator.rejected_samples(), 1u);
+  EXPECT_EQ(extrapolator.last_pose_time_ns(), kSecond);
+  extrapolator.AddOdometry(Odom(2 * kSecond, 0, 0, 0));
+  extrapolator.AddOdometry(Odom(kSecond, 0, 0, 0));
+  extrapolator.AddOdometry(Odom(3 * kSecond, std::nan(""), 0, 0));
+  EXPECT_EQ(extrapolator.rejected_samples(), 3u);
+  // A time before the last pose extrapolates as the last pose.
+  EXPECT_EQ(extrapolator.ExtrapolatePose(0).x, 0.0);
+}
+
+TEST(PoseExtrapolator2DTest, ValidatesOptions) {
+  PoseExtrapolatorOptions2D options;
+  options.constant_velocity.pose_queue_duration = -1.0;
+  EXPECT_NE(ValidatePoseExtrapolatorOptions2D(options).find("pose_queue_duration"),
+            std::string_view::npos);
+  options = {};
+  options.constant_velocity.imu_gravity_time_constant = 0.0;
+  EXPECT_NE(ValidatePoseExtrapolatorOptions2D(options).find("imu_gravity_time_constant"),
+            std::string_view::npos);
+  EXPECT_TRUE(ValidatePoseExtrapolatorOptions2D({}).empty());
+}
+
+}  // namespace
+}  // namespace core
