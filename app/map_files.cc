@@ -190,6 +190,10 @@ class RgbImage {
   // outside cost nothing.
   void Segment(double x0, double y0, double x1, double y1, int half_width,
                const std::array<uint8_t, 3>& rgb) {
+    // Far points can overflow to infinity in pixels; such segments are not drawn.
+    if (!std::isfinite(x0) || !std::isfinite(y0) || !std::isfinite(x1) || !std::isfinite(y1)) {
+      return;
+    }
     const double lo_x = -8.0, hi_x = width_ + 8.0, lo_y = -8.0, hi_y = height_ + 8.0;
     double t0 = 0.0, t1 = 1.0;
     const double dx = x1 - x0, dy = y1 - y0;

@@ -237,9 +237,11 @@ TEST(MapFilesTest, MapPngIsShadedGreyscaleInThePgmOrientation) {
 TEST(MapFilesTest, TrajectoryPngIsUpscaledWithTheTrajectoryDrawnInColour) {
   const std::string dir = TestDir();
   core::OccupancyGrid2D grid = TestGrid();
-  for (float& p : grid.probability) p = 0.1f;  // all free: white
+  for (float& p : grid.probability) p = 0.1f;       // all free: white
+  SetAt(&grid, Eigen::Vector2d(0.62, 1.72), 0.9f);  // but the lower-left cell: black
   const std::vector<Eigen::Vector2d> trajectory = {{0.65, 1.75}, {0.95, 1.75}, {std::nan(""), 0.0},
-                                                   {0.95, 1.95}, {1e12, 1e12}, {0.70, 1.95}};
+                                                   {0.95, 1.95}, {1e12, 1e12}, {1e307, -1e307},
+                                                   {0.70, 1.95}};
   const std::vector<Eigen::Vector2d> truth = {{0.65, 1.85}, {0.95, 1.85}};
   std::string error;
   ASSERT_TRUE(WriteTrajectoryPng(grid, trajectory, dir + "/traj.png", &error, truth)) << error;
@@ -258,6 +260,8 @@ TEST(MapFilesTest, TrajectoryPngIsUpscaledWithTheTrajectoryDrawnInColour) {
     return std::array<uint8_t, 3>{p[0], p[1], p[2]};
   };
   const std::array<uint8_t, 3> white{255, 255, 255};
+  EXPECT_EQ(rgb_at({0.62, 1.72}), (std::array<uint8_t, 3>{0, 0, 0}));
+  EXPECT_EQ(rgb_at({0.62, 1.77}), white);
   EXPECT_EQ(rgb_at({0.65, 1.75}), colours.start_rgb);
   EXPECT_EQ(rgb_at({0.70, 1.95}), colours.end_rgb);
   EXPECT_EQ(rgb_at({0.80, 1.75}), colours.trajectory_rgb);  // first segment

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <memory>
 #include <random>
 #include <vector>
@@ -31,6 +32,12 @@ Eigen::Array2i SetAt(ProbabilityGrid2D* grid, const Eigen::Vector2f& xy, float p
   const Eigen::Array2i index = grid->limits().GetCellIndex(xy);
   EXPECT_EQ(grid->SetProbability(index, probability), GridWriteStatus::kWritten);
   return index;
+}
+
+double ThreadCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
 double Logit(double p) { return std::log(p / (1.0 - p)); }
@@ -274,18 +281,23 @@ constexpr bool kOptimizedBuild = false;
 // Intel-sized: 80 submaps of 640 x 640 cells, every cell known (the worst case), off each
 // other's lattice. 16 distinct grids (4 x 4, 6.3 m apart) listed 5 times keep memory low;
 // the work per listed submap is the same. Unoptimized builds (sanitizers) take 2 x 2 grids
-// once, and do not time.
+// of 160 cells once, and do not time. The bound is on the thread's CPU time, so that a
+// loaded machine does not fail it.
 TEST(MapRenderer2DTest, RendersEightySubmapsOf640CellsWellUnderASecond) {
   std::vector<std::unique_ptr<ProbabilityGrid2D>> grids;
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> probability(0.1f, 0.9f);
   const int side = kOptimizedBuild ? 4 : 2;
+  const int cells = kOptimizedBuild ? 640 : 160;
+  const double size = cells * 0.05;  // metres
+  const float dx = static_cast<float>(6.31 / 32 * size);
+  const float dy = static_cast<float>(6.29 / 32 * size);
   for (int g = 0; g < side * side; ++g) {
     grids.push_back(
-        MakeGrid(Eigen::Vector2f(6.31f * (g % side), 6.29f * (g / side)), 0.05, 640, 640));
+        MakeGrid(Eigen::Vector2f(dx * (g % side), dy * (g / side)), 0.05, cells, cells));
     const float base = probability(rng);
-    for (int j = 0; j < 640; ++j) {
-      for (int i = 0; i < 640; ++i) {
+    for (int j = 0; j < cells; ++j) {
+      for (int i = 0; i < cells; ++i) {
         (void)grids.back()->SetProbability(Eigen::Array2i(i, j), base + 1e-4f * ((i + j) % 50));
       }
     }
@@ -295,16 +307,25 @@ TEST(MapRenderer2DTest, RendersEightySubmapsOf640CellsWellUnderASecond) {
   for (int k = 0; k < listed; ++k) submaps.push_back(grids[k % grids.size()].get());
   MapRenderer2D renderer;
   OccupancyGrid2D out;
+  const double cpu_start = ThreadCpuSeconds();
   const auto start = std::chrono::steady_clock::now();
   ASSERT_EQ(renderer.Render(submaps, &out), RenderStatus::kRendered);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("Render of %d submaps of 640 x 640 into %d x %d cells: %.1f ms\n", listed,
-              out.limits.cell_limits().num_x_cells, out.limits.cell_limits().num_y_cells,
-              1e3 * seconds);
-  // side x side grids of 32 m, 6.3 m apart, plus the margins.
-  EXPECT_NEAR(out.limits.cell_limits().num_y_cells, ((side - 1) * 6.31 + 32) / 0.05 + 4, 2);
-  EXPECT_NEAR(out.limits.cell_limits().num_x_cells, ((side - 1) * 6.29 + 32) / 0.05 + 4, 2);
+  const double cpu_seconds = ThreadCpuSeconds() - cpu_start;
+  std::printf("Render of %d submaps of %d x %d into %d x %d cells: %.1f ms (CPU %.1f ms)\n", listed,
+              cells, cells, out.limits.cell_limits().num_x_cells,
+              out.limits.cell_limits().num_y_cells, 1e3 * seconds, 1e3 * cpu_seconds);
+  // side x side grids, 0.2 of their size apart, plus the margins.
+  EXPECT_NEAR(out.limits.cell_limits().num_y_cells, ((side - 1) * dx + size) / 0.05 + 4, 2);
+  EXPECT_NEAR(out.limits.cell_limits().num_x_cells, ((side - 1) * dy + size) / 0.05 + 4, 2);
+  // A cell known by every grid: the mean of their log-odds.
+  double sum = 0.0;
+  const Eigen::Vector2f shared(dx * (side - 1) * 0.5f + 0.013f, dy * (side - 1) * 0.5f + 0.011f);
+  for (const auto& grid : grids) {
+    sum += Logit(grid->GetProbability(grid->limits().GetCellIndex(shared)));
+  }
+  EXPECT_NEAR(OutAt(out, shared), Sigmoid(sum / grids.size()), 1e-4);
   // Every cell inside the union is known (the union is one rectangle); the margin is not,
   // and the outermost row or column may not be where the union's edge is off the lattice.
   const int nx = out.limits.cell_limits().num_x_cells;
@@ -312,7 +333,7 @@ TEST(MapRenderer2DTest, RendersEightySubmapsOf640CellsWellUnderASecond) {
   EXPECT_LE(NumKnown(out), (nx - 4) * (ny - 4));
   EXPECT_GE(NumKnown(out), (nx - 6) * (ny - 6));
   if (kOptimizedBuild) {
-    EXPECT_LT(seconds, 0.5);
+    EXPECT_LT(cpu_seconds, 0.5);
   }
 }
 
