@@ -1,5 +1,5 @@
-// Benchmarks of the grid path of local SLAM: inserting a room scan into a submap grid, and
-// the two voxel filters on a T-mini-Pro-sized revolution.
+// Benchmarks of the grid path of local SLAM: inserting a room scan into a submap grid, the
+// two voxel filters on a T-mini-Pro-sized revolution, and the real-time correlative matcher.
 
 #include <benchmark/benchmark.h>
 
@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "core/range_data_inserter_2d.h"
+#include "core/real_time_correlative_scan_matcher_2d.h"
 #include "core/voxel_filter_2d.h"
 
 namespace core {
@@ -78,6 +79,72 @@ void BM_AdaptiveVoxelFilter(benchmark::State& state) {
   state.counters["kept"] = static_cast<double>(out->size());
 }
 BENCHMARK(BM_AdaptiveVoxelFilter);
+
+// A 360-degree scan of `beams` beams from `origin` in a hall of half sizes (hx, hy) metres
+// with a 1 m x 2 m pillar at (2, 1) to (3, 3), in the local frame.
+void HallScan(const Eigen::Vector2f& origin, int beams, float hx, float hy, PointSet2D* points) {
+  points->clear();
+  for (int beam = 0; beam < beams; ++beam) {
+    const float angle = static_cast<float>(2.0 * M_PI * beam / beams);
+    const Eigen::Vector2f d(std::cos(angle), std::sin(angle));
+    float t = 1e9f;
+    if (d.x() > 0) t = std::min(t, (hx - origin.x()) / d.x());
+    if (d.x() < 0) t = std::min(t, (-hx - origin.x()) / d.x());
+    if (d.y() > 0) t = std::min(t, (hy - origin.y()) / d.y());
+    if (d.y() < 0) t = std::min(t, (-hy - origin.y()) / d.y());
+    if (d.x() > 0) {
+      const float tb = (2.f - origin.x()) / d.x();
+      const float y = origin.y() + tb * d.y();
+      if (tb > 0 && y >= 1.f && y <= 3.f) t = std::min(t, tb);
+    }
+    if (d.y() > 0) {
+      const float tb = (1.f - origin.y()) / d.y();
+      const float x = origin.x() + tb * d.x();
+      if (tb > 0 && x >= 2.f && x <= 3.f) t = std::min(t, tb);
+    }
+    points->push_back(origin + t * d);
+  }
+}
+
+// Cartographer's default RTCSM window (0.1 m, 20 degrees, weights 0.1) on a 640 x 640 submap
+// at 5 cm. Arguments: beams, hall half sizes in decimetres; r_max is reported.
+void BM_RealTimeCorrelativeMatch(benchmark::State& state) {
+  const int beams = static_cast<int>(state.range(0));
+  const float hx = 0.1f * static_cast<float>(state.range(1));
+  const float hy = 0.1f * static_cast<float>(state.range(2));
+  ProbabilityGrid2D grid(CenteredMapLimits(Eigen::Vector2f::Zero(), ProbabilityGrid2DOptions{}));
+  RangeDataInserter2D inserter{RangeDataInserter2DOptions{}};
+  auto range_data = std::make_unique<RangeData2D>();
+  const Eigen::Vector2f truth(0.1f, -0.2f);
+  for (int scan = 0; scan < 5; ++scan) {
+    range_data->origin = truth + Eigen::Vector2f(0.04f * scan, 0.03f * scan);
+    HallScan(range_data->origin, beams, hx, hy, &range_data->returns);
+    (void)inserter.Insert(*range_data, &grid);
+  }
+  auto scan = std::make_unique<PointSet2D>();
+  HallScan(truth, beams, hx, hy, scan.get());
+  float r_max = 0.f;
+  for (Eigen::Vector2f& point : *scan) {
+    point -= truth;  // the robot frame (heading 0)
+    r_max = std::max(r_max, point.norm());
+  }
+  RealTimeCorrelativeScanMatcher2D matcher(RealTimeCorrelativeScanMatcherOptions2D{},
+                                           static_cast<int>(scan->size()));
+  const solvers::Pose2D initial{truth.x() + 0.07, truth.y() - 0.04, 0.1};
+  solvers::Pose2D result;
+  for (auto _ : state) {
+    const double score = matcher.Match(initial, AsSpan(*scan), grid, &result);
+    benchmark::DoNotOptimize(score);
+  }
+  state.counters["r_max_m"] = r_max;
+  state.counters["error_cm"] = 100.0 * std::hypot(result.x - truth.x(), result.y - truth.y());
+  state.counters["error_deg"] = result.theta * 180.0 / M_PI;
+}
+BENCHMARK(BM_RealTimeCorrelativeMatch)
+    ->Args({360, 60, 50})
+    ->Args({360, 100, 80})
+    ->Args({400, 150, 110})
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace core

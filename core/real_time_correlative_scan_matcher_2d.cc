@@ -11,74 +11,6 @@
 namespace core {
 namespace {
 
-// Candidates are scored in blocks of up to kLanes x offsets (contiguous cells of a grid row)
-// by up to kMaxBlockRows y offsets (rows), so the accumulators stay in registers and any
-// window size works with fixed storage.
-constexpr int kLanes = 8;
-constexpr int kMaxBlockRows = 8;
-
-using BlockAccumulator = float[kMaxBlockRows][kLanes];
-
-// Sums, in point order, the probability (1 - mirror cost, 0.1 outside the grid) of cell
-// (i + x_first + lane, j + y_first + row) for every point cell (i, j): acc[row][lane] is then
-// the float sum ComputeCandidateScore forms for that offset, bit for bit. Lanes past the
-// block's width hold sums of neighbouring cells, which the caller ignores.
-template <int kRows>
-void AccumulateBlock(const solvers::GridView2D& grid, std::span<const Eigen::Array2i> cells,
-                     int x_first, int y_first, BlockAccumulator& out) {
-  float acc[kRows][kLanes] = {};
-  const float* const cost = grid.correspondence_cost;
-  const int nx = grid.num_x_cells;
-  const int ny = grid.num_y_cells;
-  for (const Eigen::Array2i& cell : cells) {
-    // No overflow: indices are within +-2^30 and offsets within +-kMaxNumLinearPerturbations.
-    const int i0 = cell.x() + x_first;
-    const int j0 = cell.y() + y_first;
-    if (i0 >= 0 && i0 <= nx - kLanes && j0 >= 0 && j0 <= ny - kRows) [[likely]] {
-      const float* base = cost + static_cast<std::ptrdiff_t>(j0) * nx + i0;
-      for (int row = 0; row < kRows; ++row, base += nx) {
-        for (int lane = 0; lane < kLanes; ++lane) acc[row][lane] += 1.f - base[lane];
-      }
-    } else {
-      for (int row = 0; row < kRows; ++row) {
-        const int j = j0 + row;
-        for (int lane = 0; lane < kLanes; ++lane) {
-          const int i = i0 + lane;
-          const bool inside = i >= 0 && i < nx && j >= 0 && j < ny;
-          acc[row][lane] +=
-              inside ? 1.f - cost[static_cast<std::ptrdiff_t>(j) * nx + i] : kMinProbability;
-        }
-      }
-    }
-  }
-  for (int row = 0; row < kRows; ++row) {
-    for (int lane = 0; lane < kLanes; ++lane) out[row][lane] = acc[row][lane];
-  }
-}
-
-void AccumulateBlockRows(int rows, const solvers::GridView2D& grid,
-                         std::span<const Eigen::Array2i> cells, int x_first, int y_first,
-                         BlockAccumulator& out) {
-  switch (rows) {
-    case 1:
-      return AccumulateBlock<1>(grid, cells, x_first, y_first, out);
-    case 2:
-      return AccumulateBlock<2>(grid, cells, x_first, y_first, out);
-    case 3:
-      return AccumulateBlock<3>(grid, cells, x_first, y_first, out);
-    case 4:
-      return AccumulateBlock<4>(grid, cells, x_first, y_first, out);
-    case 5:
-      return AccumulateBlock<5>(grid, cells, x_first, y_first, out);
-    case 6:
-      return AccumulateBlock<6>(grid, cells, x_first, y_first, out);
-    case 7:
-      return AccumulateBlock<7>(grid, cells, x_first, y_first, out);
-    default:
-      return AccumulateBlock<8>(grid, cells, x_first, y_first, out);
-  }
-}
-
 bool PoseIsFinite(const solvers::Pose2D& pose) {
   return std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.theta);
 }
@@ -147,6 +79,7 @@ double RealTimeCorrelativeScanMatcher2D::Match(const solvers::Pose2D& initial_po
                                     static_cast<float>(initial_pose_estimate.y));
   const solvers::GridView2D view = grid.view();
   const float num_points_float = static_cast<float>(num_points);
+  const internal::SimdLevel simd = internal::BestSimdLevel();
 
   // The best so far; a later candidate replaces it only with a strictly greater score, or
   // an equal one earlier in Cartographer's order (scan, x offset, y offset), which blocks
@@ -161,17 +94,18 @@ double RealTimeCorrelativeScanMatcher2D::Match(const solvers::Pose2D& initial_po
   double delta_theta = -search.num_angular_perturbations * search.angular_perturbation_step_size;
   for (int scan_index = 0; scan_index < search.num_scans;
        ++scan_index, delta_theta += search.angular_perturbation_step_size) {
-    internal::DiscretizeRotatedScan(limits, rotated,
-                                    internal::ScanRotation(static_cast<float>(delta_theta)),
+    internal::DiscretizeRotatedScan(simd, limits, rotated,
+                                    internal::MakeZRotation(static_cast<float>(delta_theta)),
                                     translation, cells);
     const double orientation =
         (scan_index - search.num_angular_perturbations) * search.angular_perturbation_step_size;
-    for (int x_first = bounds.min_x; x_first <= bounds.max_x; x_first += kLanes) {
-      const int width = std::min(kLanes, bounds.max_x - x_first + 1);
-      for (int y_first = bounds.min_y; y_first <= bounds.max_y; y_first += kMaxBlockRows) {
-        const int rows = std::min(kMaxBlockRows, bounds.max_y - y_first + 1);
-        BlockAccumulator sums;
-        AccumulateBlockRows(rows, view, cells, x_first, y_first, sums);
+    for (int x_first = bounds.min_x; x_first <= bounds.max_x; x_first += internal::kBlockLanes) {
+      const int width = std::min(internal::kBlockLanes, bounds.max_x - x_first + 1);
+      for (int y_first = bounds.min_y; y_first <= bounds.max_y;
+           y_first += internal::kMaxBlockRows) {
+        const int rows = std::min(internal::kMaxBlockRows, bounds.max_y - y_first + 1);
+        internal::BlockSums sums;
+        internal::AccumulateBlock(simd, view, cells, x_first, y_first, rows, sums);
         for (int lane = 0; lane < width; ++lane) {
           for (int row = 0; row < rows; ++row) {
             const float mean = sums[row][lane] / num_points_float;

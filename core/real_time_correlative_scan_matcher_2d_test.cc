@@ -20,6 +20,9 @@ using internal::Candidate2D;
 using internal::DiscreteScan2D;
 using internal::SearchParameters2D;
 
+constexpr internal::SimdLevel kLevels[] = {internal::SimdLevel::kPortable,
+                                           internal::SimdLevel::kAvx2};
+
 // The 7-point cloud of Cartographer's real_time_correlative_scan_matcher_2d_test.cc.
 std::vector<Eigen::Vector2f> SevenPointCloud() {
   return {{0.025f, 0.175f},  {-0.025f, 0.175f}, {-0.075f, 0.175f}, {-0.125f, 0.175f},
@@ -204,6 +207,92 @@ TEST(CorrelativeScanMatcherTest, MirrorAgreesWithGetProbability) {
   // The one case the mirror cannot give: outside the grid is 0.1f, not 1 - 0.9f.
   EXPECT_EQ(grid.GetProbability({-1, 0}), kMinProbability);
   EXPECT_NE(1.f - kMaxCorrespondenceCost, kMinProbability);
+}
+
+// The matcher's written-out rotation and exact rounding equal Eigen's quaternion product and
+// GetCellIndex (std::lround) on random points, points on cell borders (halves) and far points.
+TEST(CorrelativeScanMatcherTest, FastDiscretizationEqualsEigenAndGetCellIndex) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> coordinate(-40.f, 40.f);
+  std::uniform_real_distribution<float> angle(-4.f, 4.f);
+  const MapLimits2D limits(0.05, Eigen::Vector2d(3.2, -1.7), CellLimits2D{300, 200});
+  std::vector<Eigen::Vector2f> points;
+  for (int k = 0; k < 2000; ++k) points.emplace_back(coordinate(rng), coordinate(rng));
+  for (int k = -40; k <= 40; ++k) {  // cell borders: the rounding sees exact halves
+    points.emplace_back(static_cast<float>(3.2 - 0.05 * k), static_cast<float>(-1.7 - 0.05 * k));
+    points.emplace_back(static_cast<float>(0.05 * k), 0.f);
+  }
+  points.emplace_back(3e9f, -3e9f);  // indices beyond +-2^30: kFarIndex
+  points.emplace_back(0.f, 0.f);
+  std::vector<Eigen::Array2i> cells(points.size());
+  int mismatches = 0;
+  int runs = 0;
+  for (int trial = 0; trial < 50; ++trial) {
+    const float theta = trial == 0 ? 0.f : angle(rng);
+    const Eigen::Vector2f translation =
+        trial < 2 ? Eigen::Vector2f::Zero() : Eigen::Vector2f(coordinate(rng), 0.25f);
+    const Eigen::Quaternionf quaternion = internal::ScanRotation(theta);
+    const internal::ZRotation rotation = internal::MakeZRotation(theta);
+    for (const internal::SimdLevel level : kLevels) {
+      if (!internal::SimdLevelAvailable(level)) continue;
+      ++runs;
+      internal::DiscretizeRotatedScan(level, limits, points, rotation, translation, cells);
+      for (std::size_t k = 0; k < points.size(); ++k) {
+        const Eigen::Vector2f eigen = internal::RotatePoint(quaternion, points[k]);
+        const Eigen::Vector2f fast = internal::RotatePointZ(rotation, points[k]);
+        if (eigen.x() != fast.x() || eigen.y() != fast.y()) ++mismatches;
+        const Eigen::Array2i expected = limits.GetCellIndex(eigen + translation);
+        if ((cells[k] != expected).any()) ++mismatches;
+      }
+    }
+  }
+  EXPECT_EQ(mismatches, 0);
+  EXPECT_GE(runs, 50);
+  EXPECT_EQ(cells[points.size() - 2].x(), MapLimits2D::kFarIndex);
+}
+
+// Both block kernels give, for every row and lane, the float sum ComputeCandidateScore forms,
+// bit for bit: on grids narrower than a block, with points inside, near and beyond every edge.
+TEST(CorrelativeScanMatcherTest, BlockKernelsEqualScalarSums) {
+  std::mt19937 rng(9);
+  std::uniform_int_distribution<int> size(1, 30);
+  std::uniform_real_distribution<float> probability(0.1f, 0.9f);
+  int checked = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const CellLimits2D cell_limits{size(rng), size(rng)};
+    ProbabilityGrid2D grid(MapLimits2D(0.05, Eigen::Vector2d(0.5, 0.5), cell_limits));
+    for (int j = 0; j < cell_limits.num_y_cells; ++j) {
+      for (int i = 0; i < cell_limits.num_x_cells; ++i) {
+        if (rng() % 4 != 0) (void)grid.SetProbability({i, j}, probability(rng));
+      }
+    }
+    std::uniform_int_distribution<int> index(-12, 40);
+    std::vector<Eigen::Array2i> cells;
+    for (int k = 0; k < 37; ++k) cells.emplace_back(index(rng), index(rng));
+    cells.emplace_back(MapLimits2D::kFarIndex, 3);
+    const DiscreteScan2D discrete_scan(cells.begin(), cells.end());
+    const int x_first = -static_cast<int>(rng() % 6);
+    const int y_first = -static_cast<int>(rng() % 6);
+    for (const internal::SimdLevel level : kLevels) {
+      if (!internal::SimdLevelAvailable(level)) continue;
+      for (int rows = 1; rows <= internal::kMaxBlockRows; ++rows) {
+        internal::BlockSums sums;
+        internal::AccumulateBlock(level, grid.view(), cells, x_first, y_first, rows, sums);
+        for (int row = 0; row < rows; ++row) {
+          for (int lane = 0; lane < internal::kBlockLanes; ++lane) {
+            float expected = 0.f;
+            for (const Eigen::Array2i& cell : discrete_scan) {
+              expected += grid.GetProbability(cell + Eigen::Array2i(x_first + lane, y_first + row));
+            }
+            EXPECT_EQ(std::bit_cast<uint32_t>(sums[row][lane]), std::bit_cast<uint32_t>(expected))
+                << "trial " << trial << " row " << row << " lane " << lane;
+            ++checked;
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GE(checked, 40 * 36 * 8);
 }
 
 struct MatchResult {

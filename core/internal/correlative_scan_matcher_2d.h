@@ -8,7 +8,7 @@
 //
 // Two kinds of functions live here:
 //   * the per-scan pieces that RealTimeCorrelativeScanMatcher2D runs (SearchParameters2D,
-//     ScanRotation, DiscretizeRotatedScan, ApplyDeltaCost): Allocates: never;
+//     MakeZRotation, RotatePointZ, DiscretizeRotatedScan, ApplyDeltaCost): Allocates: never;
 //   * Cartographer's whole-search helpers (GenerateRotatedScans, DiscretizeScans,
 //     GenerateExhaustiveSearchCandidates, ScoreCandidates), which store every rotated scan and
 //     every candidate as Cartographer does. They are the straightforward reference the
@@ -101,12 +101,61 @@ inline Eigen::Vector2f RotatePoint(const Eigen::Quaternionf& rotation,
   return (rotation * Eigen::Vector3f(point.x(), point.y(), 0.f)).head<2>();
 }
 
+// Code paths with the same results: vector width never changes a float operation.
+enum class SimdLevel {
+  kPortable,  // GCC vector extensions, 4 floats (SSE2 on x86-64)
+  kAvx2,      // 8 floats; only where the CPU has AVX2
+};
+
+// The fastest level this CPU runs.
+SimdLevel BestSimdLevel();
+bool SimdLevelAvailable(SimdLevel level);
+
+// A rotation about Z as the (w, z) of ScanRotation(angle) (x and y are exactly 0).
+struct ZRotation {
+  float w = 1.f;
+  float z = 0.f;
+};
+
+inline ZRotation MakeZRotation(float angle) {
+  const Eigen::Quaternionf rotation = ScanRotation(angle);
+  return ZRotation{rotation.w(), rotation.z()};
+}
+
+// RotatePoint for a ZRotation with Eigen's float operations (uv = q.vec x v, uv += uv,
+// v + w uv + q.vec x uv) written out for z = 0: the same result, bit for bit, up to the sign
+// of a zero coordinate (which no later step can see).
+inline Eigen::Vector2f RotatePointZ(const ZRotation& rotation, const Eigen::Vector2f& point) {
+  const float uv_x = -(2.f * (rotation.z * point.y()));
+  const float uv_y = 2.f * (rotation.z * point.x());
+  return Eigen::Vector2f((point.x() + rotation.w * uv_x) - rotation.z * uv_y,
+                         (point.y() + rotation.w * uv_y) + rotation.z * uv_x);
+}
+
 // One scan of GenerateRotatedScans followed by DiscretizeScans: each point rotated by
-// `rotation`, translated by `translation` (float) and given its cell index. `cells` must
+// `rotation` (RotatePointZ), translated by `translation` (float) and given its cell index
+// (MapLimits2D::GetCellIndex, with lround done exactly by integer truncation). `cells` must
 // have room for every point. Allocates: never.
-void DiscretizeRotatedScan(const MapLimits2D& limits, std::span<const Eigen::Vector2f> points,
-                           const Eigen::Quaternionf& rotation, const Eigen::Vector2f& translation,
-                           std::span<Eigen::Array2i> cells);
+void DiscretizeRotatedScan(SimdLevel level, const MapLimits2D& limits,
+                           std::span<const Eigen::Vector2f> points, const ZRotation& rotation,
+                           const Eigen::Vector2f& translation, std::span<Eigen::Array2i> cells);
+
+// Scoring in blocks: kBlockLanes x offsets (contiguous cells of a grid row) by up to
+// kMaxBlockRows y offsets (rows), so that the sums stay in registers and a window of any size
+// needs fixed storage only.
+inline constexpr int kBlockLanes = 8;
+inline constexpr int kMaxBlockRows = 8;
+using BlockSums = float[kMaxBlockRows][kBlockLanes];
+
+// For every point cell (i, j) of `cells`, in order, adds to sums[row][lane] the probability
+// (1 - the mirror's cost; 0.1 outside the grid) of cell (i + x_first + lane, j + y_first +
+// row), for row < rows (1..kMaxBlockRows) and every lane. Each sum is thus the float sum that
+// ComputeCandidateScore forms for offset (x_first + lane, y_first + row), bit for bit. Lanes
+// past the caller's window hold sums of neighbouring cells, to be ignored. Cell indices must
+// be within +-2^30, offsets within +-kMaxNumLinearPerturbations. Allocates: never.
+void AccumulateBlock(SimdLevel level, const solvers::GridView2D& grid,
+                     std::span<const Eigen::Array2i> cells, int x_first, int y_first, int rows,
+                     BlockSums& sums);
 
 // Cartographer's delta cost: score (float) times exp(-(hypot(x, y) w_t + |orientation| w_r)^2)
 // in double, stored back in float.
