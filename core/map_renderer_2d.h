@@ -25,7 +25,7 @@
 // Render) and the output. Not thread safe; one renderer per writer thread.
 // Allocates: in the constructor (a 256 KiB log-odds table) and in Render (the output and a
 // per-cell count, each the size of the output). It runs when a map is written, never in the
-// scan loop. A 640 x 640 submap takes about a millisecond (see map_renderer_2d_test).
+// scan loop. A full 640 x 640 submap takes under a millisecond (see map_renderer_2d_test).
 
 #include <cstdint>
 #include <span>
