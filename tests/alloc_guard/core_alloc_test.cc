@@ -1,6 +1,6 @@
 // core/'s run-phase pieces on the shared allocation guard (which counts operator new and the
-// malloc family): inserting range data into a probability grid and both voxel filters make
-// no heap allocation once their objects exist.
+// malloc family): inserting range data into a probability grid, both voxel filters and the
+// real-time correlative scan matcher make no heap allocation once their objects exist.
 
 #include <gtest/gtest.h>
 
@@ -13,6 +13,7 @@
 #include "core/probability_grid_2d.h"
 #include "core/range_data_2d.h"
 #include "core/range_data_inserter_2d.h"
+#include "core/real_time_correlative_scan_matcher_2d.h"
 #include "core/voxel_filter_2d.h"
 #include "tests/alloc_guard/alloc_guard.h"
 
@@ -85,6 +86,50 @@ TEST(CoreAllocTest, VoxelFiltersDoNotAllocate) {
   EXPECT_EQ(second, core::VoxelFilterStatus::kOk);
   EXPECT_GE(filtered->size(), 200u);
   EXPECT_LT(filtered->size(), out->size());
+}
+
+// Matches of a 400-beam room scan against a grid built from it, from several initial poses,
+// with a window of several blocks too (0.45 m: 19 x 19 offsets).
+TEST(CoreAllocTest, RealTimeCorrelativeMatchDoesNotAllocate) {
+  core::ProbabilityGrid2DOptions grid_options;
+  grid_options.num_x_cells = 200;
+  grid_options.num_y_cells = 200;
+  core::ProbabilityGrid2D grid(core::CenteredMapLimits(Eigen::Vector2f(0.f, 0.f), grid_options));
+  core::RangeDataInserter2D inserter{core::RangeDataInserter2DOptions{}};
+  auto range_data = std::make_unique<core::RangeData2D>();
+  std::vector<Eigen::Vector2f> scan;
+  const float half_x = 3.025f, half_y = 2.025f;
+  for (int beam = 0; beam < 400; ++beam) {
+    const float angle = static_cast<float>(2.0 * M_PI * beam / 400);
+    const Eigen::Vector2f d(std::cos(angle), std::sin(angle));
+    float t = 1e9f;
+    if (d.x() != 0.f) t = std::min(t, (d.x() > 0 ? half_x : -half_x) / d.x());
+    if (d.y() != 0.f) t = std::min(t, (d.y() > 0 ? half_y : -half_y) / d.y());
+    range_data->returns.push_back(t * d);
+    scan.push_back(t * d);
+  }
+  (void)inserter.Insert(*range_data, &grid);
+  core::RealTimeCorrelativeScanMatcher2D matcher(core::RealTimeCorrelativeScanMatcherOptions2D{},
+                                                 400);
+  core::RealTimeCorrelativeScanMatcherOptions2D wide_options;
+  wide_options.linear_search_window = 0.45;
+  core::RealTimeCorrelativeScanMatcher2D wide(wide_options, 400);
+  solvers::Pose2D result;
+  (void)matcher.Match(solvers::Pose2D{}, scan, grid, &result);  // warm-up (CPU dispatch)
+  double score_sum = 0.0;
+  double x_sum = 0.0;
+  guard::Arm();
+  for (int k = 0; k < 4; ++k) {
+    const solvers::Pose2D initial{0.02 * k, -0.03 * k, 0.05 * k};
+    score_sum += matcher.Match(initial, scan, grid, &result);
+    x_sum += result.x;
+  }
+  score_sum += wide.Match(solvers::Pose2D{0.3, 0.0, 0.0}, scan, grid, &result);
+  guard::Disarm();
+  EXPECT_EQ(guard::Count(), 0);
+  EXPECT_GT(score_sum, 5 * 0.3);  // the matches ran and found the walls
+  EXPECT_NEAR(result.x, 0.0, 0.05 + 1e-9);
+  EXPECT_TRUE(std::isfinite(x_sum));
 }
 
 }  // namespace
