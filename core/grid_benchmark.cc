@@ -3,9 +3,12 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <vector>
 
+#include "core/internal/correlative_scan_matcher_2d.h"
 #include "core/range_data_inserter_2d.h"
 #include "core/real_time_correlative_scan_matcher_2d.h"
 #include "core/voxel_filter_2d.h"
@@ -106,43 +109,94 @@ void HallScan(const Eigen::Vector2f& origin, int beams, float hx, float hy, Poin
   }
 }
 
-// Cartographer's default RTCSM window (0.1 m, 20 degrees, weights 0.1) on a 640 x 640 submap
-// at 5 cm. Arguments: beams, hall half sizes in decimetres; r_max is reported.
-void BM_RealTimeCorrelativeMatch(benchmark::State& state) {
-  const int beams = static_cast<int>(state.range(0));
-  const float hx = 0.1f * static_cast<float>(state.range(1));
-  const float hy = 0.1f * static_cast<float>(state.range(2));
-  ProbabilityGrid2D grid(CenteredMapLimits(Eigen::Vector2f::Zero(), ProbabilityGrid2DOptions{}));
-  RangeDataInserter2D inserter{RangeDataInserter2DOptions{}};
-  auto range_data = std::make_unique<RangeData2D>();
-  const Eigen::Vector2f truth(0.1f, -0.2f);
-  for (int scan = 0; scan < 5; ++scan) {
-    range_data->origin = truth + Eigen::Vector2f(0.04f * scan, 0.03f * scan);
-    HallScan(range_data->origin, beams, hx, hy, &range_data->returns);
-    (void)inserter.Insert(*range_data, &grid);
+// A submap of a hall (5 scans from near `truth` inserted into a 640 x 640 grid at 5 cm) and
+// the scan from `truth` in the robot frame (heading 0). Arguments: beams, hall half sizes in
+// decimetres.
+struct HallMatch {
+  explicit HallMatch(const benchmark::State& state)
+      : grid(CenteredMapLimits(Eigen::Vector2f::Zero(), ProbabilityGrid2DOptions{})),
+        scan(std::make_unique<PointSet2D>()) {
+    const int beams = static_cast<int>(state.range(0));
+    const float hx = 0.1f * static_cast<float>(state.range(1));
+    const float hy = 0.1f * static_cast<float>(state.range(2));
+    RangeDataInserter2D inserter{RangeDataInserter2DOptions{}};
+    auto range_data = std::make_unique<RangeData2D>();
+    for (int k = 0; k < 5; ++k) {
+      range_data->origin = truth + Eigen::Vector2f(0.04f * k, 0.03f * k);
+      HallScan(range_data->origin, beams, hx, hy, &range_data->returns);
+      (void)inserter.Insert(*range_data, &grid);
+    }
+    HallScan(truth, beams, hx, hy, scan.get());
+    for (Eigen::Vector2f& point : *scan) {
+      point -= truth;
+      r_max = std::max(r_max, point.norm());
+    }
   }
-  auto scan = std::make_unique<PointSet2D>();
-  HallScan(truth, beams, hx, hy, scan.get());
-  float r_max = 0.f;
-  for (Eigen::Vector2f& point : *scan) {
-    point -= truth;  // the robot frame (heading 0)
-    r_max = std::max(r_max, point.norm());
+
+  void Report(benchmark::State& state, const solvers::Pose2D& result) const {
+    state.counters["r_max_m"] = r_max;
+    state.counters["error_cm"] = 100.0 * std::hypot(result.x - truth.x(), result.y - truth.y());
+    state.counters["error_deg"] = result.theta * 180.0 / M_PI;
   }
-  RealTimeCorrelativeScanMatcher2D matcher(RealTimeCorrelativeScanMatcherOptions2D{},
-                                           static_cast<int>(scan->size()));
+
+  const Eigen::Vector2f truth{0.1f, -0.2f};
+  // The matcher's start: 7 cm, 4 cm and 0.1 rad off.
   const solvers::Pose2D initial{truth.x() + 0.07, truth.y() - 0.04, 0.1};
+  ProbabilityGrid2D grid;
+  std::unique_ptr<PointSet2D> scan;
+  float r_max = 0.f;
+};
+
+// Cartographer's default RTCSM window (0.1 m, 20 degrees, weights 0.1).
+void BM_RealTimeCorrelativeMatch(benchmark::State& state) {
+  const HallMatch setup(state);
+  RealTimeCorrelativeScanMatcher2D matcher(RealTimeCorrelativeScanMatcherOptions2D{},
+                                           static_cast<int>(setup.scan->size()));
   solvers::Pose2D result;
   for (auto _ : state) {
-    const double score = matcher.Match(initial, AsSpan(*scan), grid, &result);
+    const double score = matcher.Match(setup.initial, AsSpan(*setup.scan), setup.grid, &result);
     benchmark::DoNotOptimize(score);
   }
-  state.counters["r_max_m"] = r_max;
-  state.counters["error_cm"] = 100.0 * std::hypot(result.x - truth.x(), result.y - truth.y());
-  state.counters["error_deg"] = result.theta * 180.0 / M_PI;
+  setup.Report(state, result);
 }
 BENCHMARK(BM_RealTimeCorrelativeMatch)
     ->Args({360, 60, 50})
     ->Args({360, 100, 80})
+    ->Args({400, 150, 110})
+    ->Unit(benchmark::kMicrosecond);
+
+// The same search written as Cartographer writes it (every rotated scan and every candidate
+// stored, scored through GetProbability, std::max_element), for comparison. Same result.
+void BM_RealTimeCorrelativeMatchStoreEverything(benchmark::State& state) {
+  const HallMatch setup(state);
+  const RealTimeCorrelativeScanMatcherOptions2D options;
+  solvers::Pose2D result;
+  for (auto _ : state) {
+    const Eigen::Quaternionf rotation =
+        internal::ScanRotation(static_cast<float>(setup.initial.theta));
+    std::vector<Eigen::Vector2f> rotated;
+    for (const Eigen::Vector2f& point : *setup.scan) {
+      rotated.push_back(internal::RotatePoint(rotation, point));
+    }
+    const internal::SearchParameters2D search(options.linear_search_window,
+                                              options.angular_search_window, rotated,
+                                              setup.grid.limits().resolution());
+    const auto discrete_scans = internal::DiscretizeScans(
+        setup.grid.limits(), internal::GenerateRotatedScans(rotated, search),
+        Eigen::Vector2f(static_cast<float>(setup.initial.x), static_cast<float>(setup.initial.y)));
+    std::vector<internal::Candidate2D> candidates =
+        internal::GenerateExhaustiveSearchCandidates(search);
+    internal::ScoreCandidates(setup.grid, discrete_scans, options.translation_delta_cost_weight,
+                              options.rotation_delta_cost_weight, candidates);
+    const internal::Candidate2D& best = *std::max_element(candidates.begin(), candidates.end());
+    result = {setup.initial.x + best.x, setup.initial.y + best.y,
+              setup.initial.theta + best.orientation};
+    benchmark::DoNotOptimize(result);
+  }
+  setup.Report(state, result);
+}
+BENCHMARK(BM_RealTimeCorrelativeMatchStoreEverything)
+    ->Args({360, 60, 50})
     ->Args({400, 150, 110})
     ->Unit(benchmark::kMicrosecond);
 
