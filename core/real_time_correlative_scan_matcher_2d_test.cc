@@ -252,24 +252,28 @@ TEST(CorrelativeScanMatcherTest, FastDiscretizationEqualsEigenAndGetCellIndex) {
 }
 
 // Both block kernels give, for every row and lane, the float sum ComputeCandidateScore forms,
-// bit for bit: on grids narrower than a block, with points inside, near and beyond every edge.
+// bit for bit: on grids narrower than a block, with points inside, near and beyond every edge,
+// and with every window inside the grid.
 TEST(CorrelativeScanMatcherTest, BlockKernelsEqualScalarSums) {
   std::mt19937 rng(9);
   std::uniform_int_distribution<int> size(1, 30);
   std::uniform_real_distribution<float> probability(0.1f, 0.9f);
   int checked = 0;
   for (int trial = 0; trial < 40; ++trial) {
-    const CellLimits2D cell_limits{size(rng), size(rng)};
+    // Odd trials: every window inside the grid (the path without per-point tests).
+    const bool inside = trial % 2 == 1;
+    const CellLimits2D cell_limits =
+        inside ? CellLimits2D{40, 40} : CellLimits2D{size(rng), size(rng)};
     ProbabilityGrid2D grid(MapLimits2D(0.05, Eigen::Vector2d(0.5, 0.5), cell_limits));
     for (int j = 0; j < cell_limits.num_y_cells; ++j) {
       for (int i = 0; i < cell_limits.num_x_cells; ++i) {
         if (rng() % 4 != 0) (void)grid.SetProbability({i, j}, probability(rng));
       }
     }
-    std::uniform_int_distribution<int> index(-12, 40);
+    std::uniform_int_distribution<int> index(inside ? 6 : -12, inside ? 24 : 40);
     std::vector<Eigen::Array2i> cells;
     for (int k = 0; k < 37; ++k) cells.emplace_back(index(rng), index(rng));
-    cells.emplace_back(MapLimits2D::kFarIndex, 3);
+    if (!inside) cells.emplace_back(MapLimits2D::kFarIndex, 3);
     const DiscreteScan2D discrete_scan(cells.begin(), cells.end());
     const int x_first = -static_cast<int>(rng() % 6);
     const int y_first = -static_cast<int>(rng() % 6);

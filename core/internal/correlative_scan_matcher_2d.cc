@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstring>
+#include <limits>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -215,21 +216,37 @@ template <typename Vector, int kRows>
   const int ny = grid.num_y_cells;
   // The accumulators are only indexed by constants (fully unrolled loops), so that they
   // live in registers.
+  const auto add_inside = [&](int i0, int j0) [[gnu::always_inline]] {
+    const float* const block_cost = cost + static_cast<std::ptrdiff_t>(j0) * nx + i0;
+#pragma GCC unroll 8
+    for (int row = 0; row < kRows; ++row) {
+#pragma GCC unroll 2
+      for (int v = 0; v < kVectors; ++v) {
+        Vector c;
+        std::memcpy(&c, block_cost + static_cast<std::ptrdiff_t>(row) * nx + v * kWidth, sizeof(c));
+        acc[row][v] += one - c;
+      }
+    }
+  };
+  // Bounds once per block where possible: when the whole scan's window lies in the grid, no
+  // point needs a test.
+  Eigen::Array2i low = Eigen::Array2i::Constant(std::numeric_limits<int>::max());
+  Eigen::Array2i high = Eigen::Array2i::Constant(std::numeric_limits<int>::min());
+  for (const Eigen::Array2i& cell : cells) {
+    low = low.min(cell);
+    high = high.max(cell);
+  }
+  if (!cells.empty() && low.x() + x_first >= 0 && high.x() + x_first <= nx - kBlockLanes &&
+      low.y() + y_first >= 0 && high.y() + y_first <= ny - kRows) {
+    for (const Eigen::Array2i& cell : cells) add_inside(cell.x() + x_first, cell.y() + y_first);
+    for (int row = 0; row < kRows; ++row) std::memcpy(sums[row], acc[row], sizeof(acc[row]));
+    return;
+  }
   for (const Eigen::Array2i& cell : cells) {
     const int i0 = cell.x() + x_first;
     const int j0 = cell.y() + y_first;
     if (i0 >= 0 && i0 <= nx - kBlockLanes && j0 >= 0 && j0 <= ny - kRows) [[likely]] {
-      const float* const block_cost = cost + static_cast<std::ptrdiff_t>(j0) * nx + i0;
-#pragma GCC unroll 8
-      for (int row = 0; row < kRows; ++row) {
-#pragma GCC unroll 2
-        for (int v = 0; v < kVectors; ++v) {
-          Vector c;
-          std::memcpy(&c, block_cost + static_cast<std::ptrdiff_t>(row) * nx + v * kWidth,
-                      sizeof(c));
-          acc[row][v] += one - c;
-        }
-      }
+      add_inside(i0, j0);
     } else {
       // Near or beyond the border: each cell checked, 0.1 outside (GetProbability).
       float probability[kRows][kBlockLanes];
