@@ -202,6 +202,26 @@ namespace {
 
 // The kernel body for a vector type of 4 or 8 floats. Every lane does exactly the scalar
 // float operations (1 - cost, then the add), so vector width cannot change a result.
+// Adds the probabilities of the block at cell (i0, j0), which lies inside the grid, to acc.
+template <typename Vector, int kRows>
+[[gnu::always_inline]] inline void AddInside(
+    const float* cost, int nx, int i0, int j0,
+    Vector (&acc)[kRows][kBlockLanes / (sizeof(Vector) / sizeof(float))]) {
+  constexpr int kWidth = static_cast<int>(sizeof(Vector) / sizeof(float));
+  constexpr int kVectors = kBlockLanes / kWidth;
+  const Vector one = Vector{} + 1.f;
+  const float* const block_cost = cost + static_cast<std::ptrdiff_t>(j0) * nx + i0;
+#pragma GCC unroll 8
+  for (int row = 0; row < kRows; ++row) {
+#pragma GCC unroll 2
+    for (int v = 0; v < kVectors; ++v) {
+      Vector c;
+      std::memcpy(&c, block_cost + static_cast<std::ptrdiff_t>(row) * nx + v * kWidth, sizeof(c));
+      acc[row][v] += one - c;
+    }
+  }
+}
+
 template <typename Vector, int kRows>
 [[gnu::always_inline]] inline void AccumulateBlockBody(const solvers::GridView2D& grid,
                                                        std::span<const Eigen::Array2i> cells,
@@ -209,25 +229,12 @@ template <typename Vector, int kRows>
   constexpr int kWidth = static_cast<int>(sizeof(Vector) / sizeof(float));
   constexpr int kVectors = kBlockLanes / kWidth;
   static_assert(kVectors * kWidth == kBlockLanes);
+  // The accumulators are only indexed by constants (fully unrolled loops), so that they
+  // live in registers.
   Vector acc[kRows][kVectors] = {};
-  const Vector one = Vector{} + 1.f;
   const float* const cost = grid.correspondence_cost;
   const int nx = grid.num_x_cells;
   const int ny = grid.num_y_cells;
-  // The accumulators are only indexed by constants (fully unrolled loops), so that they
-  // live in registers.
-  const auto add_inside = [&](int i0, int j0) [[gnu::always_inline]] {
-    const float* const block_cost = cost + static_cast<std::ptrdiff_t>(j0) * nx + i0;
-#pragma GCC unroll 8
-    for (int row = 0; row < kRows; ++row) {
-#pragma GCC unroll 2
-      for (int v = 0; v < kVectors; ++v) {
-        Vector c;
-        std::memcpy(&c, block_cost + static_cast<std::ptrdiff_t>(row) * nx + v * kWidth, sizeof(c));
-        acc[row][v] += one - c;
-      }
-    }
-  };
   // Bounds once per block where possible: when the whole scan's window lies in the grid, no
   // point needs a test.
   Eigen::Array2i low = Eigen::Array2i::Constant(std::numeric_limits<int>::max());
@@ -238,7 +245,9 @@ template <typename Vector, int kRows>
   }
   if (!cells.empty() && low.x() + x_first >= 0 && high.x() + x_first <= nx - kBlockLanes &&
       low.y() + y_first >= 0 && high.y() + y_first <= ny - kRows) {
-    for (const Eigen::Array2i& cell : cells) add_inside(cell.x() + x_first, cell.y() + y_first);
+    for (const Eigen::Array2i& cell : cells) {
+      AddInside<Vector, kRows>(cost, nx, cell.x() + x_first, cell.y() + y_first, acc);
+    }
     for (int row = 0; row < kRows; ++row) std::memcpy(sums[row], acc[row], sizeof(acc[row]));
     return;
   }
@@ -246,7 +255,7 @@ template <typename Vector, int kRows>
     const int i0 = cell.x() + x_first;
     const int j0 = cell.y() + y_first;
     if (i0 >= 0 && i0 <= nx - kBlockLanes && j0 >= 0 && j0 <= ny - kRows) [[likely]] {
-      add_inside(i0, j0);
+      AddInside<Vector, kRows>(cost, nx, i0, j0, acc);
     } else {
       // Near or beyond the border: each cell checked, 0.1 outside (GetProbability).
       float probability[kRows][kBlockLanes];
