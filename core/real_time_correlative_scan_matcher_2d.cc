@@ -11,8 +11,12 @@
 namespace core {
 namespace {
 
-bool PoseIsFinite(const solvers::Pose2D& pose) {
-  return std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.theta);
+// Finite, and small enough for float (the cloud is rotated and translated in float): a
+// metre or radian count beyond 1e9 is no pose.
+bool PoseIsUsable(const solvers::Pose2D& pose) {
+  constexpr double kMaxMagnitude = 1e9;
+  return std::abs(pose.x) <= kMaxMagnitude && std::abs(pose.y) <= kMaxMagnitude &&
+         std::abs(pose.theta) <= kMaxMagnitude;
 }
 
 }  // namespace
@@ -55,7 +59,7 @@ double RealTimeCorrelativeScanMatcher2D::Match(const solvers::Pose2D& initial_po
   *pose_estimate = initial_pose_estimate;
   const std::size_t num_points = point_cloud.size();
   if (num_points == 0 || num_points > static_cast<std::size_t>(max_num_points_) ||
-      !PoseIsFinite(initial_pose_estimate)) {
+      !PoseIsUsable(initial_pose_estimate)) {
     return 0.0;
   }
 

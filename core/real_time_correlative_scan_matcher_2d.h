@@ -44,9 +44,10 @@ class RealTimeCorrelativeScanMatcher2D {
   // Cartographer's Match(initial_pose_estimate, point_cloud, grid, pose_estimate): writes
   // the best pose to *pose_estimate and returns its score. With no points, or more than
   // max_num_points, writes the initial pose and returns 0. So it does for bad input: a
-  // non-finite point or initial pose, or a search too large to run (more than
-  // internal::kMaxNumAngularPerturbations angular or kMaxNumLinearPerturbations linear steps,
-  // e.g. from points absurdly far away). Any real score is positive.
+  // non-finite point, an initial pose beyond 1e9 m or rad (or not finite), or a search too
+  // large to run (more than internal::kMaxNumAngularPerturbations angular or
+  // kMaxNumLinearPerturbations linear steps, e.g. from points absurdly far away). Any real
+  // score is positive.
   double Match(const solvers::Pose2D& initial_pose_estimate,
                std::span<const Eigen::Vector2f> point_cloud, const ProbabilityGrid2D& grid,
                solvers::Pose2D* pose_estimate);

@@ -166,6 +166,8 @@ TEST(CorrelativeScanMatcherTest, SearchParametersFromWindows) {
   EXPECT_FALSE(SearchParameters2D(0.1, 0.35, absurd, 0.05).within_limits);
   EXPECT_FALSE(SearchParameters2D(1.0, 0.35, tiny, 1e-4).within_limits);
   EXPECT_TRUE(SearchParameters2D(0.1, 0.35, tiny, 0.05).within_limits);
+  EXPECT_FALSE(SearchParameters2D(0.1, 0.35, tiny, 1e300).within_limits);
+  EXPECT_FALSE(SearchParameters2D(0.1, 0.35, tiny, 0.0).within_limits);
 }
 
 // The matcher reads the float mirror as 1 - cost; it must equal GetProbability bit for bit
@@ -597,6 +599,8 @@ TEST(RealTimeCorrelativeScanMatcher2DTest, BadInputKeepsInitialPose) {
   const std::vector<Eigen::Vector2f> good = {{0.1f, 0.2f}};
   expect_refused(good, solvers::Pose2D{NAN, 0.0, 0.0}, "NaN initial x");
   expect_refused(good, solvers::Pose2D{0.0, 0.0, INFINITY}, "infinite initial theta");
+  expect_refused(good, solvers::Pose2D{1e300, 0.0, 0.0}, "initial x beyond float");
+  expect_refused(good, solvers::Pose2D{0.0, -2e9, 0.0}, "initial y beyond 1e9 m");
   // A valid match after all that still works, and far from the grid it scores 0.1.
   solvers::Pose2D result;
   EXPECT_GT(matcher.Match(initial, good, grid, &result), 0.0);

@@ -18,6 +18,11 @@ SearchParameters2D::SearchParameters2D(double linear_search_window, double angul
                                        std::span<const Eigen::Vector2f> point_cloud,
                                        double resolution)
     : resolution(resolution) {
+  // (Beyond this, 3 res would not fit a float.)
+  if (!(resolution > 0.0 && resolution <= 1e30)) {
+    within_limits = false;
+    return;
+  }
   // As in Cartographer: r_max is a float, at least 3 res so that the acos is defined.
   float max_scan_range = static_cast<float>(3.f * resolution);
   for (const Eigen::Vector2f& point : point_cloud) {

@@ -61,7 +61,8 @@ struct SearchParameters2D {
   double resolution = 0.0;
   int num_scans = 1;             // 2 num_angular_perturbations + 1
   LinearBounds2D linear_bounds;  // the bounds of every scan
-  // False when the windows exceed the limits above (or are not finite); the counts are then 0.
+  // False when the windows exceed the limits above, or are not finite, or the resolution is
+  // not in (0, 1e30]; the counts are then 0.
   bool within_limits = true;
 };
 
