@@ -6,8 +6,16 @@ add_executable(limo-mapper main.cc
   cmd_bench.cc bench_plot.cc bench_solvers.cc bench_workloads.cc
   cmd_lidar.cc
   cmd_chassis.cc
+  cmd_demo.cc demo_sim.cc ${CMAKE_CURRENT_BINARY_DIR}/demo_world_embedded.cc
   cmd_eval.cc relations_metric.cc trajectory_file.cc
   map_files.cc)
+# limo-mapper demo's default world is compiled in, so the demo runs from any folder.
+set(LIMO_DEMO_WORLD "${PROJECT_SOURCE_DIR}/config/worlds/apartment.world")
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${LIMO_DEMO_WORLD}")
+file(READ "${LIMO_DEMO_WORLD}" LIMO_DEMO_WORLD_TEXT)
+file(CONFIGURE OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/demo_world_embedded.cc" CONTENT
+     "#include \"app/demo_world.h\"\n\nnamespace app {\n\nstd::string_view EmbeddedDemoWorld() {\n  return R\"limo_world(${LIMO_DEMO_WORLD_TEXT})limo_world\";\n}\n\n}  // namespace app\n"
+     @ONLY)
 target_link_libraries(limo-mapper PRIVATE limo_app PNG::PNG BZip2::BZip2 limo_hal_linux)
 target_compile_definitions(limo-mapper PRIVATE LIMO_VERSION="${PROJECT_VERSION}")
 set_target_properties(limo-mapper PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")

@@ -25,6 +25,9 @@ void AddLidarCommand(CLI::App& parent, int* exit_code);
 // limo-mapper chassis decode (app/cmd_chassis.cc).
 void AddChassisCommand(CLI::App& parent, int* exit_code);
 
+// limo-mapper demo (app/cmd_demo.cc).
+void AddDemoCommand(CLI::App& parent, int* exit_code);
+
 // limo-mapper eval (app/cmd_eval.cc).
 void AddEvalCommand(CLI::App& parent, int* exit_code);
 

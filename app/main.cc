@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   app::AddBenchCommand(cli, &exit_code);
   app::AddLidarCommand(cli, &exit_code);
   app::AddChassisCommand(cli, &exit_code);
+  app::AddDemoCommand(cli, &exit_code);
   app::AddEvalCommand(cli, &exit_code);
 
   try {

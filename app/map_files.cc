@@ -266,8 +266,11 @@ bool WriteRosMap(const core::OccupancyGrid2D& grid, const std::string& dir, cons
   }
   // The lower-left corner of the image: smallest world x and y of the grid.
   const double res = grid.limits.resolution();
-  const double origin_x = grid.limits.max().x() - width * res;
-  const double origin_y = grid.limits.max().y() - height * res;
+  // Rounded to the nanometre, so that the lattice's float noise does not reach the file
+  // (-3.9, not -3.900000000000002).
+  const auto nanometres = [](double v) { return std::round(v * 1e9) / 1e9; };
+  const double origin_x = nanometres(grid.limits.max().x() - width * res);
+  const double origin_y = nanometres(grid.limits.max().y() - height * res);
   const std::string yaml = "image: " + stem + ".pgm\n" + "mode: trinary\n" +
                            "resolution: " + Number(res) + "\n" + "origin: [" + Number(origin_x) +
                            ", " + Number(origin_y) + ", 0.0]\n" + "negate: 0\n" +

@@ -65,3 +65,11 @@ if(TARGET limo_alloc_guard)
   limo_test(NAME limo_chassis_alloc_test SOURCES limo_chassis_alloc_test.cc
             LIBS limo_alloc_guard limo_base_can limo_sim_hal LABELS alloc chassis)
 endif()
+
+# limo-mapper demo's simulation: the models, the real drivers and local SLAM on the shipped
+# world (a shortened path).
+limo_test(NAME demo_test SOURCES demo_test.cc ${PROJECT_SOURCE_DIR}/app/demo_sim.cc
+          LIBS limo_app LABELS demo)
+limo_test(NAME demo_cli_test SOURCES demo_cli_test.cc LABELS demo cli)
+target_compile_definitions(demo_cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
+add_dependencies(demo_cli_test limo-mapper)

@@ -1,0 +1,146 @@
+#ifndef LIMO_APP_DEMO_SIM_H_
+#define LIMO_APP_DEMO_SIM_H_
+
+// app::RunDemoSimulation: the simulated half of `limo-mapper demo`. A simulated LIMO drives
+// a scripted path through a world file (sim_hal/world_file.h) and the real drivers and
+// pipeline map it:
+//
+//   sim::LimoBaseModel --UART bytes--> limo::UartCanBridge --> limo::Chassis (odometry)
+//        ^ velocity commands <-- a turn-then-drive waypoint follower (through the Chassis,
+//                                as a teleop sends them)
+//   sim::TminiProModel (ray-casts the world at the lidar's true pose on the base)
+//        --serial bytes--> tmini::Driver --> core::LaserScan --> core::LocalSlam2D
+//
+// Everything runs in one thread on a manual sim::SimClock stepped in DemoOptions::step_ns
+// steps (the lidar through sim::SteppedSerialPort), so a run is deterministic: the same
+// options give a bit-identical trajectory, and a 2-minute path takes seconds of wall time.
+//
+// The follower steers on the true pose (as a person with a remote watches the robot), so
+// the path does not depend on the estimate. Per scan the result records the SLAM pose, the
+// true pose of the tracking frame (the base) and the chassis odometry, the latter two
+// expressed relative to their values at the first scan's time (the local frame starts at
+// the tracking frame's pose at the first scan), so no alignment is applied. The lidar's
+// returns are traced back to the wall samples (every 5 cm) they hit, for the coverage.
+//
+// Units: metres, radians (degrees where a name says so), nanoseconds of the simulated clock.
+// Threads: runs on the caller's thread. Allocates: freely (an offline tool; the pipeline
+// itself allocates in its constructor only with the static LM backend).
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/local_slam_2d.h"
+#include "core/map_renderer_2d.h"
+#include "sim_hal/limo_base_model.h"
+#include "sim_hal/tmini_pro_model.h"
+#include "sim_hal/world_2d.h"
+#include "sim_hal/world_file.h"
+
+namespace app {
+
+struct DemoOptions {
+  std::string world_path;  // a world file with a start and waypoints
+  // When not empty, parsed instead of reading world_path (which then only names it in
+  // messages): the world embedded in the binary.
+  std::string world_text;
+  core::LocalSlamOptions2D slam;   // DefaultDemoSlamOptions(), or from a config file
+  double max_sim_seconds = 600.0;  // stop after this much driving even if the path goes on
+  int max_waypoints = 0;           // follow only the first n waypoints (0: all)
+  double max_linear_mps = 0.4;
+  double max_angular_radps = 0.8;
+  double waypoint_tolerance_m = 0.12;
+  bool uart_bridge = true;          // false: the chassis on a SimCanBus
+  int64_t step_ns = 1'000'000;      // simulation step
+  double settle_seconds = 1.0;      // standing still before and after the path
+  sim::LimoBaseModelOptions base;   // DefaultDemoBaseOptions()
+  sim::TminiProModelOptions lidar;  // DefaultDemoLidarOptions()
+  // Called about once per simulated second with the simulated time and the scans so far.
+  std::function<void(double sim_seconds, uint64_t scans)> progress;
+};
+
+// Cartographer's defaults adjusted to the T-mini Pro on a LIMO (12 m range, the lidar 10 cm
+// ahead of the base's centre).
+core::LocalSlamOptions2D DefaultDemoSlamOptions();
+// A base with a little wheel slip and gyro bias and noise, so that odometry drifts.
+sim::LimoBaseModelOptions DefaultDemoBaseOptions();
+// A T-mini Pro at 10 Hz with 1 cm range noise, mounted as DefaultDemoSlamOptions() says.
+sim::TminiProModelOptions DefaultDemoLidarOptions();
+// All of the above, with `world_path`.
+DemoOptions DefaultDemoOptions(const std::string& world_path);
+
+struct DemoScanRecord {
+  int64_t time_ns = 0;  // the scan's last beam
+  core::LocalSlam2D::ScanStatus status = core::LocalSlam2D::ScanStatus::kMatched;
+  sim::Pose2D slam;         // the pipeline's pose (local frame)
+  sim::Pose2D truth;        // the true base pose relative to the truth at the first scan
+  sim::Pose2D odometry;     // the chassis odometry relative to its value at the first scan
+  sim::Pose2D truth_world;  // the true base pose in the world
+};
+
+// Error of a trajectory against the truth, with nothing aligned.
+struct TrajectoryError {
+  double translation_rms_m = 0.0;
+  double translation_max_m = 0.0;
+  double translation_final_m = 0.0;
+  double rotation_rms_deg = 0.0;
+};
+
+// The world's segments sampled every <= 5 cm (both ends included), and which samples a
+// lidar return hit.
+struct WallSamples {
+  std::vector<sim::Vec2> points;
+  std::vector<uint32_t> first;  // per segment: index of its first sample; one past the end last
+  std::vector<uint8_t> seen;    // per sample
+};
+WallSamples MakeWallSamples(const sim::World2D& world, double spacing_m = 0.05);
+
+struct WallMatch {
+  int occupied_cells = 0;        // rendered cells with p > 0.65
+  double fraction_within = 0.0;  // of those, the share within the tolerance of a segment
+  double mean_distance_m = 0.0;
+  double p95_distance_m = 0.0;
+  int samples_seen = 0;  // wall samples a return hit
+  int samples_total = 0;
+  double coverage = 0.0;  // share of the seen samples with an occupied cell in tolerance
+};
+
+// Compares a rendered map (local frame) with the world. `world_from_local` places the local
+// frame in the world (the true tracking pose at the first scan).
+WallMatch ComputeWallMatch(const core::OccupancyGrid2D& map, const sim::World2D& world,
+                           const sim::Pose2D& world_from_local, const WallSamples& samples,
+                           double tolerance_m = 0.10, double occupied_threshold = 0.65);
+
+struct DemoResult {
+  sim::WorldFile world;
+  std::vector<DemoScanRecord> scans;  // every scan the pipeline gave a pose for
+  sim::Pose2D world_from_local;       // the true tracking pose at the first scan
+  TrajectoryError slam_error;
+  TrajectoryError odometry_error;
+  WallSamples wall_samples;
+  WallMatch wall_match;
+  core::OccupancyGrid2D map;  // the submaps rendered into one grid (local frame)
+  std::unique_ptr<core::LocalSlam2D> slam;
+  int waypoints_reached = 0;
+  int waypoints_total = 0;
+  bool path_completed = false;
+  double sim_seconds = 0.0;  // from the first scan to the end
+  double path_length_m = 0.0;
+  double wall_seconds = 0.0;
+  uint64_t lidar_checksum_errors = 0;
+  uint64_t lidar_revolutions = 0;
+  uint64_t chassis_commands = 0;
+  uint64_t odometry_samples = 0;
+};
+
+// Loads the world, runs the simulation and fills *result (metrics included). False with
+// *error (naming the file, the option or the device) when the world cannot be loaded, has
+// no waypoints, the options are invalid, a device does not come up, or nothing was mapped.
+[[nodiscard]] bool RunDemoSimulation(const DemoOptions& options, DemoResult* result,
+                                     std::string* error);
+
+}  // namespace app
+
+#endif  // LIMO_APP_DEMO_SIM_H_

@@ -1,0 +1,140 @@
+// limo-mapper demo as a user runs it: --json prints one object with the metrics and the
+// files it wrote (which exist and are maps), the text output names the same figures, and bad
+// arguments are refused with a message that names them.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace {
+
+struct Outcome {
+  int exit_code = -1;
+  std::string out;  // stdout only
+  std::string all;  // stdout, then stderr
+};
+
+Outcome RunLimoMapper(const std::string& arguments) {
+  const std::string err_path = std::string(LIMO_TEST_TMP_DIR) + "/demo_cli_stderr.txt";
+  std::filesystem::create_directories(LIMO_TEST_TMP_DIR);
+  const std::string command = std::string(LIMO_MAPPER_BIN) + " " + arguments + " 2>" + err_path;
+  Outcome outcome;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return outcome;
+  std::array<char, 4096> buffer{};
+  size_t n = 0;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) {
+    outcome.out.append(buffer.data(), n);
+  }
+  const int status = pclose(pipe);
+  outcome.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream err(err_path);
+  outcome.all = outcome.out + std::string(std::istreambuf_iterator<char>(err), {});
+  return outcome;
+}
+
+// The number after "key": in a flat scan of the JSON text (our output has unique keys).
+double NumberAfter(const std::string& json, const std::string& key, std::size_t from = 0) {
+  const std::size_t at = json.find("\"" + key + "\": ", from);
+  if (at == std::string::npos) return -1e300;
+  return std::stod(json.substr(at + key.size() + 4));
+}
+
+TEST(DemoCli, JsonPrintsOneObjectWithTheMetricsAndWritesTheMap) {
+  const std::string out_dir = std::string(LIMO_TEST_TMP_DIR) + "/demo_cli_out";
+  std::filesystem::remove_all(out_dir);
+  const Outcome o = RunLimoMapper("demo --json --waypoints 3 --out " + out_dir);
+  ASSERT_EQ(o.exit_code, 0) << o.all;
+  // One line, one object.
+  ASSERT_FALSE(o.out.empty());
+  EXPECT_EQ(o.out.front(), '{') << o.out;
+  EXPECT_EQ(o.out.find('\n'), o.out.size() - 1) << o.out;
+  EXPECT_EQ(o.out[o.out.size() - 2], '}') << o.out;
+  for (const char* key : {"world",
+                          "solver",
+                          "scans",
+                          "sim_seconds",
+                          "wall_seconds",
+                          "path_length_m",
+                          "waypoints_reached",
+                          "waypoints_total",
+                          "path_completed",
+                          "ate",
+                          "odometry_ate",
+                          "rms_m",
+                          "max_m",
+                          "final_m",
+                          "rotation_rms_deg",
+                          "wall_match",
+                          "occupied_cells",
+                          "fraction_within_0_10_m",
+                          "mean_distance_m",
+                          "p95_distance_m",
+                          "coverage",
+                          "wall_samples_seen",
+                          "wall_samples_total",
+                          "lidar_revolutions",
+                          "lidar_checksum_errors",
+                          "chassis_commands",
+                          "odometry_samples",
+                          "out_dir",
+                          "files"}) {
+    EXPECT_NE(o.out.find(std::string("\"") + key + "\": "), std::string::npos) << key;
+  }
+  EXPECT_NE(o.out.find("\"world\": \"apartment.world (built in)\""), std::string::npos);
+  EXPECT_NE(o.out.find("\"path_completed\": true"), std::string::npos) << o.out;
+  EXPECT_EQ(NumberAfter(o.out, "waypoints_reached"), 3.0);
+  EXPECT_GT(NumberAfter(o.out, "scans"), 100.0);
+  const double ate = NumberAfter(o.out, "rms_m", o.out.find("\"ate\""));
+  const double odometry_ate = NumberAfter(o.out, "rms_m", o.out.find("\"odometry_ate\""));
+  EXPECT_GE(ate, 0.0);
+  EXPECT_LT(ate, 0.05);
+  EXPECT_GT(odometry_ate, ate);
+  EXPECT_GT(NumberAfter(o.out, "fraction_within_0_10_m"), 0.9);
+  for (const char* file :
+       {"map.pgm", "map.yaml", "map.png", "trajectory.png", "trajectory.txt", "ground_truth.txt"}) {
+    const std::string path = out_dir + "/" + file;
+    EXPECT_NE(o.out.find(path), std::string::npos) << file;
+    ASSERT_TRUE(std::filesystem::exists(path)) << path;
+    EXPECT_GT(std::filesystem::file_size(path), 20u) << path;
+  }
+  std::ifstream yaml(out_dir + "/map.yaml");
+  const std::string text((std::istreambuf_iterator<char>(yaml)), {});
+  EXPECT_NE(text.find("resolution: 0.05"), std::string::npos) << text;
+}
+
+TEST(DemoCli, TextOutputNamesTheFigures) {
+  const std::string out_dir = std::string(LIMO_TEST_TMP_DIR) + "/demo_cli_text";
+  const Outcome o = RunLimoMapper("demo --waypoints 2 --out " + out_dir);
+  ASSERT_EQ(o.exit_code, 0) << o.all;
+  EXPECT_NE(o.out.find("ATE rms"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("odometry:"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("within 0.10 m of a wall"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find(out_dir + "/map.pgm"), std::string::npos) << o.out;
+  EXPECT_NE(o.all.find("s simulated"), std::string::npos) << o.all;  // the progress line
+}
+
+TEST(DemoCli, BadArgumentsAreNamed) {
+  Outcome o = RunLimoMapper("demo --solver gauss");
+  EXPECT_EQ(o.exit_code, 2);
+  EXPECT_NE(o.all.find("gauss"), std::string::npos) << o.all;
+  o = RunLimoMapper("demo --world /nonexistent/flat.world");
+  EXPECT_EQ(o.exit_code, 1);
+  EXPECT_NE(o.all.find("/nonexistent/flat.world: No such file or directory"), std::string::npos)
+      << o.all;
+  const std::string bad = std::string(LIMO_TEST_TMP_DIR) + "/bad.world";
+  std::ofstream(bad) << "wall 0 0 1 0\nwaypoint 1 x\n";
+  o = RunLimoMapper("demo --world " + bad);
+  EXPECT_EQ(o.exit_code, 1);
+  EXPECT_NE(o.all.find(bad + ":2: 'x' is not a number"), std::string::npos) << o.all;
+  o = RunLimoMapper("demo --waypoints -1");
+  EXPECT_EQ(o.exit_code, 2);
+  EXPECT_NE(o.all.find("--waypoints"), std::string::npos) << o.all;
+}
+
+}  // namespace
