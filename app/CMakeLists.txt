@@ -4,11 +4,13 @@ limo_library(NAME limo_app FOLDER app
               CLI11::CLI11 PkgConfig::TOMLPP PkgConfig::SYSTEMD)
 add_executable(limo-mapper main.cc
   cmd_bench.cc bench_plot.cc bench_solvers.cc bench_workloads.cc
+  slam_config.cc
   cmd_lidar.cc
   cmd_chassis.cc
   cmd_demo.cc demo_sim.cc ${CMAKE_CURRENT_BINARY_DIR}/demo_world_embedded.cc
   cmd_eval.cc relations_metric.cc trajectory_file.cc
-  map_files.cc)
+  map_files.cc
+  cmd_replay.cc replay.cc replay_outputs.cc)
 # limo-mapper demo's default world is compiled in, so the demo runs from any folder.
 set(LIMO_DEMO_WORLD "${PROJECT_SOURCE_DIR}/config/worlds/apartment.world")
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${LIMO_DEMO_WORLD}")
@@ -20,3 +22,7 @@ target_link_libraries(limo-mapper PRIVATE limo_app PNG::PNG BZip2::BZip2 limo_ha
 target_compile_definitions(limo-mapper PRIVATE LIMO_VERSION="${PROJECT_VERSION}")
 set_target_properties(limo-mapper PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
 install(TARGETS limo-mapper RUNTIME DESTINATION bin)
+
+# The [trajectory_builder_2d] config loader, compiled in beside its test (as limo-mapper does).
+limo_test(NAME slam_config_test SOURCES slam_config_test.cc slam_config.cc LIBS limo_app
+          LABELS config)

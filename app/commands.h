@@ -31,6 +31,9 @@ void AddDemoCommand(CLI::App& parent, int* exit_code);
 // limo-mapper eval (app/cmd_eval.cc).
 void AddEvalCommand(CLI::App& parent, int* exit_code);
 
+// limo-mapper replay LOG (app/cmd_replay.cc).
+void AddReplayCommand(CLI::App& parent, int* exit_code);
+
 }  // namespace app
 
 #endif  // LIMO_APP_COMMANDS_H_

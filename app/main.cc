@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   app::AddChassisCommand(cli, &exit_code);
   app::AddDemoCommand(cli, &exit_code);
   app::AddEvalCommand(cli, &exit_code);
+  app::AddReplayCommand(cli, &exit_code);
 
   try {
     cli.parse(argc, argv);

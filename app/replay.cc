@@ -1,0 +1,163 @@
+#include "app/replay.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+
+#include "sim_hal/carmen_log.h"
+
+namespace app {
+namespace {
+
+using SteadyClock = std::chrono::steady_clock;
+
+double Seconds(SteadyClock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+}  // namespace
+
+bool RunReplay(const ReplayOptions& options, ReplayResult* result, std::string* error) {
+  const SteadyClock::time_point start = SteadyClock::now();
+  *result = ReplayResult{};
+  auto reader = std::make_unique<sim::CarmenLogReader>();
+  if (reader->Open(options.log_path) != sim::CarmenStatus::kOk) {
+    *error = std::string(reader->error_message());
+    return false;
+  }
+  auto record = std::make_unique<sim::CarmenRecord>();
+  core::LocalSlamOptions2D slam_options = options.slam;
+  std::vector<double> scan_us;
+  scan_us.reserve(1 << 16);
+  result->trajectory.reserve(1 << 16);
+  result->trajectory_time_ns.reserve(1 << 16);
+  double slam_seconds = 0.0;
+  uint64_t iterations = 0;
+  uint64_t matched = 0;
+  int64_t first_time_ns = -1;
+  int64_t last_time_ns = 0;
+  double first_label_s = 0.0;
+  bool have_first_label = false;
+  int64_t laser_clock_ns = INT64_MIN;
+  int64_t odom_clock_ns = INT64_MIN;
+  core::LaserScan& scan_in = record->laser.scan;
+  for (;;) {
+    const sim::CarmenStatus status = reader->Next(record.get());
+    if (status == sim::CarmenStatus::kEndOfLog) break;
+    if (status != sim::CarmenStatus::kOk) {
+      *error = std::string(reader->error_message());
+      return false;
+    }
+    // The pipeline's clock: each line's own time stamp, held strictly increasing per stream
+    // (laser, odometry). A stream's out-of-order line gets its predecessor's time plus 1 us,
+    // so that it keeps its place in the file without moving the clock of the other stream.
+    if (!have_first_label) {
+      first_label_s = record->label_time_s;
+      have_first_label = true;
+    }
+    const int64_t raw_ns =
+        static_cast<int64_t>(std::llround((record->label_time_s - first_label_s) * 1e9));
+    const bool is_laser = record->type == sim::CarmenRecordType::kLaser;
+    int64_t& stream_ns = is_laser ? laser_clock_ns : odom_clock_ns;
+    const int64_t time_ns = stream_ns == INT64_MIN ? raw_ns : std::max(raw_ns, stream_ns + 1000);
+    if (time_ns != raw_ns) ++result->out_of_order_lines;
+    stream_ns = time_ns;
+    if (first_time_ns < 0) first_time_ns = time_ns;
+    last_time_ns = std::max(last_time_ns, time_ns);
+    if (!is_laser) {
+      // Before the first scan there is no pipeline (its mounting comes from a laser line).
+      if (!options.use_odom_lines || result->slam == nullptr) continue;
+      // An odometry line behind the scans already matched would be refused anyway.
+      if (time_ns <= laser_clock_ns) {
+        ++result->odometry_skipped;
+        continue;
+      }
+      core::OdometrySample odom = record->odometry;
+      odom.time_ns = time_ns;
+      const SteadyClock::time_point t0 = SteadyClock::now();
+      result->slam->AddOdometry(odom);
+      slam_seconds += Seconds(SteadyClock::now() - t0);
+      ++result->odometry;
+      continue;
+    }
+    const sim::CarmenLaserRecord& laser = record->laser;
+    if (result->slam == nullptr) {
+      if (options.mounting_from_log) {
+        slam_options.laser_mounting = {laser.laser_offset.x, laser.laser_offset.y,
+                                       laser.laser_offset.theta};
+      }
+      if (const std::string_view bad = core::ValidateLocalSlamOptions2D(slam_options);
+          !bad.empty()) {
+        *error = "invalid options: " + std::string(bad);
+        return false;
+      }
+      result->mounting = slam_options.laser_mounting;
+      result->slam = std::make_unique<core::LocalSlam2D>(slam_options);
+    }
+    const SteadyClock::time_point t0 = SteadyClock::now();
+    if (options.use_laser_line_odometry) {
+      core::OdometrySample odom;
+      odom.time_ns = time_ns;
+      odom.x_m = laser.robot_pose.x;
+      odom.y_m = laser.robot_pose.y;
+      odom.heading_rad = laser.robot_pose.theta;
+      result->slam->AddOdometry(odom);
+    }
+    scan_in.start_time_ns = time_ns;
+    scan_in.end_time_ns = time_ns;
+    for (core::LaserBeam& beam : scan_in.beams) beam.time_ns = time_ns;
+    const core::LocalSlam2D::ScanResult scan = result->slam->AddRangeScan(scan_in);
+    const double us = Seconds(SteadyClock::now() - t0) * 1e6;
+    slam_seconds += us * 1e-6;
+    scan_us.push_back(us);
+    ++result->scans;
+    using Status = core::LocalSlam2D::ScanStatus;
+    if (scan.status == Status::kMatched || scan.status == Status::kFirstScan ||
+        scan.status == Status::kMatchFailed) {
+      result->trajectory.push_back(
+          TrajectoryEntry{record->label_time_s, scan.pose.x, scan.pose.y, scan.pose.theta});
+      result->trajectory_time_ns.push_back(scan.time_ns);
+    }
+    if (scan.status == Status::kMatched) {
+      iterations += static_cast<uint64_t>(scan.solver_iterations);
+      ++matched;
+    }
+    if (options.progress && (result->scans & 255) == 0) {
+      options.progress(-1.0, result->scans);
+    }
+  }
+  if (result->slam == nullptr) {
+    *error = options.log_path + ": no laser records";
+    return false;
+  }
+  result->counters = result->slam->counters();
+  result->data_seconds = static_cast<double>(last_time_ns - first_time_ns) * 1e-9;
+  result->slam_seconds = slam_seconds;
+  if (!scan_us.empty()) {
+    double sum = 0.0;
+    for (const double us : scan_us) sum += us;
+    result->mean_scan_us = sum / static_cast<double>(scan_us.size());
+    std::vector<double> sorted = scan_us;
+    const std::size_t k = std::min(sorted.size() - 1, sorted.size() * 99 / 100);
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
+    result->p99_scan_us = sorted[k];
+    result->max_scan_us = *std::max_element(scan_us.begin(), scan_us.end());
+  }
+  result->mean_solver_iterations =
+      matched > 0 ? static_cast<double>(iterations) / static_cast<double>(matched) : 0.0;
+  result->log_summary = sim::FormatCarmenLogStats(reader->stats());
+  result->wall_seconds = Seconds(SteadyClock::now() - start);
+  return true;
+}
+
+std::vector<std::unique_ptr<core::ProbabilityGrid2D>> CopySubmapGrids(
+    const core::ActiveSubmaps2D& submaps) {
+  std::vector<std::unique_ptr<core::ProbabilityGrid2D>> grids;
+  for (int i = 0; i < submaps.num_views(); ++i) {
+    const core::SubmapView2D view = submaps.view(i);
+    grids.push_back(std::make_unique<core::ProbabilityGrid2D>(view.limits, view.cells));
+  }
+  return grids;
+}
+
+}  // namespace app

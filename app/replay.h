@@ -1,0 +1,71 @@
+#ifndef LIMO_APP_REPLAY_H_
+#define LIMO_APP_REPLAY_H_
+
+// app::RunReplay: runs local SLAM (core::LocalSlam2D) over a recorded CARMEN log in file
+// order, feeding its odometry and laser records, and collects the trajectory, per-scan
+// timings and the submaps. `limo-mapper replay` and `limo-mapper demo` call it.
+//
+// The lidar's mounting is taken from the log (the laser offset its first laser line gives)
+// unless the options say otherwise. Each trajectory entry carries the scan's own log time
+// (ipc_timestamp), which relations files name, while the pipeline sees monotonic time.
+//
+// Threads: runs on the caller's thread. Allocates: freely before and after the scan loop;
+// in the loop only the result vectors grow (reserved ahead for the log's size estimate).
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "app/trajectory_file.h"
+#include "core/local_slam_2d.h"
+
+namespace app {
+
+struct ReplayOptions {
+  std::string log_path;
+  core::LocalSlamOptions2D slam;
+  bool mounting_from_log = true;  // use the log's laser offset as slam.laser_mounting
+  // Odometry source: the ODOM lines, and the odometry pose each laser line carries.
+  // The ODOM lines' time stamps do not always agree with the laser lines' (Intel has ODOM
+  // lines up to 0.3 s ahead), while every laser line carries the odometry pose at its own
+  // time, so by default only the latter is used.
+  bool use_odom_lines = false;
+  bool use_laser_line_odometry = true;
+  // Called now and then with the fraction of the log read (0..1, or -1 if unknown), scans.
+  std::function<void(double fraction, uint64_t scans)> progress;
+};
+
+struct ReplayResult {
+  uint64_t scans = 0;               // laser records given to the pipeline
+  uint64_t odometry = 0;            // odometry samples given to the pipeline
+  uint64_t odometry_skipped = 0;    // ODOM lines behind the laser clock
+  uint64_t out_of_order_lines = 0;  // lines whose time stamp went back within their stream
+  double data_seconds = 0.0;        // span of the log's monotonic time
+  double wall_seconds = 0.0;        // the whole replay, reading included
+  double slam_seconds = 0.0;        // inside LocalSlam2D only
+  double mean_scan_us = 0.0;
+  double p99_scan_us = 0.0;
+  double max_scan_us = 0.0;
+  double mean_solver_iterations = 0.0;
+  core::SensorMounting2D mounting;
+  std::vector<TrajectoryEntry> trajectory;  // one per scan with a pose, in file order
+  std::vector<int64_t> trajectory_time_ns;  // the same scans' monotonic times
+  core::LocalSlam2D::Counters counters;
+  std::string log_summary;                  // the reader's statistics
+  std::unique_ptr<core::LocalSlam2D> slam;  // the pipeline after the last scan (submaps)
+};
+
+// False with *error (naming the file and the problem) when the log cannot be read or the
+// options are invalid; a log that ends early (truncated) is an error too.
+[[nodiscard]] bool RunReplay(const ReplayOptions& options, ReplayResult* result,
+                             std::string* error);
+
+// Every submap the pipeline holds, as grids the map renderer takes (finished ones copied).
+std::vector<std::unique_ptr<core::ProbabilityGrid2D>> CopySubmapGrids(
+    const core::ActiveSubmaps2D& submaps);
+
+}  // namespace app
+
+#endif  // LIMO_APP_REPLAY_H_

@@ -1,0 +1,72 @@
+#include "app/replay_outputs.h"
+
+#include <filesystem>
+#include <system_error>
+
+#include "app/map_files.h"
+#include "app/trajectory_file.h"
+
+namespace app {
+
+bool RenderMap(const core::LocalSlam2D& slam, core::OccupancyGrid2D* map, std::string* error) {
+  const std::vector<std::unique_ptr<core::ProbabilityGrid2D>> grids =
+      CopySubmapGrids(slam.submaps());
+  std::vector<const core::ProbabilityGrid2D*> pointers;
+  pointers.reserve(grids.size());
+  for (const auto& grid : grids) pointers.push_back(grid.get());
+  core::MapRenderer2D renderer;
+  switch (renderer.Render(pointers, map)) {
+    case core::RenderStatus::kRendered:
+      return true;
+    case core::RenderStatus::kNothingKnown:
+      *error = "the map is empty: no submap knows a cell";
+      return false;
+    case core::RenderStatus::kTooLarge:
+      *error = "the map is too large to render";
+      return false;
+  }
+  return false;
+}
+
+bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result, bool images,
+                        ReplayOutputs* outputs, std::string* error) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) {
+    *error = "cannot create " + dir + ": " + ec.message();
+    return false;
+  }
+  const std::string trajectory_path = dir + "/trajectory.txt";
+  if (!WriteTrajectoryFile(trajectory_path, result.trajectory, error)) return false;
+  outputs->files.push_back(trajectory_path);
+  if (!images) return true;
+  if (!RenderMap(*result.slam, &outputs->map, error)) return false;
+  if (!WriteRosMap(outputs->map, dir, "map", error)) return false;
+  outputs->files.push_back(dir + "/map.pgm");
+  outputs->files.push_back(dir + "/map.yaml");
+  if (!WriteMapPng(outputs->map, dir + "/map.png", error)) return false;
+  outputs->files.push_back(dir + "/map.png");
+  std::vector<Eigen::Vector2d> xy;
+  xy.reserve(result.trajectory.size());
+  for (const TrajectoryEntry& entry : result.trajectory) xy.emplace_back(entry.x_m, entry.y_m);
+  if (!WriteTrajectoryPng(outputs->map, xy, dir + "/trajectory.png", error)) return false;
+  outputs->files.push_back(dir + "/trajectory.png");
+  return true;
+}
+
+void PrintProgress(std::FILE* out, const char* label, double fraction, uint64_t scans) {
+  if (fraction < 0.0) {
+    std::fprintf(out, "\r%s: %llu scans", label, static_cast<unsigned long long>(scans));
+  } else {
+    constexpr int kWidth = 30;
+    const int filled = static_cast<int>(fraction * kWidth + 0.5);
+    char bar[kWidth + 1];
+    for (int i = 0; i < kWidth; ++i) bar[i] = i < filled ? '#' : '-';
+    bar[kWidth] = '\0';
+    std::fprintf(out, "\r%s [%s] %3d%%  %llu scans", label, bar,
+                 static_cast<int>(fraction * 100.0 + 0.5), static_cast<unsigned long long>(scans));
+  }
+  std::fflush(out);
+}
+
+}  // namespace app

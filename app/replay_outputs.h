@@ -1,0 +1,39 @@
+#ifndef LIMO_APP_REPLAY_OUTPUTS_H_
+#define LIMO_APP_REPLAY_OUTPUTS_H_
+
+// What `limo-mapper replay` and `limo-mapper demo` write: trajectory.txt, and with images the
+// merged map (map.pgm + map.yaml in the ROS map_server format, map.png) and trajectory.png
+// (the map with the trajectory over it). Also the progress line both commands show.
+//
+// Allocates: freely (runs after the scan loop).
+
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "app/replay.h"
+#include "core/map_renderer_2d.h"
+
+namespace app {
+
+struct ReplayOutputs {
+  std::vector<std::string> files;  // written, in order
+  core::OccupancyGrid2D map;       // the merged map (empty without images)
+};
+
+// Creates `dir` if needed. False with *error naming the file that failed.
+[[nodiscard]] bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result,
+                                      bool images, ReplayOutputs* outputs, std::string* error);
+
+// Merges the submaps of `slam` into one occupancy grid. False with *error when nothing is
+// known or the map is too large.
+[[nodiscard]] bool RenderMap(const core::LocalSlam2D& slam, core::OccupancyGrid2D* map,
+                             std::string* error);
+
+// "\r<label> [#####-----]  42%  5123 scans" (fraction < 0: no bar, counts only).
+void PrintProgress(std::FILE* out, const char* label, double fraction, uint64_t scans);
+
+}  // namespace app
+
+#endif  // LIMO_APP_REPLAY_OUTPUTS_H_
