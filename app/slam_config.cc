@@ -1,0 +1,524 @@
+#include "app/slam_config.h"
+
+#include <toml++/toml.h>
+#include <algorithm>
+#include <array>
+#include <cerrno>
+#include <cfloat>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <system_error>
+#include <type_traits>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "core/scan_matcher_2d.h"
+#include "core/voxel_filter_2d.h"
+
+namespace app {
+namespace {
+
+constexpr std::string_view kRootTable = "trajectory_builder_2d";
+
+// Everything a file can set: the options, and the Cartographer keys that have no counterpart
+// here. Those are accepted only with values for which they make no difference (checked in
+// Validate()), so a tuned Cartographer configuration carries over or fails loudly:
+//   num_accumulated_range_data  must be 1: one T-mini Pro revolution is one scan, scans are
+//                               not accumulated;
+//   min_z, max_z                need min_z <= 0 <= max_z: our range data is planar (z = 0),
+//                               so Cartographer's z crop then keeps every point (any other
+//                               values would drop every point);
+//   imu_gravity_time_constant   (the top-level one, "only for ROS" in Cartographer) any
+//                               positive number; no effect (the extrapolator's own key is
+//                               pose_extrapolator.constant_velocity.imu_gravity_time_constant);
+//   pose_extrapolator.use_imu_based  must be false (2D has only constant_velocity);
+//   loop_closure_adaptive_voxel_filter.*  range-checked like adaptive_voxel_filter; no effect
+//                               (there is no loop closure here).
+// Cartographer's pose_extrapolator.imu_based and
+// submaps.range_data_inserter.tsdf_range_data_inserter tables are rejected (kUnsupported).
+struct Settings {
+  core::LocalSlamOptions2D slam;
+  int num_accumulated_range_data = 1;
+  double min_z = -0.8;
+  double max_z = 2.0;
+  double imu_gravity_time_constant = 10.0;
+  bool use_imu_based = false;
+  core::AdaptiveVoxelFilterOptions loop_closure_adaptive_voxel_filter{0.9f, 100, 50.f};
+};
+
+// Empty when valid, otherwise a message naming the bad value.
+std::string Validate(const Settings& s) {
+  if (const std::string_view m = core::ValidateLocalSlamOptions2D(s.slam); !m.empty()) {
+    return std::string(m);
+  }
+  if (s.num_accumulated_range_data != 1) {
+    return "num_accumulated_range_data must be 1 (every scan is matched on its own here)";
+  }
+  if (!(s.min_z <= 0.0 && s.max_z >= 0.0)) {
+    return "min_z <= 0 <= max_z is required (the range data is planar, z = 0; other values "
+           "would drop every point)";
+  }
+  if (!(s.imu_gravity_time_constant > 0.0 && std::isfinite(s.imu_gravity_time_constant))) {
+    return "imu_gravity_time_constant must be a positive number of seconds";
+  }
+  if (s.use_imu_based) {
+    return "pose_extrapolator.use_imu_based must be false (2D has only the constant_velocity "
+           "extrapolator)";
+  }
+  if (const std::string_view m =
+          core::ValidateAdaptiveVoxelFilterOptions(s.loop_closure_adaptive_voxel_filter);
+      !m.empty()) {
+    return "loop_closure_" + std::string(m);
+  }
+  return {};
+}
+
+// A key's target: a field of Settings, or (FixedString) the one string value accepted.
+struct FixedString {
+  std::string_view value;
+};
+using Target =
+    std::variant<bool& (*)(Settings&), double& (*)(Settings&), float& (*)(Settings&),
+                 int& (*)(Settings&), core::ScanMatchSolver& (*)(Settings&), FixedString>;
+
+struct Entry {
+  std::string_view path;  // below trajectory_builder_2d
+  Target target;
+};
+
+#define LIMO_FIELD(member) [](Settings& s) -> decltype(auto) { return (s.member); }
+
+// The schema, in Cartographer's order (trajectory_builder_2d.lua), then our additions.
+const std::array kEntries = {
+    Entry{"use_imu_data", LIMO_FIELD(slam.use_imu_data)},
+    Entry{"min_range", LIMO_FIELD(slam.min_range)},
+    Entry{"max_range", LIMO_FIELD(slam.max_range)},
+    Entry{"min_z", LIMO_FIELD(min_z)},
+    Entry{"max_z", LIMO_FIELD(max_z)},
+    Entry{"missing_data_ray_length", LIMO_FIELD(slam.missing_data_ray_length)},
+    Entry{"num_accumulated_range_data", LIMO_FIELD(num_accumulated_range_data)},
+    Entry{"voxel_filter_size", LIMO_FIELD(slam.voxel_filter_size)},
+    Entry{"adaptive_voxel_filter.max_length", LIMO_FIELD(slam.adaptive_voxel_filter.max_length)},
+    Entry{"adaptive_voxel_filter.min_num_points",
+          LIMO_FIELD(slam.adaptive_voxel_filter.min_num_points)},
+    Entry{"adaptive_voxel_filter.max_range", LIMO_FIELD(slam.adaptive_voxel_filter.max_range)},
+    Entry{"loop_closure_adaptive_voxel_filter.max_length",
+          LIMO_FIELD(loop_closure_adaptive_voxel_filter.max_length)},
+    Entry{"loop_closure_adaptive_voxel_filter.min_num_points",
+          LIMO_FIELD(loop_closure_adaptive_voxel_filter.min_num_points)},
+    Entry{"loop_closure_adaptive_voxel_filter.max_range",
+          LIMO_FIELD(loop_closure_adaptive_voxel_filter.max_range)},
+    Entry{"use_online_correlative_scan_matching",
+          LIMO_FIELD(slam.use_online_correlative_scan_matching)},
+    Entry{"real_time_correlative_scan_matcher.linear_search_window",
+          LIMO_FIELD(slam.real_time_correlative_scan_matcher.linear_search_window)},
+    Entry{"real_time_correlative_scan_matcher.angular_search_window",
+          LIMO_FIELD(slam.real_time_correlative_scan_matcher.angular_search_window)},
+    Entry{"real_time_correlative_scan_matcher.translation_delta_cost_weight",
+          LIMO_FIELD(slam.real_time_correlative_scan_matcher.translation_delta_cost_weight)},
+    Entry{"real_time_correlative_scan_matcher.rotation_delta_cost_weight",
+          LIMO_FIELD(slam.real_time_correlative_scan_matcher.rotation_delta_cost_weight)},
+    Entry{"ceres_scan_matcher.occupied_space_weight",
+          LIMO_FIELD(slam.ceres_scan_matcher.occupied_space_weight)},
+    Entry{"ceres_scan_matcher.translation_weight",
+          LIMO_FIELD(slam.ceres_scan_matcher.translation_weight)},
+    Entry{"ceres_scan_matcher.rotation_weight",
+          LIMO_FIELD(slam.ceres_scan_matcher.rotation_weight)},
+    Entry{"ceres_scan_matcher.ceres_solver_options.use_nonmonotonic_steps",
+          LIMO_FIELD(slam.ceres_scan_matcher.ceres_solver_options.use_nonmonotonic_steps)},
+    Entry{"ceres_scan_matcher.ceres_solver_options.max_num_iterations",
+          LIMO_FIELD(slam.ceres_scan_matcher.ceres_solver_options.max_num_iterations)},
+    Entry{"ceres_scan_matcher.ceres_solver_options.num_threads",
+          LIMO_FIELD(slam.ceres_scan_matcher.ceres_solver_options.num_threads)},
+    Entry{"ceres_scan_matcher.solver", LIMO_FIELD(slam.ceres_scan_matcher.solver)},
+    Entry{"motion_filter.max_time_seconds", LIMO_FIELD(slam.motion_filter.max_time_seconds)},
+    Entry{"motion_filter.max_distance_meters", LIMO_FIELD(slam.motion_filter.max_distance_meters)},
+    Entry{"motion_filter.max_angle_radians", LIMO_FIELD(slam.motion_filter.max_angle_radians)},
+    Entry{"imu_gravity_time_constant", LIMO_FIELD(imu_gravity_time_constant)},
+    Entry{"pose_extrapolator.use_imu_based", LIMO_FIELD(use_imu_based)},
+    Entry{"pose_extrapolator.constant_velocity.imu_gravity_time_constant",
+          LIMO_FIELD(slam.pose_extrapolator.constant_velocity.imu_gravity_time_constant)},
+    Entry{"pose_extrapolator.constant_velocity.pose_queue_duration",
+          LIMO_FIELD(slam.pose_extrapolator.constant_velocity.pose_queue_duration)},
+    Entry{"pose_extrapolator.integrate_odometry",
+          LIMO_FIELD(slam.pose_extrapolator.integrate_odometry)},
+    Entry{"submaps.num_range_data", LIMO_FIELD(slam.submaps.num_range_data)},
+    Entry{"submaps.grid_options_2d.grid_type", FixedString{"PROBABILITY_GRID"}},
+    Entry{"submaps.grid_options_2d.resolution",
+          LIMO_FIELD(slam.submaps.grid_options_2d.resolution)},
+    Entry{"submaps.grid_options_2d.num_x_cells",
+          LIMO_FIELD(slam.submaps.grid_options_2d.num_x_cells)},
+    Entry{"submaps.grid_options_2d.num_y_cells",
+          LIMO_FIELD(slam.submaps.grid_options_2d.num_y_cells)},
+    Entry{"submaps.range_data_inserter.range_data_inserter_type",
+          FixedString{"PROBABILITY_GRID_INSERTER_2D"}},
+    Entry{"submaps.range_data_inserter.probability_grid_range_data_inserter.insert_free_space",
+          LIMO_FIELD(slam.submaps.range_data_inserter.insert_free_space)},
+    Entry{"submaps.range_data_inserter.probability_grid_range_data_inserter.hit_probability",
+          LIMO_FIELD(slam.submaps.range_data_inserter.hit_probability)},
+    Entry{"submaps.range_data_inserter.probability_grid_range_data_inserter.miss_probability",
+          LIMO_FIELD(slam.submaps.range_data_inserter.miss_probability)},
+    Entry{"submaps.max_num_finished_submaps", LIMO_FIELD(slam.submaps.max_num_finished_submaps)},
+    Entry{"laser_mounting.x", LIMO_FIELD(slam.laser_mounting.x)},
+    Entry{"laser_mounting.y", LIMO_FIELD(slam.laser_mounting.y)},
+    Entry{"laser_mounting.yaw", LIMO_FIELD(slam.laser_mounting.yaw)},
+    Entry{"use_odometry", LIMO_FIELD(slam.use_odometry)},
+};
+
+#undef LIMO_FIELD
+
+// Cartographer tables that exist there but are not implemented here.
+struct Unsupported {
+  std::string_view path;
+  std::string_view reason;
+};
+constexpr std::array kUnsupported = {
+    Unsupported{"pose_extrapolator.imu_based",
+                "not supported (2D has only the constant_velocity extrapolator)"},
+    Unsupported{"submaps.range_data_inserter.tsdf_range_data_inserter",
+                "not supported (only PROBABILITY_GRID_INSERTER_2D)"},
+};
+
+const Entry* FindEntry(std::string_view path) {
+  for (const Entry& e : kEntries) {
+    if (e.path == path) return &e;
+  }
+  return nullptr;
+}
+
+bool IsTable(std::string_view path) {
+  for (const Entry& e : kEntries) {
+    if (e.path.size() > path.size() && e.path.starts_with(path) && e.path[path.size()] == '.') {
+      return true;
+    }
+  }
+  return false;
+}
+
+// A key that TOML could write unquoted; others (with dots, spaces, ...) are never ours.
+bool IsBareKey(std::string_view key) {
+  if (key.empty()) return false;
+  return std::all_of(key.begin(), key.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
+           c == '-';
+  });
+}
+
+std::string_view TypeName(toml::node_type type) {
+  switch (type) {
+    case toml::node_type::table:
+      return "a table";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::string:
+      return "a string";
+    case toml::node_type::integer:
+      return "an integer";
+    case toml::node_type::floating_point:
+      return "a float";
+    case toml::node_type::boolean:
+      return "a boolean";
+    case toml::node_type::date:
+      return "a date";
+    case toml::node_type::time:
+      return "a time";
+    case toml::node_type::date_time:
+      return "a date-time";
+    case toml::node_type::none:
+      break;
+  }
+  return "nothing";
+}
+
+struct Located {
+  uint32_t line = 0;
+  uint32_t column = 0;
+  std::string text;
+};
+
+struct Applied {
+  const Entry* entry = nullptr;
+  uint32_t line = 0;
+  uint32_t column = 0;
+  std::string key;  // full dotted key
+};
+
+bool Earlier(uint32_t line_a, uint32_t column_a, uint32_t line_b, uint32_t column_b) {
+  return line_a != line_b ? line_a < line_b : column_a < column_b;
+}
+
+class Reader {
+ public:
+  Reader(std::string_view source, Settings* settings) : source_(source), settings_(settings) {}
+
+  void ReadRoot(const toml::table& root, std::span<const std::string_view> reserved_tables) {
+    for (auto&& [key, node] : root) {
+      const std::string_view name = key.str();
+      if (name == kRootTable) {
+        if (const toml::table* table = node.as_table()) {
+          ReadTable(*table, "");
+        } else {
+          Error(key.source(), std::string(name),
+                "expected a table, got " + std::string(TypeName(node.type())));
+        }
+      } else if (std::find(reserved_tables.begin(), reserved_tables.end(), name) ==
+                 reserved_tables.end()) {
+        Error(key.source(), Quoted(name),
+              node.is_table() ? "unknown table (only [trajectory_builder_2d] is read here)"
+                              : "unknown key");
+      }
+    }
+  }
+
+  // Sorted by place in the file.
+  std::vector<Located>& errors() {
+    std::stable_sort(errors_.begin(), errors_.end(), [](const Located& a, const Located& b) {
+      return Earlier(a.line, a.column, b.line, b.column);
+    });
+    return errors_;
+  }
+  std::vector<Applied>& applied() {
+    std::stable_sort(applied_.begin(), applied_.end(), [](const Applied& a, const Applied& b) {
+      return Earlier(a.line, a.column, b.line, b.column);
+    });
+    return applied_;
+  }
+
+  void Error(const toml::source_region& where, const std::string& key, std::string_view what) {
+    errors_.push_back({where.begin.line, where.begin.column,
+                       std::string(source_) + ":" + std::to_string(where.begin.line) + ":" +
+                           std::to_string(where.begin.column) + ": " + key + ": " +
+                           std::string(what)});
+  }
+
+ private:
+  static std::string Quoted(std::string_view name) {
+    if (IsBareKey(name)) return std::string(name);
+    std::string quoted(1, '"');  // appended, not '"' + name (GCC 12's -Wrestrict misfires)
+    quoted += name;
+    quoted += '"';
+    return quoted;
+  }
+
+  void ReadTable(const toml::table& table, const std::string& path) {
+    for (auto&& [key, node] : table) {
+      const std::string_view name = key.str();
+      const std::string rel = path.empty() ? Quoted(name) : path + "." + Quoted(name);
+      const std::string full = std::string(kRootTable) + "." + rel;
+      const Entry* entry = IsBareKey(name) ? FindEntry(rel) : nullptr;
+      if (entry != nullptr) {
+        Apply(*entry, node, full, key.source());
+      } else if (IsBareKey(name) && IsTable(rel)) {
+        if (const toml::table* sub = node.as_table()) {
+          ReadTable(*sub, rel);
+        } else {
+          Error(key.source(), full, "expected a table, got " + std::string(TypeName(node.type())));
+        }
+      } else {
+        std::string_view what = "unknown key";
+        for (const Unsupported& u : kUnsupported) {
+          if (u.path == rel) what = u.reason;
+        }
+        Error(key.source(), full, what);
+      }
+    }
+  }
+
+  void Apply(const Entry& entry, const toml::node& node, const std::string& full,
+             const toml::source_region& key_source) {
+    const toml::source_region& where = node.source();
+    const std::string got = "got " + std::string(TypeName(node.type()));
+    std::visit(
+        [&](auto target) {
+          using T = decltype(target);
+          if constexpr (std::is_same_v<T, bool& (*)(Settings&)>) {
+            if (const auto* v = node.as_boolean()) {
+              target(*settings_) = v->get();
+            } else {
+              return Error(where, full, "expected a boolean (true or false), " + got);
+            }
+          } else if constexpr (std::is_same_v<T, double& (*)(Settings&)> ||
+                               std::is_same_v<T, float& (*)(Settings&)>) {
+            double value = 0.0;
+            if (const auto* i = node.as_integer()) {
+              value = static_cast<double>(i->get());
+            } else if (const auto* f = node.as_floating_point()) {
+              value = f->get();
+            } else {
+              return Error(where, full, "expected a number, " + got);
+            }
+            if constexpr (std::is_same_v<T, float& (*)(Settings&)>) {
+              if (std::isfinite(value) && std::fabs(value) > FLT_MAX) {
+                return Error(where, full, "out of the range of a 32-bit float");
+              }
+              target(*settings_) = static_cast<float>(value);
+            } else {
+              target(*settings_) = value;
+            }
+          } else if constexpr (std::is_same_v<T, int& (*)(Settings&)>) {
+            const auto* i = node.as_integer();
+            if (i == nullptr) {
+              return Error(where, full, "expected an integer, " + got);
+            }
+            if (i->get() < std::numeric_limits<int>::min() ||
+                i->get() > std::numeric_limits<int>::max()) {
+              return Error(where, full,
+                           std::to_string(i->get()) + " is out of the range of a 32-bit integer");
+            }
+            target(*settings_) = static_cast<int>(i->get());
+          } else if constexpr (std::is_same_v<T, core::ScanMatchSolver& (*)(Settings&)>) {
+            const auto* s = node.as_string();
+            if (s == nullptr) {
+              return Error(where, full, "expected a string, " + got);
+            }
+            const std::optional<core::ScanMatchSolver> solver =
+                core::ParseScanMatchSolver(s->get());
+            if (!solver) {
+              return Error(
+                  where, full,
+                  "unknown solver \"" + s->get() + "\" (expected \"static_lm\" or \"ceres\")");
+            }
+            target(*settings_) = *solver;
+          } else {
+            static_assert(std::is_same_v<T, FixedString>);
+            const auto* s = node.as_string();
+            if (s == nullptr) {
+              return Error(where, full, "expected a string, " + got);
+            }
+            if (s->get() != target.value) {
+              return Error(where, full,
+                           "\"" + s->get() + "\" is not supported (only \"" +
+                               std::string(target.value) + "\")");
+            }
+          }
+          applied_.push_back({&entry, key_source.begin.line, key_source.begin.column, full});
+        },
+        entry.target);
+  }
+
+  const std::string_view source_;
+  Settings* const settings_;
+  std::vector<Located> errors_;
+  std::vector<Applied> applied_;
+};
+
+// Sets the field of `entry` in *settings back to its default.
+void Revert(const Entry& entry, Settings* settings) {
+  std::visit(
+      [&](auto target) {
+        if constexpr (!std::is_same_v<decltype(target), FixedString>) {
+          Settings defaults;
+          target(*settings) = target(defaults);
+        }
+      },
+      entry.target);
+}
+
+bool ParseImpl(std::string_view toml_text, std::string_view source_name,
+               core::LocalSlamOptions2D* options, std::string* error,
+               std::span<const std::string_view> reserved_tables) {
+  toml::table root;
+  try {
+    root = toml::parse(toml_text, source_name);
+  } catch (const toml::parse_error& e) {
+    *error = std::string(source_name) + ":" + std::to_string(e.source().begin.line) + ":" +
+             std::to_string(e.source().begin.column) + ": " + std::string(e.description());
+    return false;
+  }
+
+  Settings settings;
+  Reader reader(source_name, &settings);
+  reader.ReadRoot(root, reserved_tables);
+  if (!reader.errors().empty()) {
+    error->clear();
+    for (const Located& e : reader.errors()) {
+      if (!error->empty()) *error += "\n";
+      *error += e.text;
+    }
+    return false;
+  }
+
+  const std::string message = Validate(settings);
+  if (!message.empty()) {
+    // Name the first key (in file order) whose value takes part: putting it back to its
+    // default changes the verdict.
+    for (const Applied& a : reader.applied()) {
+      Settings trial = settings;
+      Revert(*a.entry, &trial);
+      if (Validate(trial) != message) {
+        *error = std::string(source_name) + ":" + std::to_string(a.line) + ":" +
+                 std::to_string(a.column) + ": " + a.key + ": " + message;
+        return false;
+      }
+    }
+    *error = std::string(source_name) + ": " + message;
+    return false;
+  }
+  *options = settings.slam;
+  return true;
+}
+
+}  // namespace
+
+bool ParseLocalSlamOptions(std::string_view toml_text, std::string_view source_name,
+                           core::LocalSlamOptions2D* options, std::string* error,
+                           std::span<const std::string_view> reserved_tables) {
+  try {
+    return ParseImpl(toml_text, source_name, options, error, reserved_tables);
+  } catch (const std::exception& e) {
+    *error = std::string(source_name) + ": " + e.what();
+  } catch (...) {
+    *error = std::string(source_name) + ": unexpected failure while reading the config";
+  }
+  return false;
+}
+
+bool LoadLocalSlamOptions(const std::string& path, core::LocalSlamOptions2D* options,
+                          std::string* error, std::span<const std::string_view> reserved_tables) {
+  try {
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec)) {
+      *error = path + ": is a directory, not a config file";
+      return false;
+    }
+    const std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(path.c_str(), "rb"),
+                                                               &std::fclose);
+    if (!file) {
+      *error = path + ": cannot open: " + std::strerror(errno);
+      return false;
+    }
+    std::string text;
+    char buffer[4096];
+    std::size_t n = 0;
+    while ((n = std::fread(buffer, 1, sizeof(buffer), file.get())) > 0) {
+      text.append(buffer, n);
+      if (text.size() > kMaxConfigBytes) {
+        *error =
+            path + ": larger than " + std::to_string(kMaxConfigBytes) + " bytes; not a config file";
+        return false;
+      }
+    }
+    if (std::ferror(file.get())) {
+      *error = path + ": read error: " + std::strerror(errno);
+      return false;
+    }
+    return ParseLocalSlamOptions(text, path, options, error, reserved_tables);
+  } catch (const std::exception& e) {
+    *error = path + ": " + e.what();
+  } catch (...) {
+    *error = path + ": unexpected failure while reading the config";
+  }
+  return false;
+}
+
+}  // namespace app

@@ -1,0 +1,56 @@
+#ifndef LIMO_APP_SLAM_CONFIG_H_
+#define LIMO_APP_SLAM_CONFIG_H_
+
+// Local SLAM options from a TOML file: the `[trajectory_builder_2d]` table, whose keys and
+// sub-tables carry Cartographer's names (trajectory_builder_2d.lua), into a
+// core::LocalSlamOptions2D. config/limo-mapper.toml lists every key with its default.
+//
+// Rules:
+//   * every key is optional: a missing key keeps the default of core::LocalSlamOptions2D;
+//   * a key or table that is not in the schema is an error ("unknown key"), so typos are
+//     caught; so is a top-level table other than trajectory_builder_2d, except the ones the
+//     caller reserves (`reserved_tables`, skipped unread: the daemon's own sections);
+//   * types: a boolean for flags, a string for names, an integer for counts, a number for
+//     everything else (an integer is accepted where a float is expected; a float where an
+//     integer is expected is an error);
+//   * values are range-checked by core::ValidateLocalSlamOptions2D; its message is reported
+//     with the key (the first in the file whose value takes part in the failure) and line;
+//   * Cartographer keys that have no counterpart here (see kCompatibilityKeys in
+//     slam_config.cc and the end of config/limo-mapper.toml) are accepted only with values
+//     for which they make no difference, and rejected with a message otherwise.
+// Every error starts with "<source>:<line>:<column>: " (toml++'s own message for malformed
+// TOML); several errors go on separate lines. No exception escapes.
+//
+// Threads: any; no shared state. Allocates: freely (configure phase only, DESIGN.md).
+
+#include <span>
+#include <string>
+#include <string_view>
+
+#include "core/local_slam_2d.h"
+
+namespace app {
+
+// Top-level tables that the daemon's config will add beside [trajectory_builder_2d]; the
+// SLAM loader skips them. None exist yet, so every other top-level table is an error.
+inline constexpr std::span<const std::string_view> kDaemonTables{};
+
+// Parses `toml_text` (named `source_name` in messages). On success writes the options to
+// *options and returns true; on failure leaves *options unchanged, writes the messages to
+// *error and returns false.
+[[nodiscard]] bool ParseLocalSlamOptions(
+    std::string_view toml_text, std::string_view source_name, core::LocalSlamOptions2D* options,
+    std::string* error, std::span<const std::string_view> reserved_tables = kDaemonTables);
+
+// Reads the file at `path` (at most kMaxConfigBytes) and parses it as above.
+[[nodiscard]] bool LoadLocalSlamOptions(
+    const std::string& path, core::LocalSlamOptions2D* options, std::string* error,
+    std::span<const std::string_view> reserved_tables = kDaemonTables);
+
+// Larger files are refused (a config is a few kilobytes; this keeps a wrong path to a
+// huge file from being read whole).
+inline constexpr std::size_t kMaxConfigBytes = 1 << 20;
+
+}  // namespace app
+
+#endif  // LIMO_APP_SLAM_CONFIG_H_
