@@ -29,3 +29,15 @@ if(TARGET carmen_log_benchmark)
   target_compile_definitions(carmen_log_benchmark PRIVATE
       LIMO_SHARED_DATA_DIR="${LIMO_SHARED_DATA_DIR}" LIMO_TEST_TMP_DIR="${CMAKE_BINARY_DIR}/test_tmp")
 endif()
+
+if(LIMO_FUZZ)
+  # The reader's sources are compiled into the target so that they carry the instrumentation.
+  add_executable(carmen_log_fuzz carmen_log_fuzz.cc carmen_log.cc ../core/check.cc)
+  target_compile_options(carmen_log_fuzz PRIVATE -fsanitize=fuzzer,address,undefined
+                                                 -fno-omit-frame-pointer)
+  target_link_options(carmen_log_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_include_directories(carmen_log_fuzz PRIVATE
+      $<TARGET_PROPERTY:limo_sim_hal,INTERFACE_INCLUDE_DIRECTORIES>
+      $<TARGET_PROPERTY:limo_core,INTERFACE_INCLUDE_DIRECTORIES>)
+  target_link_libraries(carmen_log_fuzz PRIVATE BZip2::BZip2 Boost::headers)
+endif()
