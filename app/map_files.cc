@@ -72,9 +72,10 @@ uint8_t ShadeValue(float probability) {
   return static_cast<uint8_t>(std::lround(std::clamp(shade, 0.0, 255.0)));
 }
 
-// Writes `path` through a temporary file in the same directory, then renames it.
-bool WriteAtomically(const fs::path& path, const std::function<bool(std::FILE*)>& write,
-                     std::string* error) {
+// Writes a temporary file beside `path` (creating the directory), flushed to disk; *temp is
+// its name. On failure nothing is left behind.
+bool WriteTemporary(const fs::path& path, const std::function<bool(std::FILE*)>& write,
+                    std::string* temp, std::string* error) {
   const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
   std::error_code ec;
   fs::create_directories(dir, ec);
@@ -86,8 +87,8 @@ bool WriteAtomically(const fs::path& path, const std::function<bool(std::FILE*)>
   std::string temp_name(".");  // (appends: GCC 12 warns falsely on "." + string)
   temp_name += path.filename().string();
   temp_name += ".tmp.XXXXXX";
-  std::string temp = (dir / temp_name).string();
-  const int fd = mkstemp(temp.data());
+  *temp = (dir / temp_name).string();
+  const int fd = mkstemp(temp->data());
   if (fd < 0) {
     *error = "cannot write " + path.string() + ": " + std::strerror(errno);
     return false;
@@ -95,9 +96,9 @@ bool WriteAtomically(const fs::path& path, const std::function<bool(std::FILE*)>
   fchmod(fd, 0644);  // mkstemp makes 0600; maps are for everyone to read
   std::FILE* file = fdopen(fd, "wb");
   if (file == nullptr) {
-    close(fd);
-    unlink(temp.c_str());
     *error = "cannot write " + path.string() + ": " + std::strerror(errno);
+    close(fd);
+    unlink(temp->c_str());
     return false;
   }
   errno = 0;
@@ -111,14 +112,33 @@ bool WriteAtomically(const fs::path& path, const std::function<bool(std::FILE*)>
     ok = false;
     failure = errno;
   }
-  if (ok && std::rename(temp.c_str(), path.c_str()) != 0) {
-    ok = false;
-    failure = errno;
-  }
   if (ok) return true;
   *error = "cannot write " + path.string() + ": " + std::strerror(failure);
-  unlink(temp.c_str());
+  unlink(temp->c_str());
   return false;
+}
+
+// Renames `temp` over `path` and flushes the directory entry; removes `temp` on failure.
+bool RenameOver(const std::string& temp, const fs::path& path, std::string* error) {
+  if (std::rename(temp.c_str(), path.c_str()) != 0) {
+    *error = "cannot write " + path.string() + ": " + std::strerror(errno);
+    unlink(temp.c_str());
+    return false;
+  }
+  const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  const int dir_fd = open(dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (dir_fd >= 0) {
+    fsync(dir_fd);  // best effort: the rename itself has succeeded
+    close(dir_fd);
+  }
+  return true;
+}
+
+// Writes `path` through a temporary file in the same directory, then renames it.
+bool WriteAtomically(const fs::path& path, const std::function<bool(std::FILE*)>& write,
+                     std::string* error) {
+  std::string temp;
+  return WriteTemporary(path, write, &temp, error) && RenameOver(temp, path, error);
 }
 
 bool WriteBytes(std::FILE* file, const void* data, std::size_t size) {
@@ -255,15 +275,6 @@ bool WriteRosMap(const core::OccupancyGrid2D& grid, const std::string& dir, cons
   const std::string header =
       "P5\n" + std::to_string(width) + " " + std::to_string(height) + "\n255\n";
   const fs::path base(dir.empty() ? "." : dir);
-  if (!WriteAtomically(
-          base / (stem + ".pgm"),
-          [&](std::FILE* file) {
-            return WriteBytes(file, header.data(), header.size()) &&
-                   WriteBytes(file, pixels.data(), pixels.size());
-          },
-          error)) {
-    return false;
-  }
   // The lower-left corner of the image: smallest world x and y of the grid.
   const double res = grid.limits.resolution();
   // Rounded to the nanometre, so that the lattice's float noise does not reach the file
@@ -276,9 +287,33 @@ bool WriteRosMap(const core::OccupancyGrid2D& grid, const std::string& dir, cons
                            ", " + Number(origin_y) + ", 0.0]\n" + "negate: 0\n" +
                            "occupied_thresh: " + Number(kRosOccupiedThreshold) + "\n" +
                            "free_thresh: " + Number(kRosFreeThreshold) + "\n";
-  return WriteAtomically(
-      base / (stem + ".yaml"),
-      [&](std::FILE* file) { return WriteBytes(file, yaml.data(), yaml.size()); }, error);
+  // Both files are complete on disk before either replaces the old pair (a full disk leaves
+  // the old pair as it was); the image is renamed first, so that a new YAML never names a
+  // missing or old image.
+  const fs::path pgm_path = base / (stem + ".pgm");
+  const fs::path yaml_path = base / (stem + ".yaml");
+  std::string pgm_temp;
+  std::string yaml_temp;
+  if (!WriteTemporary(
+          pgm_path,
+          [&](std::FILE* file) {
+            return WriteBytes(file, header.data(), header.size()) &&
+                   WriteBytes(file, pixels.data(), pixels.size());
+          },
+          &pgm_temp, error)) {
+    return false;
+  }
+  if (!WriteTemporary(
+          yaml_path, [&](std::FILE* file) { return WriteBytes(file, yaml.data(), yaml.size()); },
+          &yaml_temp, error)) {
+    unlink(pgm_temp.c_str());
+    return false;
+  }
+  if (!RenameOver(pgm_temp, pgm_path, error)) {
+    unlink(yaml_temp.c_str());
+    return false;
+  }
+  return RenameOver(yaml_temp, yaml_path, error);
 }
 
 bool WriteMapPng(const core::OccupancyGrid2D& grid, const std::string& path, std::string* error) {

@@ -46,7 +46,8 @@ inline constexpr uint8_t kRosUnknownValue = 205;
 // p > 0.65 occupied, p < 0.196 free, otherwise unknown.
 uint8_t RosTrinaryValue(float probability);
 
-// Writes dir/stem.pgm and then dir/stem.yaml. `stem` is a plain file name (no '/').
+// Writes dir/stem.pgm and dir/stem.yaml. `stem` is a plain file name (no '/'). Both are
+// written in full (temporary names) before the PGM and then the YAML are renamed into place.
 bool WriteRosMap(const core::OccupancyGrid2D& grid, const std::string& dir, const std::string& stem,
                  std::string* error);
 

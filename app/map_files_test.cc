@@ -186,6 +186,15 @@ TEST(MapFilesTest, ReportsAnUnwritableDirectoryByName) {
     EXPECT_TRUE(Listing(read_only).empty());
   }
   EXPECT_EQ(Listing(dir), (std::set<std::string>{"plain_file"}));
+
+  // A folder in the YAML's place: the error names it and no temporary file stays.
+  fs::create_directories(dir + "/blocked/map.yaml");
+  error.clear();
+  EXPECT_FALSE(WriteRosMap(grid, dir + "/blocked", "map", &error));
+  EXPECT_NE(error.find(dir + "/blocked/map.yaml"), std::string::npos) << error;
+  for (const std::string& name : Listing(dir + "/blocked")) {
+    EXPECT_EQ(name.find(".tmp"), std::string::npos) << name;
+  }
 }
 
 TEST(MapFilesTest, RefusesBadNamesAndEmptyGrids) {
