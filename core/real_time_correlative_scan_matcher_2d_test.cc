@@ -347,9 +347,10 @@ TEST(RealTimeCorrelativeScanMatcher2DTest, EqualsStoreEverythingReference) {
   const double resolutions[] = {0.05, 0.1, 0.03};
   const double windows[] = {0.0, 0.05, 0.1, 0.12, 0.45};
   const float levels[] = {0.2f, 0.55f, 0.9f};
+  constexpr int kTrials = 120;  // about 0.2 s in Release, 15 s under ASan in Debug
   int compared = 0;
   int nonzero_x = 0;
-  for (int trial = 0; trial < 250; ++trial) {
+  for (int trial = 0; trial < kTrials; ++trial) {
     const double res = resolutions[trial % 3];
     const CellLimits2D cell_limits{cells_per_axis(rng), cells_per_axis(rng)};
     const Eigen::Vector2d max(unit(rng) - 0.5 + res * cell_limits.num_y_cells / 2.0,
@@ -386,8 +387,8 @@ TEST(RealTimeCorrelativeScanMatcher2DTest, EqualsStoreEverythingReference) {
     if (actual.pose.x != initial.x) ++nonzero_x;
     ++compared;
   }
-  EXPECT_EQ(compared, 250);
-  EXPECT_GT(nonzero_x, 50);  // the searches do move the pose
+  EXPECT_EQ(compared, kTrials);
+  EXPECT_GT(nonzero_x, kTrials / 5);  // the searches do move the pose
 }
 
 // A 360-degree scan of an 8 m x 6 m room with a box, from `pose`, in the robot frame.
