@@ -8,7 +8,8 @@
 //
 // Two kinds of functions live here:
 //   * the per-scan pieces that RealTimeCorrelativeScanMatcher2D runs (SearchParameters2D,
-//     MakeZRotation, RotatePointZ, DiscretizeRotatedScan, ApplyDeltaCost): Allocates: never;
+//     MakeZRotation, RotatePointZ, DiscretizeRotatedScan, AccumulateBlock, ApplyDeltaCost),
+//     with a portable and an AVX2 path (SimdLevel) of equal results: Allocates: never;
 //   * Cartographer's whole-search helpers (GenerateRotatedScans, DiscretizeScans,
 //     GenerateExhaustiveSearchCandidates, ScoreCandidates), which store every rotated scan and
 //     every candidate as Cartographer does. They are the straightforward reference the
@@ -134,9 +135,10 @@ inline Eigen::Vector2f RotatePointZ(const ZRotation& rotation, const Eigen::Vect
 }
 
 // One scan of GenerateRotatedScans followed by DiscretizeScans: each point rotated by
-// `rotation` (RotatePointZ), translated by `translation` (float) and given its cell index
-// (MapLimits2D::GetCellIndex, with lround done exactly by integer truncation). `cells` must
-// have room for every point. Allocates: never.
+// `rotation` (RotatePointZ), translated by `translation` (float) and given its cell index,
+// equal to MapLimits2D::GetCellIndex's (the division by the resolution becomes a product
+// with its reciprocal wherever that cannot change the index, i.e. away from cell borders).
+// `cells` must have room for every point. Allocates: never.
 void DiscretizeRotatedScan(SimdLevel level, const MapLimits2D& limits,
                            std::span<const Eigen::Vector2f> points, const ZRotation& rotation,
                            const Eigen::Vector2f& translation, std::span<Eigen::Array2i> cells);
