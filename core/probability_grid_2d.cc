@@ -91,22 +91,6 @@ GridWriteStatus ProbabilityGrid2D::SetProbability(const Eigen::Array2i& cell_ind
   return GridWriteStatus::kWritten;
 }
 
-GridWriteStatus ProbabilityGrid2D::ApplyLookupTable(
-    const Eigen::Array2i& cell_index, std::span<const uint16_t, kUpdateTableSize> table) {
-  if (!limits_.Contains(cell_index)) {
-    ++writes_outside_grid_;
-    return GridWriteStatus::kOutsideGrid;
-  }
-  const int flat = limits_.ToFlatIndex(cell_index);
-  uint16_t& cell = cells_[flat];
-  if (cell >= kUpdateMarker) return GridWriteStatus::kAlreadyUpdated;
-  update_indices_[num_update_indices_++] = flat;
-  cell = table[cell];
-  mirror_[flat] = value_to_cost_[cell];  // the table ignores the marker
-  known_cells_box_.extend(cell_index.matrix());
-  return GridWriteStatus::kWritten;
-}
-
 void ProbabilityGrid2D::FinishUpdate() {
   for (int k = 0; k < num_update_indices_; ++k) {
     uint16_t& cell = cells_[update_indices_[k]];

@@ -80,8 +80,22 @@ class ProbabilityGrid2D {
   // Cartographer's ApplyLookupTable: if the cell has not been updated since the last
   // FinishUpdate, sets it to table[value] (which carries the update marker) and records it.
   // `table` comes from ComputeLookupTableToApplyCorrespondenceCostOdds.
-  [[nodiscard]] GridWriteStatus ApplyLookupTable(const Eigen::Array2i& cell_index,
-                                                 std::span<const uint16_t, kUpdateTableSize> table);
+  // Inline: the inserter calls it for every cell of every ray.
+  [[nodiscard]] GridWriteStatus ApplyLookupTable(
+      const Eigen::Array2i& cell_index, std::span<const uint16_t, kUpdateTableSize> table) {
+    if (!limits_.Contains(cell_index)) [[unlikely]] {
+      ++writes_outside_grid_;
+      return GridWriteStatus::kOutsideGrid;
+    }
+    const int flat = limits_.ToFlatIndex(cell_index);
+    uint16_t& cell = cells_[static_cast<std::size_t>(flat)];
+    if (cell >= kUpdateMarker) return GridWriteStatus::kAlreadyUpdated;
+    update_indices_[static_cast<std::size_t>(num_update_indices_++)] = flat;
+    cell = table[cell];
+    mirror_[static_cast<std::size_t>(flat)] = value_to_cost_[cell];  // the table ignores the marker
+    known_cells_box_.extend(cell_index.matrix());
+    return GridWriteStatus::kWritten;
+  }
 
   // Clears the update marker of every cell updated since the last call.
   void FinishUpdate();
