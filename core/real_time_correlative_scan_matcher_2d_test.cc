@@ -331,7 +331,7 @@ MatchResult ReferenceMatch(const RealTimeCorrelativeScanMatcherOptions2D& option
 MatchResult FastMatch(const RealTimeCorrelativeScanMatcherOptions2D& options,
                       const solvers::Pose2D& initial, std::span<const Eigen::Vector2f> cloud,
                       const ProbabilityGrid2D& grid) {
-  RealTimeCorrelativeScanMatcher2D matcher(options, 100);
+  RealTimeCorrelativeScanMatcher2D matcher(options, static_cast<int>(cloud.size()));
   MatchResult result;
   result.score = matcher.Match(initial, cloud, grid, &result.pose);
   return result;
@@ -468,6 +468,34 @@ TEST(RealTimeCorrelativeScanMatcher2DTest, RecoversKnownOffset) {
   EXPECT_EQ(unchanged.x, initial.x);
   EXPECT_EQ(unchanged.theta, initial.theta);
   EXPECT_LT(initial_score, score - 0.1);
+}
+
+// The working storage carries nothing from one match to the next: a larger and a smaller
+// cloud, then the larger again, give what fresh matchers give.
+TEST(RealTimeCorrelativeScanMatcher2DTest, ReusedMatcherEqualsFreshOnes) {
+  const solvers::Pose2D truth{0.3, -0.2, 0.25};
+  const ProbabilityGrid2D grid = RoomGrid(truth);
+  const std::vector<Eigen::Vector2f> large = RoomScanInRobotFrame(truth, 300);
+  const std::vector<Eigen::Vector2f> small(large.begin(), large.begin() + 50);
+  const solvers::Pose2D initial{truth.x - 0.05, truth.y + 0.06, truth.theta - 0.08};
+  const RealTimeCorrelativeScanMatcherOptions2D options;
+  RealTimeCorrelativeScanMatcher2D reused(options, 300);
+  MatchResult first, second, third;
+  first.score = reused.Match(initial, large, grid, &first.pose);
+  second.score = reused.Match(initial, small, grid, &second.pose);
+  third.score = reused.Match(initial, large, grid, &third.pose);
+  const MatchResult fresh_large = FastMatch(options, initial, large, grid);
+  RealTimeCorrelativeScanMatcher2D fresh_small(options, 50);
+  MatchResult fresh_small_result;
+  fresh_small_result.score = fresh_small.Match(initial, small, grid, &fresh_small_result.pose);
+  EXPECT_EQ(first.score, fresh_large.score);
+  EXPECT_EQ(third.score, fresh_large.score);
+  EXPECT_EQ(third.pose.x, fresh_large.pose.x);
+  EXPECT_EQ(third.pose.theta, fresh_large.pose.theta);
+  EXPECT_EQ(second.score, fresh_small_result.score);
+  EXPECT_EQ(second.pose.y, fresh_small_result.pose.y);
+  EXPECT_EQ(second.pose.theta, fresh_small_result.pose.theta);
+  EXPECT_NE(first.score, second.score);
 }
 
 // A corridor of one-cell walls along world x: every shift along x fits equally well, so with
