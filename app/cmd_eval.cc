@@ -20,7 +20,7 @@ struct EvalArgs {
   std::string relations;
   std::string trajectory;
   std::optional<int64_t> max_scan_gap;
-  std::string composition = "cartographer";
+  std::string composition = "kuemmerle";
   bool json = false;
 };
 

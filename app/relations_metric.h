@@ -9,10 +9,12 @@
 // [-pi, pi]) of the error are summarised as mean and sample standard deviation (n - 1).
 //
 // The composition order matters for the translation (not for the angle):
+//  - kKuemmerle: error = T^-1 * E, the paper's delta (-) delta* (|t| = |t_E - t_T|); the
+//    default, because the published figures of ../shared/data/README.md (raw odometry
+//    7.370 m and 0.0235 m near on Intel, 0.549 m on ACES) and the targets quoted from them
+//    come out of this order.
 //  - kCartographer: error = E * T^-1, as Cartographer's compute_relations_metrics does
-//    (|t| = |t_E - R(E) R(T)^-1 t_T|); the default.
-//  - kKuemmerle: error = T^-1 * E, the paper's delta (-) delta* (|t| = |t_E - t_T|). The
-//    raw-odometry figures of ../shared/data/README.md come out of this order.
+//    (|t| = |t_E - R(E) R(T)^-1 t_T|).
 //
 // Poses of the trajectory are found by exact time: times are compared as integer
 // microseconds, llround(t * 1e6), since the logs, the relations and the trajectory files all
@@ -68,7 +70,7 @@ struct RelationsMetricOptions {
   // interpolated time, the position of the bracketing entry nearer in time (the earlier one
   // on a tie).
   std::optional<int64_t> max_scan_gap;
-  RelationsComposition composition = RelationsComposition::kCartographer;
+  RelationsComposition composition = RelationsComposition::kKuemmerle;
 };
 
 // Mean and sample standard deviation (n - 1); std is NaN for fewer than 2 values, both are

@@ -20,7 +20,10 @@ struct Outcome {
 };
 
 Outcome RunLimoMapper(const std::string& arguments) {
-  const std::string err_path = std::string(LIMO_TEST_TMP_DIR) + "/demo_cli_stderr.txt";
+  // Per test: ctest runs the tests as separate processes, in parallel.
+  const std::string err_path = std::string(LIMO_TEST_TMP_DIR) + "/demo_cli_stderr_" +
+                               ::testing::UnitTest::GetInstance()->current_test_info()->name() +
+                               ".txt";
   std::filesystem::create_directories(LIMO_TEST_TMP_DIR);
   const std::string command = std::string(LIMO_MAPPER_BIN) + " " + arguments + " 2>" + err_path;
   Outcome outcome;

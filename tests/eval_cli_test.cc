@@ -27,9 +27,12 @@ std::string Slurp(const std::string& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
+// Per test: ctest runs the tests as separate processes, in parallel.
 std::string TmpPath(const std::string& name) {
-  std::filesystem::create_directories(LIMO_TEST_TMP_DIR);
-  return std::string(LIMO_TEST_TMP_DIR) + "/eval_cli_test_" + name;
+  const std::string dir = std::string(LIMO_TEST_TMP_DIR) + "/eval_cli_test/" +
+                          ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  std::filesystem::create_directories(dir);
+  return dir + "/" + name;
 }
 
 std::string Write(const std::string& name, const std::string& text) {
@@ -103,7 +106,7 @@ TEST_F(EvalCli, JsonHasEveryKeyWithTheRightValues) {
   EXPECT_EQ(JsonNumber(o.out, "dropped"), 0.0);
   EXPECT_EQ(JsonNumber(o.out, "max_scan_gap"), 1.0);
   EXPECT_EQ(JsonNumber(o.out, "beyond_max_scan_gap"), 1.0);
-  EXPECT_NE(o.out.find("\"composition\": \"cartographer\""), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("\"composition\": \"kuemmerle\""), std::string::npos) << o.out;
 }
 
 TEST_F(EvalCli, WithoutAGapEveryRelationCountsAndTheGapKeyIsAbsent) {
@@ -134,8 +137,8 @@ TEST_F(EvalCli, CompositionOption) {
   const std::string trajectory = Write("turn.traj", "1 0 0 0\n2 1 0 0.5\n");
   const std::string relations = Write("turn.relations", "1 2 1 0 0 0 0 0\n");
   const std::string files = "--relations " + relations + " --trajectory " + trajectory;
-  const Outcome carto = RunEval(files + " --json");
-  const Outcome kuem = RunEval(files + " --json --composition kuemmerle");
+  const Outcome carto = RunEval(files + " --json --composition cartographer");
+  const Outcome kuem = RunEval(files + " --json");  // the default
   ASSERT_EQ(carto.exit_code, 0) << carto.err;
   ASSERT_EQ(kuem.exit_code, 0) << kuem.err;
   EXPECT_NEAR(JsonNumber(carto.out, "trans_abs_mean").value_or(-1), 2 * std::sin(0.25), 1e-9);
