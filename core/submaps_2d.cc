@@ -1,6 +1,7 @@
 #include "core/submaps_2d.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "core/check.h"
 
@@ -65,7 +66,12 @@ void ActiveSubmaps2D::AddSubmap(const Eigen::Vector2f& origin) {
     front_finished_ = false;
   }
   Active& fresh = active_[static_cast<std::size_t>(num_active_)];
-  fresh.grid->Reset(CenteredMapLimits(origin, options_.grid_options_2d));
+  // The grid is centred on the lattice point nearest the origin, so that every submap's
+  // cells sit on one common lattice (the map renderer then merges them without resampling).
+  const float resolution = static_cast<float>(options_.grid_options_2d.resolution);
+  const Eigen::Vector2f centre(std::round(origin.x() / resolution) * resolution,
+                               std::round(origin.y() / resolution) * resolution);
+  fresh.grid->Reset(CenteredMapLimits(centre, options_.grid_options_2d));
   fresh.index = next_index_++;
   fresh.origin = origin;
   fresh.num_range_data = 0;

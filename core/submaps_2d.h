@@ -7,7 +7,8 @@
 // At most two submaps are active. InsertRangeData() starts a new submap at the range data's
 // origin when there is none or the newer one holds num_range_data insertions, inserts into
 // every active submap, and finishes the older one when it holds 2 num_range_data. The older
-// (front) submap is the one local SLAM matches against.
+// (front) submap is the one local SLAM matches against. Each grid is centred on the cell
+// corner nearest its origin, so all submaps share one cell lattice (with even cell counts).
 //
 // Memory: three full grids (two active, one being recycled) and a pool of
 // `max_num_finished_submaps` finished submaps, each stored cropped to its known cells in a
