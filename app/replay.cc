@@ -1,10 +1,14 @@
 #include "app/replay.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdint>
 #include <cstdio>
+#include <mutex>
+#include <thread>
 
 #include "sim_hal/carmen_log.h"
 
@@ -14,6 +18,84 @@ namespace {
 using SteadyClock = std::chrono::steady_clock;
 
 double Seconds(SteadyClock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+// Reads the log on its own thread (decompressing bzip2 costs about as much as local SLAM on
+// the Freiburg logs) into a ring of records that the SLAM loop takes in file order.
+class RecordPipe {
+ public:
+  explicit RecordPipe(sim::CarmenLogReader* reader) : reader_(reader) {
+    for (auto& slot : slots_) slot = std::make_unique<sim::CarmenRecord>();
+    thread_ = std::thread([this] { Produce(); });
+  }
+  ~RecordPipe() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    changed_.notify_all();
+    thread_.join();
+  }
+
+  // The next record, or nullptr at the end of the log or on an error (then *status says
+  // which). The record stays valid until Release().
+  sim::CarmenRecord* Take(sim::CarmenStatus* status) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [this] { return count_ > 0 || done_; });
+    if (count_ == 0) {
+      *status = final_status_;
+      return nullptr;
+    }
+    *status = sim::CarmenStatus::kOk;
+    return slots_[head_].get();
+  }
+  void Release() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      head_ = (head_ + 1) % kSlots;
+      --count_;
+    }
+    changed_.notify_all();
+  }
+
+ private:
+  static constexpr std::size_t kSlots = 64;
+
+  void Produce() {
+    for (;;) {
+      std::size_t slot = 0;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        changed_.wait(lock, [this] { return count_ < kSlots || stop_; });
+        if (stop_) return;
+        slot = (head_ + count_) % kSlots;
+      }
+      // Only this thread writes a free slot; the consumer reads only filled ones.
+      const sim::CarmenStatus status = reader_->Next(slots_[slot].get());
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (status == sim::CarmenStatus::kOk) {
+          ++count_;
+        } else {
+          final_status_ = status;
+          done_ = true;
+        }
+      }
+      changed_.notify_all();
+      if (status != sim::CarmenStatus::kOk) return;
+    }
+  }
+
+  sim::CarmenLogReader* reader_;
+  std::array<std::unique_ptr<sim::CarmenRecord>, kSlots> slots_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::size_t head_ = 0;
+  std::size_t count_ = 0;
+  bool done_ = false;
+  bool stop_ = false;
+  sim::CarmenStatus final_status_ = sim::CarmenStatus::kEndOfLog;
+  std::thread thread_;
+};
 
 }  // namespace
 
@@ -25,7 +107,6 @@ bool RunReplay(const ReplayOptions& options, ReplayResult* result, std::string* 
     *error = std::string(reader->error_message());
     return false;
   }
-  auto record = std::make_unique<sim::CarmenRecord>();
   core::LocalSlamOptions2D slam_options = options.slam;
   std::vector<double> scan_us;
   scan_us.reserve(1 << 16);
@@ -40,14 +121,21 @@ bool RunReplay(const ReplayOptions& options, ReplayResult* result, std::string* 
   bool have_first_label = false;
   int64_t laser_clock_ns = INT64_MIN;
   int64_t odom_clock_ns = INT64_MIN;
-  core::LaserScan& scan_in = record->laser.scan;
+  RecordPipe pipe(reader.get());
   for (;;) {
-    const sim::CarmenStatus status = reader->Next(record.get());
-    if (status == sim::CarmenStatus::kEndOfLog) break;
-    if (status != sim::CarmenStatus::kOk) {
+    sim::CarmenStatus status = sim::CarmenStatus::kOk;
+    sim::CarmenRecord* const record = pipe.Take(&status);
+    if (record == nullptr) {
+      if (status == sim::CarmenStatus::kEndOfLog) break;
       *error = std::string(reader->error_message());
       return false;
     }
+    // Handing the slot back when this iteration ends, whichever way it ends.
+    struct ReleaseAtEnd {
+      RecordPipe* pipe;
+      ~ReleaseAtEnd() { pipe->Release(); }
+    } release_at_end{&pipe};
+    core::LaserScan& scan_in = record->laser.scan;
     // The pipeline's clock: each line's own time stamp, held strictly increasing per stream
     // (laser, odometry). A stream's out-of-order line gets its predecessor's time plus 1 us,
     // so that it keeps its place in the file without moving the clock of the other stream.
