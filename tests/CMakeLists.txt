@@ -4,6 +4,7 @@ add_subdirectory(support)
 add_subdirectory(static_lm)
 add_subdirectory(alloc_guard)
 add_subdirectory(lidar)
+add_subdirectory(slam)
 
 add_test(NAME include_boundaries
          COMMAND "${PROJECT_SOURCE_DIR}/scripts/check_includes" "${PROJECT_SOURCE_DIR}")
@@ -73,3 +74,11 @@ limo_test(NAME demo_test SOURCES demo_test.cc ${PROJECT_SOURCE_DIR}/app/demo_sim
 limo_test(NAME demo_cli_test SOURCES demo_cli_test.cc LABELS demo cli)
 target_compile_definitions(demo_cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
 add_dependencies(demo_cli_test limo-mapper)
+
+# limo-mapper replay end to end on a generated log; the Freiburg accuracy targets where the
+# logs are at hand (label data: a few seconds per log).
+limo_test(NAME replay_cli_test SOURCES replay_cli_test.cc LIBS limo_sim_hal BZip2::BZip2
+          LABELS slam cli data)
+target_compile_definitions(replay_cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
+target_include_directories(replay_cli_test PRIVATE "${PROJECT_SOURCE_DIR}" "${PROJECT_SOURCE_DIR}/tests/slam")
+add_dependencies(replay_cli_test limo-mapper)

@@ -8,6 +8,10 @@ if(NOT LIMO_SANITIZE)
             LIBS limo_alloc_guard limo_static_lm limo_test_workloads LABELS alloc)
   limo_test(NAME core_alloc_test SOURCES core_alloc_test.cc
             LIBS limo_alloc_guard limo_core LABELS alloc)
+  limo_test(NAME local_slam_alloc_test
+            SOURCES local_slam_alloc_test.cc ${PROJECT_SOURCE_DIR}/app/slam_config.cc
+            LIBS limo_alloc_guard limo_app LABELS alloc slam)
+  target_include_directories(local_slam_alloc_test PRIVATE "${PROJECT_SOURCE_DIR}/tests/slam")
 endif()
 
 # Eigen's runtime allocation check around a static LM solve, with assertions on.
