@@ -18,6 +18,14 @@ file(READ "${LIMO_DEMO_WORLD}" LIMO_DEMO_WORLD_TEXT)
 file(CONFIGURE OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/demo_world_embedded.cc" CONTENT
      "#include \"app/demo_world.h\"\n\nnamespace app {\n\nstd::string_view EmbeddedDemoWorld() {\n  return R\"limo_world(${LIMO_DEMO_WORLD_TEXT})limo_world\";\n}\n\n}  // namespace app\n"
      @ONLY)
+# And the Freiburg-log options the demo's recorded-data part replays Intel with.
+set(LIMO_FREIBURG_CONFIG "${PROJECT_SOURCE_DIR}/config/freiburg.toml")
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${LIMO_FREIBURG_CONFIG}")
+file(READ "${LIMO_FREIBURG_CONFIG}" LIMO_FREIBURG_CONFIG_TEXT)
+file(CONFIGURE OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/freiburg_config_embedded.cc" CONTENT
+     "#include \"app/demo_world.h\"\n\nnamespace app {\n\nstd::string_view EmbeddedFreiburgConfig() {\n  return R\"limo_toml(${LIMO_FREIBURG_CONFIG_TEXT})limo_toml\";\n}\n\n}  // namespace app\n"
+     @ONLY)
+target_sources(limo-mapper PRIVATE "${CMAKE_CURRENT_BINARY_DIR}/freiburg_config_embedded.cc")
 target_link_libraries(limo-mapper PRIVATE limo_app PNG::PNG BZip2::BZip2 limo_hal_linux)
 target_compile_definitions(limo-mapper PRIVATE LIMO_VERSION="${PROJECT_VERSION}")
 set_target_properties(limo-mapper PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")

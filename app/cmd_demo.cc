@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -20,6 +21,10 @@
 #include "app/demo_sim.h"
 #include "app/demo_world.h"
 #include "app/map_files.h"
+#include "app/relations_metric.h"
+#include "app/replay.h"
+#include "app/replay_outputs.h"
+#include "app/slam_config.h"
 #include "app/trajectory_file.h"
 #include "core/scan_matcher_2d.h"
 
@@ -31,7 +36,9 @@ struct DemoArgs {
   std::string out = "out/demo";
   bool json = false;
   std::string solver = "static_lm";
-  int waypoints = 0;  // 0: the whole path
+  int waypoints = 0;                        // 0: the whole path
+  std::string data_dir = "../shared/data";  // where the Freiburg logs may be
+  bool skip_dataset = false;
 };
 
 // A string as a JSON string literal (the paths we print).
@@ -90,7 +97,7 @@ bool WriteDemoOutputs(const std::string& dir, const DemoResult& r, std::vector<s
 }
 
 void PrintJson(const DemoArgs& args, const std::string& world_name, const DemoResult& r,
-               const std::vector<std::string>& files) {
+               const std::vector<std::string>& files, const std::string& dataset_json) {
   auto error_object = [](const TrajectoryError& e) {
     char buffer[256];
     std::snprintf(buffer, sizeof(buffer),
@@ -115,7 +122,7 @@ void PrintJson(const DemoArgs& args, const std::string& world_name, const DemoRe
       "\"wall_samples_seen\": %d, \"wall_samples_total\": %d}, "
       "\"lidar_revolutions\": %llu, \"lidar_checksum_errors\": %llu, "
       "\"chassis_commands\": %llu, \"odometry_samples\": %llu, \"out_dir\": %s, "
-      "\"files\": %s}\n",
+      "\"files\": %s, \"intel\": %s}\n",
       JsonString(world_name).c_str(), JsonString(args.solver).c_str(), r.scans.size(),
       r.sim_seconds, r.wall_seconds, r.path_length_m, r.waypoints_reached, r.waypoints_total,
       r.path_completed ? "true" : "false", error_object(r.slam_error).c_str(),
@@ -125,7 +132,7 @@ void PrintJson(const DemoArgs& args, const std::string& world_name, const DemoRe
       static_cast<unsigned long long>(r.lidar_checksum_errors),
       static_cast<unsigned long long>(r.chassis_commands),
       static_cast<unsigned long long>(r.odometry_samples), JsonString(args.out).c_str(),
-      file_list.c_str());
+      file_list.c_str(), dataset_json.c_str());
 }
 
 void PrintText(const std::string& world_name, const DemoResult& r,
@@ -155,9 +162,108 @@ void PrintText(const std::string& world_name, const DemoResult& r,
   std::printf("\n");
 }
 
+// The recorded-data part: where the Intel Research Lab log and its relations are at hand
+// (--data-dir, by default ../shared/data), replays it with the built-in Freiburg options,
+// writes its map and trajectory to <out>/intel and scores it with the relations metric.
+// Returns false on a failure (not when the log is absent); *json gets the "intel" value
+// (null when skipped).
+bool RunDatasetDemo(const DemoArgs& args, std::string* json) {
+  *json = "null";
+  if (args.skip_dataset) return true;
+  const std::string log = args.data_dir + "/intel/intel.clf.bz2";
+  const std::string relations_path = args.data_dir + "/intel/intel.relations";
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(log, ec) ||
+      !std::filesystem::is_regular_file(relations_path, ec)) {
+    if (!args.json) {
+      std::printf(
+          "recorded data: %s is not here, so the Intel replay is skipped (the Freiburg logs "
+          "are not part of the repository; --data-dir names their folder)\n",
+          log.c_str());
+    }
+    return true;
+  }
+  ReplayOptions options;
+  options.log_path = log;
+  std::string error;
+  if (!ParseLocalSlamOptions(EmbeddedFreiburgConfig(), kEmbeddedFreiburgConfigName, &options.slam,
+                             &error)) {
+    std::fprintf(stderr, "limo-mapper demo: %s\n", error.c_str());
+    return false;
+  }
+  options.slam.ceres_scan_matcher.solver =
+      args.solver == "ceres" ? core::ScanMatchSolver::kCeres : core::ScanMatchSolver::kStaticLm;
+  const bool tty = !args.json && isatty(fileno(stderr)) != 0;
+  if (tty) {
+    options.progress = [](double fraction, uint64_t scans) {
+      PrintProgress(stderr, "intel", fraction, scans);
+    };
+  }
+  ReplayResult result;
+  const bool ok = RunReplay(options, &result, &error);
+  if (tty) std::fputc('\n', stderr);
+  if (!ok) {
+    std::fprintf(stderr, "limo-mapper demo: %s\n", error.c_str());
+    return false;
+  }
+  ReplayOutputs outputs;
+  const std::string out = args.out + "/intel";
+  std::vector<Relation> relations;
+  if (!WriteReplayOutputs(out, result, true, &outputs, &error) ||
+      !ReadRelationsFile(relations_path, &relations, &error)) {
+    std::fprintf(stderr, "limo-mapper demo: %s\n", error.c_str());
+    return false;
+  }
+  RelationsMetricOptions metric_options;
+  const std::optional<RelationsMetricResult> all =
+      ComputeRelationsMetric(relations, result.trajectory, metric_options, &error);
+  metric_options.max_scan_gap = 50;
+  const std::optional<RelationsMetricResult> near =
+      all ? ComputeRelationsMetric(relations, result.trajectory, metric_options, &error)
+          : std::nullopt;
+  if (!all || !near) {
+    std::fprintf(stderr, "limo-mapper demo: %s\n", error.c_str());
+    return false;
+  }
+  const double factor = result.data_seconds / result.wall_seconds;
+  char buffer[768];
+  std::snprintf(buffer, sizeof(buffer),
+                "{\"log\": %s, \"scans\": %llu, \"data_seconds\": %.3f, \"wall_seconds\": %.3f, "
+                "\"realtime_factor\": %.1f, \"mean_scan_us\": %.1f, \"p99_scan_us\": %.1f, "
+                "\"relations\": %zu, \"trans_abs_mean\": %.6f, \"trans_abs_std\": %.6f, "
+                "\"rot_abs_mean_deg\": %.6f, \"near_relations\": %zu, "
+                "\"near_trans_abs_mean\": %.6f, \"near_rot_abs_mean_deg\": %.6f, "
+                "\"out_dir\": %s}",
+                JsonString(log).c_str(), static_cast<unsigned long long>(result.scans),
+                result.data_seconds, result.wall_seconds, factor, result.mean_scan_us,
+                result.p99_scan_us, all->used, all->trans_abs_m.mean, all->trans_abs_m.std,
+                all->rot_abs_deg.mean, near->used, near->trans_abs_m.mean, near->rot_abs_deg.mean,
+                JsonString(out).c_str());
+  *json = buffer;
+  if (!args.json) {
+    std::printf("recorded data: the Intel Research Lab log (%s), local SLAM with %s\n", log.c_str(),
+                std::string(kEmbeddedFreiburgConfigName).c_str());
+    std::printf(
+        "  %llu scans, %.0f s of data in %.2f s: %.0fx real time (mean %.0f us, "
+        "p99 %.0f us per scan)\n",
+        static_cast<unsigned long long>(result.scans), result.data_seconds, result.wall_seconds,
+        factor, result.mean_scan_us, result.p99_scan_us);
+    std::printf(
+        "  relations (%zu): %.3f +- %.3f m, %.2f deg; at most 50 scans apart (%zu): "
+        "%.4f m, %.3f deg\n",
+        all->used, all->trans_abs_m.mean, all->trans_abs_m.std, all->rot_abs_deg.mean, near->used,
+        near->trans_abs_m.mean, near->rot_abs_deg.mean);
+    std::printf(
+        "  (Cartographer's local SLAM on this log: 1.38 m and 0.0155 m; raw odometry "
+        "7.37 m and 0.0235 m)\n");
+    std::printf("  wrote %s/: map.pgm, map.yaml, map.png, trajectory.png, trajectory.txt\n",
+                out.c_str());
+  }
+  return true;
+}
+
 // The simulated part of the demo: world, models, drivers, SLAM, metrics, files. Returns the
-// exit code. The recorded-dataset part (a replay of the Intel Research Lab log) is to be a
-// function of its own beside this one, called after it from the callback below.
+// exit code. The recorded-data part (RunDatasetDemo) runs after it.
 int RunSimulatedDemo(const DemoArgs& args) {
   DemoOptions options = DefaultDemoOptions(args.world);
   std::string world_name = args.world;
@@ -195,10 +301,13 @@ int RunSimulatedDemo(const DemoArgs& args) {
     std::fprintf(stderr, "limo-mapper demo: %s\n", error.c_str());
     return kExitFailure;
   }
+  std::string dataset_json;
   if (args.json) {
-    PrintJson(args, world_name, result, files);
+    if (!RunDatasetDemo(args, &dataset_json)) return kExitFailure;
+    PrintJson(args, world_name, result, files, dataset_json);
   } else {
     PrintText(world_name, result, files);
+    if (!RunDatasetDemo(args, &dataset_json)) return kExitFailure;
   }
   return kExitOk;
 }
@@ -223,10 +332,12 @@ void AddDemoCommand(CLI::App& parent, int* exit_code) {
                    "follow only the first N waypoints of the path (0: all of them)")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
-  demo->callback([args, exit_code] {
-    *exit_code = RunSimulatedDemo(*args);
-    // The recorded-dataset part of the demo goes here, once it exists.
-  });
+  demo->add_option("--data-dir", args->data_dir,
+                   "folder of the Freiburg logs (intel/intel.clf.bz2 and its relations); "
+                   "the Intel replay is skipped when they are not there")
+      ->capture_default_str();
+  demo->add_flag("--skip-dataset", args->skip_dataset, "run the simulation only");
+  demo->callback([args, exit_code] { *exit_code = RunSimulatedDemo(*args); });
 }
 
 }  // namespace app
