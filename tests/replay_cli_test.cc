@@ -203,6 +203,27 @@ TEST_F(ReplayCliTest, BadInputGivesClearErrors) {
   EXPECT_NE(bad.output.find("num_range_dat"), std::string::npos) << bad.output;
 }
 
+// Deterministic: the same log gives a byte-identical trajectory file (on Intel where it is
+// at hand, whose time stamps go backwards; on the generated log otherwise).
+TEST_F(ReplayCliTest, SameLogGivesTheSameTrajectoryFile) {
+  std::string log = std::string(LIMO_SHARED_DATA_DIR) + "/intel/intel.clf.bz2";
+  std::string config = " --config " + std::string(LIMO_SOURCE_DIR) + "/config/freiburg.toml";
+  if (!fs::exists(log)) {
+    log = kTmp + "/room.clf";
+    WriteLog(log, 120);
+  }
+  std::string trajectories[2];
+  for (int run = 0; run < 2; ++run) {
+    const std::string out = kTmp + "/run" + std::to_string(run);
+    const tests::CommandOutcome o =
+        RunLimoMapper("replay " + log + config + " --no-images --out " + out);
+    ASSERT_EQ(o.exit_code, 0) << o.output;
+    trajectories[run] = ReadFile(out + "/trajectory.txt");
+  }
+  EXPECT_GT(trajectories[0].size(), 1000u);
+  EXPECT_TRUE(trajectories[0] == trajectories[1]);
+}
+
 // The accuracy targets on the Freiburg logs with the shipped config: local SLAM alone at
 // most half of Cartographer's local SLAM over all relations, and no worse over the near
 // ones (relations whose ends are at most 50 scans apart).
