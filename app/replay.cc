@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -48,6 +49,9 @@ class RecordPipe {
     *status = sim::CarmenStatus::kOk;
     return slots_[head_].get();
   }
+  // The part of the file the reader has consumed so far (-1 when unknown).
+  double fraction_read() const { return fraction_read_.load(std::memory_order_relaxed); }
+
   void Release() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -71,6 +75,7 @@ class RecordPipe {
       }
       // Only this thread writes a free slot; the consumer reads only filled ones.
       const sim::CarmenStatus status = reader_->Next(slots_[slot].get());
+      fraction_read_.store(reader_->fraction_read(), std::memory_order_relaxed);
       {
         std::lock_guard<std::mutex> lock(mutex_);
         if (status == sim::CarmenStatus::kOk) {
@@ -94,6 +99,7 @@ class RecordPipe {
   bool done_ = false;
   bool stop_ = false;
   sim::CarmenStatus final_status_ = sim::CarmenStatus::kEndOfLog;
+  std::atomic<double> fraction_read_{-1.0};
   std::thread thread_;
 };
 
@@ -211,7 +217,7 @@ bool RunReplay(const ReplayOptions& options, ReplayResult* result, std::string* 
       ++matched;
     }
     if (options.progress && (result->scans & 255) == 0) {
-      options.progress(-1.0, result->scans);
+      options.progress(pipe.fraction_read(), result->scans);
     }
   }
   if (result->slam == nullptr) {

@@ -412,6 +412,13 @@ CarmenLogReader::CarmenLogReader(const CarmenReaderOptions& options) : options_(
 
 CarmenLogReader::~CarmenLogReader() { Close(); }
 
+double CarmenLogReader::fraction_read() const {
+  if (file_ == nullptr || file_bytes_ <= 0) return -1.0;
+  const long position = std::ftell(file_);
+  if (position < 0) return -1.0;
+  return std::min(1.0, static_cast<double>(position) / static_cast<double>(file_bytes_));
+}
+
 void CarmenLogReader::Close() {
   if (bz_ != nullptr) {
     int bz_error = BZ_OK;
@@ -476,6 +483,7 @@ CarmenStatus CarmenLogReader::Open(const std::string& path) {
     final_status_ = status;
     return status;
   }
+  file_bytes_ = S_ISREG(info.st_mode) ? static_cast<int64_t>(info.st_size) : 0;
   if (!buffer_) buffer_ = std::make_unique<char[]>(kBufferBytes);
 
   // The magic decides, not the name. The peeked bytes stay in the buffer (plain text) or

@@ -206,6 +206,9 @@ class CarmenLogReader {
   [[nodiscard]] std::string_view error_message() const { return error_.data(); }
   [[nodiscard]] bool compressed() const { return compressed_; }
   [[nodiscard]] const std::string& path() const { return path_; }
+  // How much of the file (compressed bytes, for bzip2) has been read: 0..1, or -1 when no
+  // regular file is open. For progress displays.
+  [[nodiscard]] double fraction_read() const;
   [[nodiscard]] const CarmenReaderOptions& options() const { return options_; }
 
  private:
@@ -228,7 +231,8 @@ class CarmenLogReader {
   const CarmenReaderOptions options_;
   std::string path_;
   std::FILE* file_ = nullptr;
-  void* bz_ = nullptr;  // BZFILE* of the current bzip2 stream
+  int64_t file_bytes_ = 0;  // size of the open regular file
+  void* bz_ = nullptr;      // BZFILE* of the current bzip2 stream
   bool compressed_ = false;
   int bz_streams_ = 0;              // bzip2 streams finished so far
   std::unique_ptr<char[]> buffer_;  // kBufferBytes

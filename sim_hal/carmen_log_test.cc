@@ -836,3 +836,30 @@ TEST_F(CarmenDataTest, FrClinic) {
 
 }  // namespace
 }  // namespace sim
+
+namespace sim {
+namespace {
+
+// fraction_read() follows the file from the start to the end (for progress bars).
+TEST(CarmenLogTest, FractionReadRunsFromZeroToOne) {
+  std::string text;
+  for (int i = 0; i < 40000; ++i) {  // about 1.6 MB, several read buffers
+    text += OdomLine("1 2 0.5 0 0 0", std::to_string(100 + i) + ".000000");
+  }
+  const std::string path = TempPath("fraction.clf");
+  WriteFile(path, text);
+  CarmenLogReader reader;
+  EXPECT_EQ(reader.fraction_read(), -1.0);
+  ASSERT_EQ(reader.Open(path), CarmenStatus::kOk);
+  auto record = std::make_unique<CarmenRecord>();
+  ASSERT_EQ(reader.Next(record.get()), CarmenStatus::kOk);
+  const double early = reader.fraction_read();
+  EXPECT_GE(early, 0.0);
+  EXPECT_LT(early, 1.0);
+  while (reader.Next(record.get()) == CarmenStatus::kOk) {
+  }
+  EXPECT_EQ(reader.fraction_read(), 1.0);
+}
+
+}  // namespace
+}  // namespace sim
