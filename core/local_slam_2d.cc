@@ -220,7 +220,8 @@ LocalSlam2D::ScanResult LocalSlam2D::AddRangeScan(const LaserScan& scan) {
         scan_matcher_->Match(Eigen::Vector2d(prediction.x, prediction.y), initial,
                              AsSpan(w.matched_points), grid.view(), &pose, &summary);
     result.solver_iterations = summary.iterations;
-    if (status == ScanMatcher2D::Status::kOk) {
+    const bool finite = std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.theta);
+    if (status == ScanMatcher2D::Status::kOk && finite) {
       result.status = ScanStatus::kMatched;
       ++counters_.matched;
     } else {
