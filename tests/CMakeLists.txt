@@ -75,10 +75,17 @@ limo_test(NAME demo_cli_test SOURCES demo_cli_test.cc LABELS demo cli)
 target_compile_definitions(demo_cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
 add_dependencies(demo_cli_test limo-mapper)
 
-# limo-mapper replay end to end on a generated log; the Freiburg accuracy targets where the
-# logs are at hand (label data: a few seconds per log).
+# limo-mapper replay end to end on a generated log.
 limo_test(NAME replay_cli_test SOURCES replay_cli_test.cc LIBS limo_sim_hal BZip2::BZip2
-          LABELS slam cli data)
+          LABELS slam cli)
 target_compile_definitions(replay_cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
 target_include_directories(replay_cli_test PRIVATE "${PROJECT_SOURCE_DIR}" "${PROJECT_SOURCE_DIR}/tests/slam")
 add_dependencies(replay_cli_test limo-mapper)
+
+# Whole-log replays of the Freiburg logs where they are at hand: the accuracy targets,
+# determinism, the demo's Intel part (label data: the sanitizer preset leaves them out).
+limo_test(NAME freiburg_replay_test SOURCES freiburg_replay_test.cc LABELS slam cli data)
+target_compile_definitions(freiburg_replay_test PRIVATE
+                           LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
+target_include_directories(freiburg_replay_test PRIVATE "${PROJECT_SOURCE_DIR}")
+add_dependencies(freiburg_replay_test limo-mapper)

@@ -140,30 +140,7 @@ TEST(DemoCli, BadArgumentsAreNamed) {
   EXPECT_NE(o.all.find("--waypoints"), std::string::npos) << o.all;
 }
 
-// The recorded-data part: with the Freiburg logs at hand, the demo replays Intel and prints
-// its relations score (under the targets); without them it says so and goes on.
-TEST(DemoCli, ReplaysIntelWhereTheLogIsAtHand) {
-  const std::string data = LIMO_SHARED_DATA_DIR;
-  if (!std::filesystem::exists(data + "/intel/intel.clf.bz2")) {
-    // The recorded logs are not part of the repository (../shared/data beside the checkout).
-    GTEST_SKIP() << "skipped: " << data << "/intel/intel.clf.bz2 is not here";
-  }
-  const std::string out_dir = std::string(LIMO_TEST_TMP_DIR) + "/demo_cli_intel";
-  std::filesystem::remove_all(out_dir);
-  const Outcome o =
-      RunLimoMapper("demo --json --waypoints 2 --data-dir " + data + " --out " + out_dir);
-  ASSERT_EQ(o.exit_code, 0) << o.all;
-  const std::size_t intel = o.out.find("\"intel\": {");
-  ASSERT_NE(intel, std::string::npos) << o.out;
-  EXPECT_EQ(NumberAfter(o.out, "scans", intel), 13631.0);
-  EXPECT_EQ(NumberAfter(o.out, "relations", intel), 2984.0);
-  EXPECT_LE(NumberAfter(o.out, "trans_abs_mean", intel), 0.69);
-  EXPECT_LE(NumberAfter(o.out, "near_trans_abs_mean", intel), 0.0155);
-  EXPECT_GE(NumberAfter(o.out, "realtime_factor", intel), 300.0);
-  EXPECT_TRUE(std::filesystem::exists(out_dir + "/intel/map.pgm"));
-  EXPECT_TRUE(std::filesystem::exists(out_dir + "/intel/trajectory.txt"));
-}
-
+// Without the Freiburg logs the demo says so and goes on (with them: freiburg_replay_test).
 TEST(DemoCli, WithoutTheLogsTheReplayIsSkipped) {
   const std::string out_dir = std::string(LIMO_TEST_TMP_DIR) + "/demo_cli_nodata";
   const Outcome text =

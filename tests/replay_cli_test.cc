@@ -1,8 +1,8 @@
 // limo-mapper replay end to end: a CARMEN log written here from the simulated room (FLASER
 // lines with their odometry), plain and bzip2-compressed, gives the map files, the
 // trajectory (with the log's own time stamps, close to the truth) and the JSON figures;
-// bad input gives a clear error and the right exit code. Where ../shared/data holds the
-// Freiburg logs, the shipped config/freiburg.toml meets the accuracy targets on them.
+// bad input gives a clear error and the right exit code. The Freiburg logs' replays are in
+// freiburg_replay_test.
 
 #include <bzlib.h>
 #include <gtest/gtest.h>
@@ -203,66 +203,20 @@ TEST_F(ReplayCliTest, BadInputGivesClearErrors) {
   EXPECT_NE(bad.output.find("num_range_dat"), std::string::npos) << bad.output;
 }
 
-// Deterministic: the same log gives a byte-identical trajectory file (on Intel where it is
-// at hand, whose time stamps go backwards; on the generated log otherwise).
+// Deterministic: the same log gives a byte-identical trajectory file (the same check on
+// Intel is in freiburg_replay_test).
 TEST_F(ReplayCliTest, SameLogGivesTheSameTrajectoryFile) {
-  std::string log = std::string(LIMO_SHARED_DATA_DIR) + "/intel/intel.clf.bz2";
-  std::string config = " --config " + std::string(LIMO_SOURCE_DIR) + "/config/freiburg.toml";
-  if (!fs::exists(log)) {
-    log = kTmp + "/room.clf";
-    WriteLog(log, 120);
-  }
+  const std::string log = kTmp + "/room.clf";
+  WriteLog(log, 120);
   std::string trajectories[2];
   for (int run = 0; run < 2; ++run) {
     const std::string out = kTmp + "/run" + std::to_string(run);
-    const tests::CommandOutcome o =
-        RunLimoMapper("replay " + log + config + " --no-images --out " + out);
+    const tests::CommandOutcome o = RunLimoMapper("replay " + log + " --no-images --out " + out);
     ASSERT_EQ(o.exit_code, 0) << o.output;
     trajectories[run] = ReadFile(out + "/trajectory.txt");
   }
   EXPECT_GT(trajectories[0].size(), 1000u);
   EXPECT_TRUE(trajectories[0] == trajectories[1]);
 }
-
-// The accuracy targets on the Freiburg logs with the shipped config: local SLAM alone at
-// most half of Cartographer's local SLAM over all relations, and no worse over the near
-// ones (relations whose ends are at most 50 scans apart).
-struct Target {
-  const char* name;
-  double all_m;
-  double near_m;
-};
-
-class FreiburgTargetsTest : public ::testing::TestWithParam<Target> {};
-
-TEST_P(FreiburgTargetsTest, MeetsTheAccuracyTargets) {
-  const Target target = GetParam();
-  const std::string dir = std::string(LIMO_SHARED_DATA_DIR) + "/" + target.name;
-  const std::string log = dir + "/" + target.name + ".clf.bz2";
-  const std::string relations = dir + "/" + target.name + ".relations";
-  if (!fs::exists(log) || !fs::exists(relations)) {
-    // The recorded logs are not part of the repository (../shared/data beside the checkout).
-    GTEST_SKIP() << "skipped: " << log << " or its relations are not here";
-  }
-  const std::string out = TestDir();
-  fs::remove_all(out);
-  const tests::CommandOutcome replay =
-      RunLimoMapper("replay " + log + " --config " + std::string(LIMO_SOURCE_DIR) +
-                    "/config/freiburg.toml --no-images --json --out " + out);
-  ASSERT_EQ(replay.exit_code, 0) << replay.output;
-  const std::string eval =
-      "eval --relations " + relations + " --trajectory " + out + "/trajectory.txt --json";
-  const tests::CommandOutcome all = RunLimoMapper(eval);
-  ASSERT_EQ(all.exit_code, 0) << all.output;
-  const tests::CommandOutcome near = RunLimoMapper(eval + " --max-scan-gap 50");
-  ASSERT_EQ(near.exit_code, 0) << near.output;
-  EXPECT_LE(JsonNumber(all.output, "trans_abs_mean"), target.all_m) << all.output;
-  EXPECT_LE(JsonNumber(near.output, "trans_abs_mean"), target.near_m) << near.output;
-}
-
-INSTANTIATE_TEST_SUITE_P(Logs, FreiburgTargetsTest,
-                         ::testing::Values(Target{"intel", 0.69, 0.0155},
-                                           Target{"aces", 0.23, 0.040}),
-                         [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace

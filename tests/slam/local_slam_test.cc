@@ -196,7 +196,11 @@ TEST(LocalSlam2DTest, SameInputGivesBitIdenticalPoses) {
 
 TEST(LocalSlam2DTest, StaticLmAndCeresBackendsAgree) {
   Scenario scenario;
+#ifdef LIMO_SANITIZED_BUILD
+  scenario.seconds = 3.0;
+#else
   scenario.seconds = 8.0;
+#endif
   core::LocalSlamOptions2D options = TestOptions();
   const SimRun lm = Simulate(options, scenario);
   options.ceres_scan_matcher.solver = core::ScanMatchSolver::kCeres;

@@ -1,0 +1,133 @@
+// Replays of the whole Freiburg logs (../shared/data; the tests skip, saying so, where the
+// logs are absent): the shipped config/freiburg.toml meets the accuracy targets of local
+// SLAM on Intel and ACES, a replay of Intel is byte-for-byte repeatable, and
+// `limo-mapper demo` replays Intel and prints its score. Label `data`: each replays a whole
+// log (a few seconds in the release build), so the sanitizer build leaves them out.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "tests/support/run_limo_mapper.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using tests::RunLimoMapper;
+
+const std::string kData = LIMO_SHARED_DATA_DIR;
+const std::string kConfig = std::string(LIMO_SOURCE_DIR) + "/config/freiburg.toml";
+
+// Each test has its own folder: ctest runs them as separate processes, in parallel.
+std::string TestDir() {
+  const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string name = std::string(info->test_suite_name()) + "." + info->name();
+  for (char& c : name) {
+    if (c == '/') c = '_';
+  }
+  const std::string dir = std::string(LIMO_TEST_TMP_DIR) + "/freiburg_replay_test/" + name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// The number after "key": at or after `from` in a JSON text (NaN when absent).
+double JsonNumber(const std::string& json, const std::string& key, std::size_t from = 0) {
+  const std::size_t at = json.find("\"" + key + "\":", from);
+  if (at == std::string::npos) return std::nan("");
+  return std::stod(json.substr(at + key.size() + 3));
+}
+
+// The accuracy targets: local SLAM alone at most half of Cartographer's local SLAM over all
+// relations, and no worse than it over the near ones (ends at most 50 scans apart).
+struct Target {
+  const char* name;
+  double all_m;
+  double near_m;
+};
+
+class FreiburgTargetsTest : public ::testing::TestWithParam<Target> {};
+
+TEST_P(FreiburgTargetsTest, MeetsTheAccuracyTargets) {
+  const Target target = GetParam();
+  const std::string dir = kData + "/" + target.name;
+  const std::string log = dir + "/" + target.name + ".clf.bz2";
+  const std::string relations = dir + "/" + target.name + ".relations";
+  if (!fs::exists(log) || !fs::exists(relations)) {
+    // The recorded logs are not part of the repository (../shared/data beside the checkout).
+    GTEST_SKIP() << "skipped: " << log << " or its relations are not here";
+  }
+  const std::string out = TestDir();
+  const tests::CommandOutcome replay =
+      RunLimoMapper("replay " + log + " --config " + kConfig + " --no-images --json --out " + out);
+  ASSERT_EQ(replay.exit_code, 0) << replay.output;
+  const std::string eval =
+      "eval --relations " + relations + " --trajectory " + out + "/trajectory.txt --json";
+  const tests::CommandOutcome all = RunLimoMapper(eval);
+  ASSERT_EQ(all.exit_code, 0) << all.output;
+  const tests::CommandOutcome near = RunLimoMapper(eval + " --max-scan-gap 50");
+  ASSERT_EQ(near.exit_code, 0) << near.output;
+  EXPECT_LE(JsonNumber(all.output, "trans_abs_mean"), target.all_m) << all.output;
+  EXPECT_LE(JsonNumber(near.output, "trans_abs_mean"), target.near_m) << near.output;
+}
+
+INSTANTIATE_TEST_SUITE_P(Logs, FreiburgTargetsTest,
+                         ::testing::Values(Target{"intel", 0.69, 0.0155},
+                                           Target{"aces", 0.23, 0.040}),
+                         [](const auto& info) { return std::string(info.param.name); });
+
+// Deterministic on a real log whose time stamps go backwards: two replays of Intel write the
+// same trajectory file, byte for byte.
+TEST(FreiburgReplayTest, IntelReplaysToTheSameTrajectoryFile) {
+  const std::string log = kData + "/intel/intel.clf.bz2";
+  if (!fs::exists(log)) {
+    // The recorded logs are not part of the repository (../shared/data beside the checkout).
+    GTEST_SKIP() << "skipped: " << log << " is not here";
+  }
+  const std::string dir = TestDir();
+  std::string trajectories[2];
+  for (int run = 0; run < 2; ++run) {
+    const std::string out = dir + "/run" + std::to_string(run);
+    const tests::CommandOutcome o =
+        RunLimoMapper("replay " + log + " --config " + kConfig + " --no-images --out " + out);
+    ASSERT_EQ(o.exit_code, 0) << o.output;
+    trajectories[run] = ReadFile(out + "/trajectory.txt");
+  }
+  EXPECT_GT(trajectories[0].size(), 13631u * 30);
+  EXPECT_TRUE(trajectories[0] == trajectories[1]);
+}
+
+// The demo's recorded-data part: with the logs at hand it replays Intel and prints its
+// relations score, under the targets, at more than 300 times real time.
+TEST(FreiburgReplayTest, DemoReplaysIntelWhereTheLogIsAtHand) {
+  if (!fs::exists(kData + "/intel/intel.clf.bz2")) {
+    // The recorded logs are not part of the repository (../shared/data beside the checkout).
+    GTEST_SKIP() << "skipped: " << kData << "/intel/intel.clf.bz2 is not here";
+  }
+  const std::string out = TestDir();
+  const tests::CommandOutcome o =
+      RunLimoMapper("demo --json --waypoints 2 --data-dir " + kData + " --out " + out);
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  const std::size_t intel = o.output.find("\"intel\": {");
+  ASSERT_NE(intel, std::string::npos) << o.output;
+  EXPECT_EQ(JsonNumber(o.output, "scans", intel), 13631.0);
+  EXPECT_EQ(JsonNumber(o.output, "relations", intel), 2984.0);
+  EXPECT_LE(JsonNumber(o.output, "trans_abs_mean", intel), 0.69);
+  EXPECT_LE(JsonNumber(o.output, "near_trans_abs_mean", intel), 0.0155);
+  EXPECT_GE(JsonNumber(o.output, "realtime_factor", intel), 300.0);
+  EXPECT_TRUE(fs::exists(out + "/intel/map.pgm"));
+  EXPECT_TRUE(fs::exists(out + "/intel/trajectory.txt"));
+}
+
+}  // namespace
