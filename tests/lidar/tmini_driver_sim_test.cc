@@ -113,7 +113,9 @@ TEST(TminiDriverSimTest, BringUpAndScansMatchTheRayCastTruth) {
     for (std::size_t i = 1; i < scan.beams.size(); ++i) {
       ASSERT_EQ(scan.beams[i].time_ns - scan.beams[i - 1].time_ns, 250'000) << i;
     }
-    if (k > 0) EXPECT_EQ(scan.start_time_ns - last_end, 250'000);
+    if (k > 0) {
+      EXPECT_EQ(scan.start_time_ns - last_end, 250'000);
+    }
     last_end = scan.end_time_ns;
   }
   const tmini::DriverCounters c = rig.driver.counters();
