@@ -434,6 +434,7 @@ const Dataset* LoadDataset(const std::string& name) {
   const Dataset* var = LoadDataset(name);                                              \
   if (var == nullptr) {                                                                \
     if (HasFailure()) return;                                                          \
+    /* The recorded logs are not part of the repository (../shared/data). */           \
     GTEST_SKIP() << name << " log or relations not found under " LIMO_SHARED_DATA_DIR; \
   }
 

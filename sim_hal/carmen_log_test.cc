@@ -762,6 +762,7 @@ class CarmenDataTest : public ::testing::Test {
 
 TEST_F(CarmenDataTest, Intel) {
   if (!Present("intel/intel.clf.bz2")) {
+    // The recorded logs are not part of the repository (../shared/data beside the checkout).
     GTEST_SKIP() << "no " << DataPath("intel/intel.clf.bz2") << " (LIMO_SHARED_DATA_DIR)";
   }
   const LogSummary s = Summarize(DataPath("intel/intel.clf.bz2"), 180, 0.0);
@@ -790,6 +791,7 @@ TEST_F(CarmenDataTest, Intel) {
 
 TEST_F(CarmenDataTest, Aces) {
   if (!Present("aces/aces.clf.bz2")) {
+    // The recorded logs are not part of the repository (../shared/data beside the checkout).
     GTEST_SKIP() << "no " << DataPath("aces/aces.clf.bz2") << " (LIMO_SHARED_DATA_DIR)";
   }
   const LogSummary s = Summarize(DataPath("aces/aces.clf.bz2"), 180, 0.0);
@@ -805,6 +807,7 @@ TEST_F(CarmenDataTest, Aces) {
 
 TEST_F(CarmenDataTest, MitCsail) {
   if (!Present("mit-csail/mit-csail.clf.bz2")) {
+    // The recorded logs are not part of the repository (../shared/data beside the checkout).
     GTEST_SKIP() << "no " << DataPath("mit-csail/mit-csail.clf.bz2") << " (LIMO_SHARED_DATA_DIR)";
   }
   const LogSummary s = Summarize(DataPath("mit-csail/mit-csail.clf.bz2"), 361, 0.0);
@@ -819,6 +822,7 @@ TEST_F(CarmenDataTest, MitCsail) {
 
 TEST_F(CarmenDataTest, FrClinic) {
   if (!Present("fr-clinic/fr-clinic_robotlaser.clf.bz2")) {
+    // The recorded logs are not part of the repository (../shared/data beside the checkout).
     GTEST_SKIP() << "no " << DataPath("fr-clinic/fr-clinic_robotlaser.clf.bz2")
                  << " (LIMO_SHARED_DATA_DIR)";
   }
