@@ -154,6 +154,7 @@ LocalSlam2D::ScanResult LocalSlam2D::AddRangeScan(const LaserScan& scan) {
   Rigid2f sensor_in_local = ToRigid(solvers::Pose2D{});
   for (const LaserBeam& beam : scan.beams) {
     if (!std::isfinite(beam.angle_rad) || !std::isfinite(beam.range_m) || beam.range_m < 0.0f) {
+      ++counters_.invalid_beams;
       continue;
     }
     if (beam.time_ns != pose_time || pose_time < 0) {

@@ -103,6 +103,7 @@ class LocalSlam2D {
     uint64_t dropped_empty = 0;
     uint64_t dropped_no_imu = 0;
     uint64_t dropped_bad_scan = 0;
+    uint64_t invalid_beams = 0;  // non-finite angle or range, or a negative range: skipped
     uint64_t match_failures = 0;
     uint64_t odometry_samples = 0;
     uint64_t imu_samples = 0;

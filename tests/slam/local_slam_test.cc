@@ -306,6 +306,7 @@ TEST(LocalSlam2DTest, DropsScansItCannotUse) {
   EXPECT_EQ(slam.AddRangeScan(late).status, core::LocalSlam2D::ScanStatus::kDroppedEarly);
   EXPECT_EQ(slam.counters().dropped_empty, 2u);
   EXPECT_EQ(slam.counters().dropped_early, 1u);
+  EXPECT_EQ(slam.counters().invalid_beams, 2u);  // the NaN and the negative reading
 }
 
 TEST(LocalSlam2DTest, WaitsForTheImuWhenToldToUseIt) {
