@@ -96,8 +96,14 @@ int RunReplayCommand(const ReplayArgs& args) {
     std::printf("  %d submaps, %llu scans inserted, %llu match failures\n", submaps,
                 static_cast<unsigned long long>(result.counters.inserted),
                 static_cast<unsigned long long>(result.counters.match_failures));
+    std::printf(
+        "  local SLAM alone: %.2f s on one core; lines out of time order: %llu; ODOM "
+        "lines behind the scans skipped\n",
+        result.slam_seconds, static_cast<unsigned long long>(result.out_of_order_lines),
+        static_cast<unsigned long long>(result.odometry_skipped));
     std::printf("  laser mounting from the log: x %.3f m, y %.3f m, yaw %.4f rad\n",
                 result.mounting.x, result.mounting.y, result.mounting.yaw);
+    std::printf("%s", result.log_summary.c_str());
     for (const std::string& file : outputs.files) std::printf("  wrote %s\n", file.c_str());
   }
   return kExitOk;

@@ -117,7 +117,6 @@ bool RunReplay(const ReplayOptions& options, ReplayResult* result, std::string* 
   std::vector<double> scan_us;
   scan_us.reserve(1 << 16);
   result->trajectory.reserve(1 << 16);
-  result->trajectory_time_ns.reserve(1 << 16);
   double slam_seconds = 0.0;
   uint64_t iterations = 0;
   uint64_t matched = 0;
@@ -210,7 +209,6 @@ bool RunReplay(const ReplayOptions& options, ReplayResult* result, std::string* 
         scan.status == Status::kMatchFailed) {
       result->trajectory.push_back(
           TrajectoryEntry{record->label_time_s, scan.pose.x, scan.pose.y, scan.pose.theta});
-      result->trajectory_time_ns.push_back(scan.time_ns);
     }
     if (scan.status == Status::kMatched) {
       iterations += static_cast<uint64_t>(scan.solver_iterations);

@@ -51,7 +51,6 @@ struct ReplayResult {
   double mean_solver_iterations = 0.0;
   core::SensorMounting2D mounting;
   std::vector<TrajectoryEntry> trajectory;  // one per scan with a pose, in file order
-  std::vector<int64_t> trajectory_time_ns;  // the same scans' monotonic times
   core::LocalSlam2D::Counters counters;
   std::string log_summary;                  // the reader's statistics
   std::unique_ptr<core::LocalSlam2D> slam;  // the pipeline after the last scan (submaps)

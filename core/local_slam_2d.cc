@@ -58,26 +58,6 @@ std::string_view ValidateLocalSlamOptions2D(const LocalSlamOptions2D& o) {
   return {};
 }
 
-std::string_view ScanStatusName(LocalSlam2D::ScanStatus status) {
-  switch (status) {
-    case LocalSlam2D::ScanStatus::kMatched:
-      return "matched";
-    case LocalSlam2D::ScanStatus::kFirstScan:
-      return "first_scan";
-    case LocalSlam2D::ScanStatus::kDroppedEarly:
-      return "dropped_early";
-    case LocalSlam2D::ScanStatus::kDroppedEmpty:
-      return "dropped_empty";
-    case LocalSlam2D::ScanStatus::kDroppedNoImu:
-      return "dropped_no_imu";
-    case LocalSlam2D::ScanStatus::kDroppedBadScan:
-      return "dropped_bad_scan";
-    case LocalSlam2D::ScanStatus::kMatchFailed:
-      return "match_failed";
-  }
-  return "unknown";
-}
-
 struct LocalSlam2D::Work {
   RangeData2D unwarped;       // local frame, then tracking frame at the scan's time
   RangeData2D filtered;       // voxel filtered, tracking frame

@@ -140,8 +140,6 @@ class LocalSlam2D {
   Counters counters_;
 };
 
-std::string_view ScanStatusName(LocalSlam2D::ScanStatus status);
-
 }  // namespace core
 
 #endif  // LIMO_CORE_LOCAL_SLAM_2D_H_

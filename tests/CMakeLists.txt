@@ -22,6 +22,7 @@ limo_test(NAME cli_test SOURCES cli_test.cc LABELS cli)
 target_compile_definitions(cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>"
                                             LIMO_VERSION="${PROJECT_VERSION}")
 add_dependencies(cli_test limo-mapper)
+target_include_directories(cli_test PRIVATE "${PROJECT_SOURCE_DIR}")
 
 # The Ceres backend against Cartographer's dumped results (skips when the data is absent).
 limo_test(NAME ceres_workload_test SOURCES ceres_workload_test.cc

@@ -2,7 +2,6 @@
 // arguments give exit code 2 and a message that names them.
 
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <array>
 #include <cstdio>
@@ -10,26 +9,12 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/run_limo_mapper.h"
+
 namespace {
 
-struct Outcome {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr together
-};
-
-Outcome RunLimoMapper(const std::string& arguments) {
-  const std::string command = std::string(LIMO_MAPPER_BIN) + " " + arguments + " 2>&1";
-  Outcome outcome;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return outcome;
-  std::array<char, 4096> buffer{};
-  size_t n = 0;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0)
-    outcome.output.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  outcome.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return outcome;
-}
+using Outcome = tests::CommandOutcome;
+using tests::RunLimoMapper;
 
 // The names listed in the "Subcommands:" section of CLI11's help text.
 std::vector<std::string> ListedSubcommands(const std::string& help) {

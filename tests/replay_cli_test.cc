@@ -79,6 +79,18 @@ std::string ReadFile(const std::string& path) {
   return text.str();
 }
 
+// `text` compressed as a bzip2 stream (empty on failure).
+std::string Bzip2(const std::string& text) {
+  std::string packed(text.size() + 1024, '\0');
+  unsigned int size = static_cast<unsigned int>(packed.size());
+  if (BZ2_bzBuffToBuffCompress(packed.data(), &size, const_cast<char*>(text.data()),
+                               static_cast<unsigned int>(text.size()), 9, 0, 0) != BZ_OK) {
+    return {};
+  }
+  packed.resize(size);
+  return packed;
+}
+
 double JsonNumber(const std::string& json, const std::string& key) {
   const std::size_t at = json.find("\"" + key + "\":");
   if (at == std::string::npos) return std::nan("");
@@ -144,14 +156,10 @@ TEST_F(ReplayCliTest, WritesMapTrajectoryAndFigures) {
 TEST_F(ReplayCliTest, ReadsBzip2AndTheCeresBackend) {
   const std::string log = kTmp + "/room.clf";
   WriteLog(log, 60);
-  const std::string text = ReadFile(log);
-  std::vector<char> packed(text.size() + 1024);
-  unsigned int packed_size = static_cast<unsigned int>(packed.size());
-  ASSERT_EQ(BZ2_bzBuffToBuffCompress(packed.data(), &packed_size, const_cast<char*>(text.data()),
-                                     static_cast<unsigned int>(text.size()), 9, 0, 0),
-            BZ_OK);
+  const std::string packed = Bzip2(ReadFile(log));
+  ASSERT_FALSE(packed.empty());
   const std::string bz2 = kTmp + "/room.clf.bz2";
-  std::ofstream(bz2, std::ios::binary).write(packed.data(), packed_size);
+  std::ofstream(bz2, std::ios::binary) << packed;
   const tests::CommandOutcome lm =
       RunLimoMapper("replay " + bz2 + " --out " + kTmp + "/lm --json --no-images");
   ASSERT_EQ(lm.exit_code, 0) << lm.output;
@@ -180,14 +188,10 @@ TEST_F(ReplayCliTest, BadInputGivesClearErrors) {
 
   const std::string log = kTmp + "/room.clf";
   WriteLog(log, 20);
-  const std::string text = ReadFile(log);
-  std::vector<char> packed(text.size() + 1024);
-  unsigned int packed_size = static_cast<unsigned int>(packed.size());
-  ASSERT_EQ(BZ2_bzBuffToBuffCompress(packed.data(), &packed_size, const_cast<char*>(text.data()),
-                                     static_cast<unsigned int>(text.size()), 9, 0, 0),
-            BZ_OK);
+  const std::string packed = Bzip2(ReadFile(log));
+  ASSERT_FALSE(packed.empty());
   const std::string truncated = kTmp + "/cut.clf.bz2";
-  std::ofstream(truncated, std::ios::binary).write(packed.data(), packed_size / 2);
+  std::ofstream(truncated, std::ios::binary) << packed.substr(0, packed.size() / 2);
   const tests::CommandOutcome cut = RunLimoMapper("replay " + truncated + " --out " + kTmp);
   EXPECT_EQ(cut.exit_code, 1) << cut.output;
   EXPECT_NE(cut.output.find("cut.clf.bz2"), std::string::npos) << cut.output;
