@@ -98,7 +98,7 @@ int RunReplayCommand(const ReplayArgs& args) {
                 static_cast<unsigned long long>(result.counters.match_failures));
     std::printf(
         "  local SLAM alone: %.2f s on one core; lines out of time order: %llu; ODOM "
-        "lines behind the scans skipped\n",
+        "lines behind the scans skipped: %llu\n",
         result.slam_seconds, static_cast<unsigned long long>(result.out_of_order_lines),
         static_cast<unsigned long long>(result.odometry_skipped));
     std::printf("  laser mounting from the log: x %.3f m, y %.3f m, yaw %.4f rad\n",
