@@ -31,9 +31,11 @@
 
 namespace app {
 
-// Top-level tables that the daemon's config will add beside [trajectory_builder_2d]; the
-// SLAM loader skips them. None exist yet, so every other top-level table is an error.
-inline constexpr std::span<const std::string_view> kDaemonTables{};
+// Top-level tables of the daemon's config beside [trajectory_builder_2d] (app/daemon_config.h
+// reads them); the SLAM loader skips them, and every other top-level table is an error.
+inline constexpr std::string_view kDaemonTableNames[] = {"lidar",   "chassis",  "gpio", "output",
+                                                         "control", "realtime", "sim"};
+inline constexpr std::span<const std::string_view> kDaemonTables{kDaemonTableNames};
 
 // Parses `toml_text` (named `source_name` in messages). On success writes the options to
 // *options and returns true; on failure leaves *options unchanged, writes the messages to

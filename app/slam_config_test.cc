@@ -250,7 +250,10 @@ TEST(SlamConfigTest, ShippedConfigEqualsTheDefaults) {
 TEST(SlamConfigTest, ShippedConfigSetsEveryKey) {
   std::set<std::string> in_file;
   try {
-    CollectKeys(toml::parse_file(kConfigPath), "", &in_file);
+    // Only the SLAM table: the daemon's tables are app/daemon_config_test.cc's.
+    const toml::table root = toml::parse_file(kConfigPath);
+    ASSERT_NE(root["trajectory_builder_2d"].as_table(), nullptr);
+    CollectKeys(*root["trajectory_builder_2d"].as_table(), "trajectory_builder_2d", &in_file);
   } catch (const toml::parse_error& e) {
     FAIL() << e.description();
   }
@@ -362,8 +365,8 @@ TEST(SlamConfigTest, UnknownTablesAndKeysAnywhere) {
        "test.toml:2:9: trajectory_builder_2d.submaps.num_range_data: expected an integer, got a "
        "table"},
       {"use_imu_data = true\n", "test.toml:1:1: use_imu_data: unknown key"},
-      {"[lidar]\nport = \"/dev/ttyUSB0\"\n",
-       "test.toml:1:2: lidar: unknown table (only [trajectory_builder_2d] is read here)"},
+      {"[laser]\nport = \"/dev/ttyUSB0\"\n",
+       "test.toml:1:2: laser: unknown table (only [trajectory_builder_2d] is read here)"},
       {"[map_builder]\nuse_trajectory_builder_2d = true\n",
        "test.toml:1:2: map_builder: unknown table (only [trajectory_builder_2d] is read here)"},
   };
@@ -390,7 +393,9 @@ TEST(SlamConfigTest, ReservedTablesAreSkippedAndOnlyThose) {
   ASSERT_FALSE(q.ok);
   EXPECT_THAT(q.error, HasSubstr("test.toml:8:2: map: unknown table"));
   // Without the reservation the same text is refused.
-  EXPECT_FALSE(Parse(text).ok);
+  EXPECT_FALSE(Parse(text, {}).ok);
+  // The daemon's tables are reserved by default.
+  EXPECT_TRUE(Parse(text).ok);
 }
 
 TEST(SlamConfigTest, WrongTypes) {
