@@ -10,6 +10,7 @@ add_executable(limo-mapper main.cc
   cmd_demo.cc demo_sim.cc ${CMAKE_CURRENT_BINARY_DIR}/demo_world_embedded.cc
   cmd_eval.cc relations_metric.cc trajectory_file.cc
   map_files.cc
+  gpio_panel.cc
   cmd_replay.cc replay.cc replay_outputs.cc)
 # limo-mapper demo's default world is compiled in, so the demo runs from any folder.
 set(LIMO_DEMO_WORLD "${PROJECT_SOURCE_DIR}/config/worlds/apartment.world")
@@ -34,3 +35,6 @@ install(TARGETS limo-mapper RUNTIME DESTINATION bin)
 # The [trajectory_builder_2d] config loader, compiled in beside its test (as limo-mapper does).
 limo_test(NAME slam_config_test SOURCES slam_config_test.cc slam_config.cc LIBS limo_app
           LABELS config)
+# The daemon's GPIO panel (status LED, save-map button, lidar power) on the simulated GPIO.
+limo_test(NAME gpio_panel_test SOURCES gpio_panel_test.cc gpio_panel.cc LIBS limo_app
+          LABELS gpio)
