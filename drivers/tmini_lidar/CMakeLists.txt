@@ -13,6 +13,7 @@ limo_test(NAME tmini_scan_parser_test SOURCES scan_parser_test.cc LIBS limo_tmin
           LABELS lidar)
 limo_test(NAME tmini_revolution_assembler_test SOURCES revolution_assembler_test.cc
           LIBS limo_tmini_lidar LABELS lidar)
+limo_test(NAME tmini_driver_test SOURCES driver_test.cc LIBS limo_tmini_lidar LABELS lidar)
 
 limo_benchmark(NAME tmini_scan_parser_benchmark SOURCES scan_parser_benchmark.cc
                LIBS limo_tmini_lidar)

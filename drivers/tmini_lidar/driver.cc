@@ -178,18 +178,25 @@ hal::SerialStatus Driver::AwaitReply(uint8_t type, bool feed_rest, uint64_t* byt
     }
     counters_.bytes += r.bytes;
     *bytes_seen += r.bytes;
+    const int64_t read_ns = clock_.NowNs();
     const std::span<const uint8_t> got(read_buffer_.data(), r.bytes);
-    if (observer_ != nullptr) {
-      observer_->OnBytes(got, clock_.NowNs());
-    }
     const ReplyParser::FeedResult fr = reply_.Feed(got);
-    if (fr.complete) {
-      if (feed_rest && fr.consumed < r.bytes) {
-        pending_begin_ = fr.consumed;
-        pending_end_ = r.bytes;
-      }
-      return hal::SerialStatus::kOk;
+    if (!(fr.complete && feed_rest)) {
+      if (observer_ != nullptr) observer_->OnBytes(got, read_ns);
+      if (fr.complete) return hal::SerialStatus::kOk;
+      continue;
     }
+    // The scan stream starts after the reply: the decoder (reset before the command and fed
+    // nothing since) takes the rest of this read.
+    if (observer_ != nullptr) observer_->OnBytes(got.first(fr.consumed), read_ns);
+    ResetDecoder();  // a no-op for the decoder; it marks the stream's start for the observer
+    if (observer_ != nullptr && fr.consumed < r.bytes) {
+      observer_->OnBytes(got.subspan(fr.consumed), read_ns);
+    }
+    pending_begin_ = fr.consumed;
+    pending_end_ = r.bytes;
+    pending_time_ns_ = read_ns;
+    return hal::SerialStatus::kOk;
   }
 }
 
@@ -254,12 +261,22 @@ bool Driver::StartScan(BringUpResult* result) {
   return true;
 }
 
-BringUpResult Driver::BringUp() {
-  BringUpResult r;
-  state_ = State::kIdle;
+void Driver::ResetDecoder() {
   parser_.Reset();
   assembler_.Reset();
   pending_begin_ = pending_end_ = 0;
+  if (observer_ != nullptr) observer_->OnDecoderReset(clock_.NowNs());
+}
+
+void Driver::BeginDecoding() {
+  ResetDecoder();
+  state_ = State::kDecoding;
+}
+
+BringUpResult Driver::BringUp() {
+  BringUpResult r;
+  state_ = State::kIdle;
+  ResetDecoder();
   auto fail = [&](BringUpStatus status, hal::SerialStatus serial) {
     r.status = status;
     r.serial = serial;
@@ -341,6 +358,11 @@ BringUpResult Driver::BringUp() {
 }
 
 void Driver::Stop() {
+  if (state_ == State::kDecoding) {
+    state_ = State::kIdle;
+    pending_begin_ = pending_end_ = 0;
+    return;
+  }
   SendStop();
   port_.FlushInput();
   state_ = State::kIdle;
@@ -358,23 +380,22 @@ void Driver::OnPacket(const ScanPacket& packet) {
   }
 }
 
-void Driver::FeedPending(int64_t time_ns) {
+void Driver::FeedPending() {
   while (pending_begin_ < pending_end_ && !scan_ready_) {
     const std::size_t n = std::min(kFeedPiece, pending_end_ - pending_begin_);
     const uint64_t before = parser_.counters().packets_ok;
-    parser_.Feed(std::span<const uint8_t>(read_buffer_.data() + pending_begin_, n), time_ns, *this);
+    parser_.Feed(std::span<const uint8_t>(read_buffer_.data() + pending_begin_, n),
+                 pending_time_ns_, *this);
     pending_begin_ += n;
     if (parser_.counters().packets_ok != before) {
-      last_packet_ns_ = time_ns;
+      last_packet_ns_ = pending_time_ns_;
     }
   }
 }
 
 void Driver::EnterReconnecting(int64_t now_ns) {
   state_ = State::kReconnecting;
-  parser_.Reset();
-  assembler_.Reset();
-  pending_begin_ = pending_end_ = 0;
+  ResetDecoder();
   backoff_ns_ = backoff_ns_ == 0 ? options_.reopen_backoff_min_ns
                                  : std::min(2 * backoff_ns_, options_.reopen_backoff_max_ns);
   next_reopen_ns_ = now_ns + backoff_ns_;
@@ -412,6 +433,7 @@ PollStatus Driver::Poll(core::LaserScan* scan, int64_t timeout_ns) {
       return PollStatus::kDisconnected;
     }
     case State::kScanning:
+    case State::kDecoding:
       break;
   }
 
@@ -419,13 +441,14 @@ PollStatus Driver::Poll(core::LaserScan* scan, int64_t timeout_ns) {
   scan_ready_ = false;
   int64_t now = clock_.NowNs();
   if (pending_begin_ < pending_end_) {
-    FeedPending(now);
+    FeedPending();
   }
   if (!scan_ready_) {
     const hal::SerialResult r = port_.Read(read_buffer_, timeout_ns);
     now = clock_.NowNs();
     if (r.status != hal::SerialStatus::kOk && r.status != hal::SerialStatus::kTimeout) {
       scan_out_ = nullptr;
+      if (state_ == State::kDecoding) return PollStatus::kNoScan;  // no reconnecting
       ++counters_.disconnects;
       EnterReconnecting(now);
       return PollStatus::kDisconnected;
@@ -437,17 +460,20 @@ PollStatus Driver::Poll(core::LaserScan* scan, int64_t timeout_ns) {
       }
       pending_begin_ = 0;
       pending_end_ = r.bytes;
-      FeedPending(now);
+      pending_time_ns_ = now;
+      FeedPending();
     }
   }
   scan_out_ = nullptr;
   if (scan_ready_) {
     return PollStatus::kScan;
   }
+  if (state_ == State::kDecoding) {
+    return PollStatus::kNoScan;  // no watchdog: the recording decides
+  }
   if (now - last_packet_ns_ > options_.watchdog_ns) {
     ++counters_.watchdog_restarts;
-    parser_.Reset();
-    assembler_.Reset();
+    ResetDecoder();
     SendStop();
     port_.FlushInput();
     BringUpResult r = last_bring_up_;

@@ -14,6 +14,19 @@
 // Run: Poll() reads, parses and assembles. When no valid packet arrives for
 // Options::watchdog_ns, scanning is restarted (stop, start). A disconnect leads to Reopen()
 // with exponential backoff, then a new bring-up.
+// Decode-only (replay of a recording, sim::RawLogPlayer): BeginDecoding() instead of
+// BringUp(); Poll() then reads and decodes only: it never sends a command, never restarts
+// and never reopens. ResetDecoder() resets the decoder where the recording says the live
+// driver did.
+//
+// Times: the bytes of one read carry the clock's time right after that read, also when
+// part of them is decoded at a later Poll() (after a revolution completed in the middle of
+// the chunk), so that a replay that serves the same chunks at the same times decodes the
+// same scans. A ByteObserver sees every chunk read, with that time, and every decoder reset
+// (bring-up, watchdog restart, reconnect, and the start of the scan stream right after the
+// start command's reply: the bytes before it in the same read are seen as a chunk of their
+// own, then the reset, then the rest), so that the bytes seen after the last reset are
+// exactly the bytes the decoder was fed.
 //
 // Units: nanoseconds of the hal::Clock, hertz. Threads: one (the lidar reader thread);
 // counters() may be read by the same thread only. Ownership: borrows the port, the clock and
@@ -88,7 +101,7 @@ enum class PollStatus : uint8_t {
   kDisconnected,  // the device went away; Poll() keeps trying to reopen it
   kReconnected,   // reopened and brought up again
   kFailed,        // the bring-up after a reopen failed for a reason retrying cannot fix
-  kNotStarted,    // BringUp() has not succeeded
+  kNotStarted,    // BringUp() (or BeginDecoding()) has not succeeded
 };
 
 struct DriverCounters {
@@ -106,11 +119,14 @@ struct DriverCounters {
   uint64_t scans_overwritten = 0;  // a second revolution completed before Poll() returned
 };
 
-// Sees every chunk of bytes the driver reads (a capture).
+// Sees every chunk of bytes the driver reads (a capture, a recording), and every reset of
+// its decoder state.
 class ByteObserver {
  public:
   virtual ~ByteObserver() = default;
   virtual void OnBytes(std::span<const uint8_t> bytes, int64_t time_ns) = 0;
+  // The parser and assembler were reset; the bytes seen after this are decoded from scratch.
+  virtual void OnDecoderReset(int64_t time_ns) { (void)time_ns; }
 };
 
 class Driver final : private PacketSink {
@@ -122,16 +138,24 @@ class Driver final : private PacketSink {
   [[nodiscard]] BringUpResult BringUp();
   // Reads for up to `timeout_ns` (once), handles the watchdog and reconnection.
   [[nodiscard]] PollStatus Poll(core::LaserScan* scan, int64_t timeout_ns);
-  // Stops scanning (A5 00, A5 65) and flushes.
+  // Stops scanning (A5 00, A5 65) and flushes (in decode-only mode: only stops decoding).
   void Stop();
+
+  // Decode-only mode (replaying recorded bytes): from now on Poll() reads and decodes, and
+  // never sends a command, restarts or reconnects. Resets the decoder.
+  void BeginDecoding();
+  // Forgets the parser's and assembler's state and the bytes not fed yet (and tells the
+  // observer).
+  void ResetDecoder();
 
   void set_observer(ByteObserver* observer) { observer_ = observer; }
   [[nodiscard]] DriverCounters counters() const;
   [[nodiscard]] const BringUpResult& last_bring_up() const { return last_bring_up_; }
   [[nodiscard]] bool scanning() const { return state_ == State::kScanning; }
+  [[nodiscard]] bool decoding() const { return state_ == State::kDecoding; }
 
  private:
-  enum class State : uint8_t { kIdle, kScanning, kReconnecting, kFailed };
+  enum class State : uint8_t { kIdle, kScanning, kDecoding, kReconnecting, kFailed };
 
   void OnPacket(const ScanPacket& packet) override;
   // Sends a command; false (and *status set) on a port failure.
@@ -142,8 +166,9 @@ class Driver final : private PacketSink {
   [[nodiscard]] hal::SerialStatus AwaitReply(uint8_t type, bool feed_rest, uint64_t* bytes_seen);
   [[nodiscard]] bool StartScan(BringUpResult* result);
   [[nodiscard]] bool SetFrequency(BringUpResult* result);
-  // Reads into the pending buffer and feeds the parser, stopping after a revolution.
-  void FeedPending(int64_t time_ns);
+  // Feeds the pending bytes (read at pending_time_ns_) to the parser, stopping after a
+  // revolution.
+  void FeedPending();
   void EnterReconnecting(int64_t now_ns);
 
   hal::SerialPort& port_;
@@ -158,6 +183,7 @@ class Driver final : private PacketSink {
   std::array<uint8_t, 512> read_buffer_{};
   std::size_t pending_begin_ = 0;  // bytes read_buffer_[begin, end) not fed yet
   std::size_t pending_end_ = 0;
+  int64_t pending_time_ns_ = 0;  // the clock's time after the read that got them
   int64_t last_packet_ns_ = 0;
   int64_t next_reopen_ns_ = 0;
   int64_t backoff_ns_ = 0;

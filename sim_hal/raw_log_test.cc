@@ -1,0 +1,448 @@
+#include "sim_hal/raw_log.h"
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/resource.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+namespace sim {
+namespace {
+
+namespace fs = std::filesystem;
+
+// 2026-12-13 01:02:03 UTC.
+constexpr int64_t kUtcNs = 1'797'123'723'000'000'000;
+
+fs::path TestDir(const std::string& name) {
+  const fs::path dir = fs::path(LIMO_TEST_TMP_DIR) / ("raw_log_test_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+RawLogWriterOptions TestOptions() {
+  RawLogWriterOptions o;
+  o.sync_on_flush = false;
+  o.start_monotonic_ns = 123'456'789;
+  o.start_utc_ns = kUtcNs;
+  return o;
+}
+
+// What a test wrote, to compare with what is read.
+struct Expected {
+  uint8_t type = 0;
+  int64_t time_ns = 0;
+  std::vector<uint8_t> bytes;
+  hal::CanFrame frame;
+};
+
+std::vector<uint8_t> Bytes(std::size_t n, uint8_t seed) {
+  std::vector<uint8_t> v(n);
+  for (std::size_t i = 0; i < n; ++i) v[i] = static_cast<uint8_t>(seed * 31 + i * 7 + (i >> 3));
+  return v;
+}
+
+hal::CanFrame Frame(uint32_t id, int64_t time_ns, uint8_t seed) {
+  hal::CanFrame f;
+  f.id = id;
+  f.dlc = 8;
+  for (int i = 0; i < 8; ++i) f.data[i] = static_cast<uint8_t>(seed + i);
+  f.timestamp_ns = time_ns;
+  return f;
+}
+
+// Writes a small mixed log; returns the records in order.
+std::vector<Expected> WriteMixed(RawLogWriter* w, int count) {
+  std::vector<Expected> out;
+  for (int i = 0; i < count; ++i) {
+    const int64_t t = 1'000'000'000 + i * 1'000'000;
+    switch (i % 4) {
+      case 0: {
+        Expected e{1, t, Bytes(20 + i, static_cast<uint8_t>(i)), {}};
+        w->AppendLidarBytes(e.bytes, t);
+        out.push_back(e);
+        break;
+      }
+      case 1:
+      case 2: {
+        Expected e{static_cast<uint8_t>(i % 4 == 1 ? 2 : 3),
+                   t,
+                   {},
+                   Frame(0x221 + i, t, static_cast<uint8_t>(i))};
+        w->AppendCanFrame(e.frame, i % 4 == 2);
+        out.push_back(e);
+        break;
+      }
+      default:
+        w->AppendLidarReset(t);
+        out.push_back(Expected{4, t, {}, {}});
+        break;
+    }
+  }
+  return out;
+}
+
+void ExpectSame(const Expected& e, const RawLogRecord& r, int index) {
+  ASSERT_EQ(r.type, e.type) << index;
+  EXPECT_EQ(r.time_ns, e.time_ns) << index;
+  if (e.type == 1) {
+    EXPECT_EQ(std::vector<uint8_t>(r.bytes.begin(), r.bytes.end()), e.bytes) << index;
+  }
+  if (e.type == 2 || e.type == 3) {
+    EXPECT_EQ(r.frame.id, e.frame.id) << index;
+    EXPECT_EQ(r.frame.dlc, e.frame.dlc) << index;
+    EXPECT_EQ(r.frame.extended, e.frame.extended) << index;
+    EXPECT_EQ(r.frame.rtr, e.frame.rtr) << index;
+    EXPECT_EQ(r.frame.error, e.frame.error) << index;
+    EXPECT_EQ(r.frame.data, e.frame.data) << index;
+    EXPECT_EQ(r.frame.timestamp_ns, e.time_ns) << index;
+  }
+}
+
+// Reads everything; the final status in *status.
+std::vector<Expected> ReadAll(RawLogReader* reader, RawLogStatus* status) {
+  std::vector<Expected> out;
+  RawLogRecord r;
+  while ((*status = reader->Next(&r)) == RawLogStatus::kOk) {
+    Expected e{r.type, r.time_ns, std::vector<uint8_t>(r.bytes.begin(), r.bytes.end()), r.frame};
+    out.push_back(e);
+  }
+  return out;
+}
+
+std::vector<char> ReadFile(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::vector<char>(std::istreambuf_iterator<char>(in), {});
+}
+
+void WriteFile(const fs::path& path, const std::vector<char>& bytes, std::size_t n) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(bytes.data(), static_cast<std::streamsize>(n));
+}
+
+TEST(RawLogTest, Crc32IsIsoHdlc) {
+  const std::string check = "123456789";
+  const auto* p = reinterpret_cast<const uint8_t*>(check.data());
+  EXPECT_EQ(Crc32(std::span<const uint8_t>(p, check.size())), 0xCBF43926u);
+  // Chained in two parts gives the same.
+  EXPECT_EQ(Crc32(std::span<const uint8_t>(p + 4, 5), Crc32(std::span<const uint8_t>(p, 4))),
+            0xCBF43926u);
+  EXPECT_EQ(Crc32({}), 0u);
+}
+
+TEST(RawLogTest, RoundTripOfEveryRecordType) {
+  const fs::path dir = TestDir("round_trip");
+  RawLogWriter w;
+  std::string error;
+  const std::string config = "[output]\nrecord = true\n# ünïcode\n";
+  ASSERT_TRUE(w.Open(dir.string(), "limo", config, TestOptions(), &error)) << error;
+  const fs::path first = w.path();
+  EXPECT_EQ(first.filename().string(), "limo-20261213-010203-000.lmlog");
+  std::vector<Expected> expected;
+  // A lidar chunk longer than one record's limit is split in order.
+  const std::vector<uint8_t> big = Bytes(kMaxLidarChunkBytes + 100, 9);
+  w.AppendLidarBytes(big, 5);
+  expected.push_back({1, 5, std::vector<uint8_t>(big.begin(), big.begin() + kMaxLidarChunkBytes)});
+  expected.push_back({1, 5, std::vector<uint8_t>(big.begin() + kMaxLidarChunkBytes, big.end())});
+  hal::CanFrame ext = Frame(0x1ABCDEF0, 6, 3);
+  ext.extended = true;
+  ext.rtr = true;
+  ext.dlc = 3;
+  w.AppendCanFrame(ext, false);
+  expected.push_back({2, 6, {}, ext});
+  hal::CanFrame err = Frame(0x040, 7, 4);
+  err.error = true;
+  w.AppendCanFrame(err, false);
+  expected.push_back({2, 7, {}, err});
+  hal::CanFrame sent = Frame(0x111, -8, 5);  // negative times survive too
+  w.AppendCanFrame(sent, true);
+  expected.push_back({3, -8, {}, sent});
+  w.AppendLidarReset(9);
+  expected.push_back({4, 9, {}, {}});
+  const std::vector<Expected> mixed = WriteMixed(&w, 12);
+  expected.insert(expected.end(), mixed.begin(), mixed.end());
+  w.Close();
+  EXPECT_EQ(w.counters().records, expected.size());
+  EXPECT_EQ(w.counters().files, 1u);
+  EXPECT_EQ(w.counters().write_errors, 0u);
+  EXPECT_EQ(w.counters().bytes, fs::file_size(first));
+
+  RawLogReader reader;
+  ASSERT_EQ(reader.Open(first.string()), RawLogStatus::kOk) << reader.error_message();
+  EXPECT_EQ(reader.header().version, kRawLogVersion);
+  EXPECT_EQ(reader.header().config, config);
+  EXPECT_EQ(reader.header().start_monotonic_ns, 123'456'789);
+  EXPECT_EQ(reader.header().start_utc_ns, kUtcNs);
+  EXPECT_EQ(reader.header().sequence, 0u);
+  EXPECT_DOUBLE_EQ(reader.fraction_read(), static_cast<double>(reader.header().config.size() + 44) /
+                                               static_cast<double>(fs::file_size(first)));
+  RawLogStatus status;
+  const std::vector<Expected> got = ReadAll(&reader, &status);
+  EXPECT_EQ(status, RawLogStatus::kEndOfLog);
+  ASSERT_EQ(got.size(), expected.size());
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    RawLogRecord r;
+    r.type = got[i].type;
+    r.time_ns = got[i].time_ns;
+    r.bytes = got[i].bytes;
+    r.frame = got[i].frame;
+    ExpectSame(expected[i], r, static_cast<int>(i));
+  }
+  EXPECT_DOUBLE_EQ(reader.fraction_read(), 1.0);
+  EXPECT_EQ(reader.stats().truncated_tail, 0u);
+  EXPECT_EQ(reader.stats().corrupt_records, 0u);
+  EXPECT_EQ(reader.stats().records, expected.size());
+  EXPECT_EQ(reader.stats().bytes, fs::file_size(first));
+  EXPECT_EQ(reader.Next(nullptr), RawLogStatus::kEndOfLog);  // sticky
+  EXPECT_TRUE(HasRawLogMagic(first.string()));
+}
+
+TEST(RawLogTest, RotatesAndReadsAcrossFiles) {
+  const fs::path dir = TestDir("rotation");
+  RawLogWriter w;
+  std::string error;
+  RawLogWriterOptions options = TestOptions();
+  options.max_file_bytes = 160;  // a header (44 + 3) and two or three records
+  ASSERT_TRUE(w.Open(dir.string(), "rot", "abc", options, &error)) << error;
+  const std::string first = w.path().data();
+  const std::vector<Expected> expected = WriteMixed(&w, 40);
+  w.Flush();
+  w.Close();
+  const uint64_t files = w.counters().files;
+  ASSERT_GT(files, 5u);
+  uint64_t total = 0;
+  for (uint32_t n = 0; n < files; ++n) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "rot-20261213-010203-%03u.lmlog", n);
+    ASSERT_TRUE(fs::exists(dir / name)) << name;
+    EXPECT_LE(fs::file_size(dir / name), options.max_file_bytes) << name;
+    total += fs::file_size(dir / name);
+  }
+  EXPECT_EQ(w.counters().bytes, total);
+
+  // The whole session, from the first file or from any other file of it.
+  for (const uint32_t start : {0u, 3u, static_cast<uint32_t>(files - 1)}) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "rot-20261213-010203-%03u.lmlog", start);
+    RawLogReader reader;
+    ASSERT_EQ(reader.Open((dir / name).string()), RawLogStatus::kOk) << reader.error_message();
+    EXPECT_EQ(reader.files().size(), files);
+    RawLogStatus status;
+    const std::vector<Expected> got = ReadAll(&reader, &status);
+    EXPECT_EQ(status, RawLogStatus::kEndOfLog) << reader.error_message();
+    ASSERT_EQ(got.size(), expected.size()) << start;
+    for (std::size_t i = 0; i < got.size(); ++i) {
+      EXPECT_EQ(got[i].type, expected[i].type);
+      EXPECT_EQ(got[i].time_ns, expected[i].time_ns);
+    }
+    EXPECT_EQ(reader.stats().files, files);
+    EXPECT_EQ(reader.header().config, "abc");
+  }
+  // From a file on, and one file only: a suffix of the records.
+  char third[64];
+  std::snprintf(third, sizeof(third), "rot-20261213-010203-%03u.lmlog", 3u);
+  RawLogReader from;
+  ASSERT_EQ(from.Open((dir / third).string(), RawLogScope::kFromThisFile), RawLogStatus::kOk);
+  RawLogStatus status;
+  const std::vector<Expected> tail = ReadAll(&from, &status);
+  EXPECT_EQ(from.header().sequence, 3u);
+  ASSERT_FALSE(tail.empty());
+  EXPECT_LT(tail.size(), expected.size());
+  EXPECT_EQ(tail.back().time_ns, expected.back().time_ns);
+  EXPECT_EQ(tail.front().time_ns, expected[expected.size() - tail.size()].time_ns);
+  RawLogReader only;
+  ASSERT_EQ(only.Open((dir / third).string(), RawLogScope::kThisFileOnly), RawLogStatus::kOk);
+  const std::vector<Expected> one = ReadAll(&only, &status);
+  EXPECT_GE(one.size(), 1u);
+  EXPECT_LT(one.size(), tail.size());
+  EXPECT_EQ(one.front().time_ns, tail.front().time_ns);
+  (void)first;
+}
+
+TEST(RawLogTest, TruncationAtEveryOffsetReadsEveryCompleteRecordAndNothingElse) {
+  const fs::path dir = TestDir("truncation");
+  RawLogWriter w;
+  std::string error;
+  ASSERT_TRUE(w.Open(dir.string(), "cut", "k = 1\n", TestOptions(), &error)) << error;
+  const fs::path path = w.path();
+  const std::vector<Expected> expected = WriteMixed(&w, 10);
+  w.Close();
+  const std::vector<char> whole = ReadFile(path);
+  // Where each record ends.
+  std::vector<std::size_t> ends;
+  std::size_t offset = kRawLogHeaderFixedBytes + 6 + 4;
+  const std::size_t header_end = offset;
+  for (const Expected& e : expected) {
+    offset += kRawLogRecordOverhead +
+              (e.type == 1 ? e.bytes.size() : (e.type == 4 ? 0 : kRawLogCanPayloadBytes));
+    ends.push_back(offset);
+  }
+  ASSERT_EQ(offset, whole.size());
+  const fs::path cut = dir / "cut-20261213-010203-000.lmlog";
+  for (std::size_t n = 0; n <= whole.size(); ++n) {
+    WriteFile(cut, whole, n);
+    RawLogReader reader;
+    ASSERT_EQ(reader.Open(cut.string()), RawLogStatus::kOk) << n << ": " << reader.error_message();
+    RawLogStatus status;
+    const std::vector<Expected> got = ReadAll(&reader, &status);
+    ASSERT_EQ(status, RawLogStatus::kEndOfLog) << n << ": " << reader.error_message();
+    std::size_t complete = 0;
+    while (complete < ends.size() && ends[complete] <= n) ++complete;
+    ASSERT_EQ(got.size(), n < header_end ? 0 : complete) << n;
+    for (std::size_t i = 0; i < got.size(); ++i) {
+      ASSERT_EQ(got[i].type, expected[i].type) << n;
+      ASSERT_EQ(got[i].time_ns, expected[i].time_ns) << n;
+      ASSERT_EQ(got[i].bytes, expected[i].bytes) << n;
+    }
+    const bool at_boundary = n == header_end || (complete > 0 && ends[complete - 1] == n);
+    EXPECT_EQ(reader.stats().truncated_tail, (at_boundary || n == 0) ? 0u : 1u) << n;
+    EXPECT_EQ(reader.stats().corrupt_records, 0u) << n;
+  }
+}
+
+TEST(RawLogTest, FlippedByteInTheMiddleIsDetectedAndSkipped) {
+  const fs::path dir = TestDir("flip");
+  RawLogWriter w;
+  std::string error;
+  ASSERT_TRUE(w.Open(dir.string(), "flip", "", TestOptions(), &error)) << error;
+  const fs::path path = w.path();
+  const std::vector<Expected> expected = WriteMixed(&w, 9);
+  w.Close();
+  const std::vector<char> whole = ReadFile(path);
+  // Record 4 (a lidar chunk) spans [begin, end).
+  std::size_t begin = kRawLogHeaderFixedBytes + 4;
+  for (int i = 0; i < 4; ++i) {
+    const Expected& e = expected[i];
+    begin += kRawLogRecordOverhead +
+             (e.type == 1 ? e.bytes.size() : (e.type == 4 ? 0 : kRawLogCanPayloadBytes));
+  }
+  ASSERT_EQ(expected[4].type, 1);
+  const std::size_t end = begin + kRawLogRecordOverhead + expected[4].bytes.size();
+  const fs::path bad = dir / "bad.lmlog";
+  for (std::size_t k = begin; k < end; ++k) {
+    for (const uint8_t mask : {0x01, 0x80, 0xFF}) {
+      std::vector<char> copy = whole;
+      copy[k] = static_cast<char>(copy[k] ^ mask);
+      WriteFile(bad, copy, copy.size());
+      RawLogReader reader;
+      ASSERT_EQ(reader.Open(bad.string()), RawLogStatus::kOk);
+      RawLogStatus status;
+      const std::vector<Expected> got = ReadAll(&reader, &status);
+      ASSERT_EQ(status, RawLogStatus::kEndOfLog);
+      ASSERT_EQ(got.size(), expected.size() - 1) << k;
+      for (std::size_t i = 0; i < got.size(); ++i) {
+        const Expected& e = expected[i < 4 ? i : i + 1];
+        ASSERT_EQ(got[i].time_ns, e.time_ns) << k;
+        ASSERT_EQ(got[i].bytes, e.bytes) << k;
+      }
+      EXPECT_EQ(reader.stats().corrupt_records, 1u) << k;
+      EXPECT_EQ(reader.stats().bytes_skipped, end - begin) << k;
+      EXPECT_EQ(reader.stats().truncated_tail, 0u) << k;
+    }
+  }
+  // A flipped header byte makes the file unreadable, with a message naming it.
+  std::vector<char> copy = whole;
+  copy[20] = static_cast<char>(copy[20] ^ 1);
+  WriteFile(bad, copy, copy.size());
+  RawLogReader reader;
+  EXPECT_EQ(reader.Open(bad.string()), RawLogStatus::kCorruptHeader);
+  EXPECT_NE(reader.error_message().find("bad.lmlog"), std::string_view::npos);
+  EXPECT_NE(reader.error_message().find("CRC"), std::string_view::npos);
+}
+
+TEST(RawLogTest, BadMagicAndUnsupportedVersionAreErrorsNamingTheFile) {
+  const fs::path dir = TestDir("magic");
+  RawLogWriter w;
+  std::string error;
+  ASSERT_TRUE(w.Open(dir.string(), "m", "", TestOptions(), &error)) << error;
+  const fs::path path = w.path();
+  (void)WriteMixed(&w, 3);
+  w.Close();
+  std::vector<char> bytes = ReadFile(path);
+  const fs::path bad = dir / "other.lmlog";
+  bytes[0] = 'X';
+  WriteFile(bad, bytes, bytes.size());
+  RawLogReader reader;
+  EXPECT_EQ(reader.Open(bad.string()), RawLogStatus::kBadMagic);
+  EXPECT_NE(reader.error_message().find("other.lmlog"), std::string_view::npos);
+  EXPECT_FALSE(HasRawLogMagic(bad.string()));
+  bytes[0] = 'L';
+  bytes[8] = 7;  // version 7
+  WriteFile(bad, bytes, bytes.size());
+  EXPECT_EQ(reader.Open(bad.string()), RawLogStatus::kUnsupportedVersion);
+  EXPECT_NE(reader.error_message().find("other.lmlog"), std::string_view::npos);
+  EXPECT_NE(reader.error_message().find("version 7"), std::string_view::npos)
+      << reader.error_message();
+  RawLogRecord r;
+  EXPECT_EQ(reader.Next(&r), RawLogStatus::kUnsupportedVersion);  // sticky
+  EXPECT_EQ(reader.Open((dir / "missing.lmlog").string()), RawLogStatus::kOpenFailed);
+  EXPECT_NE(reader.error_message().find("missing.lmlog"), std::string_view::npos);
+  // A text file is not a recording.
+  const fs::path text = dir / "notes.txt";
+  WriteFile(text, std::vector<char>{'h', 'e', 'l', 'l', 'o', '\n'}, 6);
+  EXPECT_EQ(reader.Open(text.string()), RawLogStatus::kBadMagic);
+}
+
+TEST(RawLogTest, WriterRefusesBadOptionsAndAnExistingFile) {
+  const fs::path dir = TestDir("options");
+  RawLogWriter w;
+  std::string error;
+  RawLogWriterOptions small = TestOptions();
+  small.buffer_bytes = 100;
+  EXPECT_FALSE(w.Open(dir.string(), "x", "", small, &error));
+  EXPECT_NE(error.find("100"), std::string::npos) << error;
+  EXPECT_FALSE(w.Open(dir.string(), "a/b", "", TestOptions(), &error));
+  EXPECT_NE(error.find("a/b"), std::string::npos) << error;
+  ASSERT_TRUE(w.Open(dir.string(), "x", "", TestOptions(), &error)) << error;
+  w.Close();
+  RawLogWriter again;  // the same second and prefix: the file exists
+  EXPECT_FALSE(again.Open(dir.string(), "x", "", TestOptions(), &error));
+  EXPECT_NE(error.find("x-20261213-010203-000.lmlog"), std::string::npos) << error;
+  // Appends to a writer that is not open are ignored.
+  again.AppendLidarReset(1);
+  EXPECT_EQ(again.counters().records, 0u);
+}
+
+// The child's part of AFullDiskIsCountedNeverFatal; exits 0 when the writer behaved.
+[[noreturn]] void WriteIntoAFullDisk(const fs::path& dir) {
+  signal(SIGXFSZ, SIG_IGN);
+  rlimit limit{2000, 2000};
+  setrlimit(RLIMIT_FSIZE, &limit);
+  RawLogWriter w;
+  std::string error;
+  RawLogWriterOptions o = TestOptions();
+  o.buffer_bytes = 2 * (kRawLogRecordOverhead + kMaxLidarChunkBytes);
+  if (!w.Open(dir.string(), "full", "", o, &error)) std::exit(2);
+  const std::vector<uint8_t> chunk = Bytes(500, 1);
+  for (int i = 0; i < 100; ++i) w.AppendLidarBytes(chunk, i);
+  w.Flush();
+  w.Close();
+  const RawLogWriterCounters& c = w.counters();
+  const bool ok =
+      c.write_errors > 0 && c.records_dropped > 0 && c.records == 100 && c.bytes <= 2000;
+  // What reached the file reads back up to its last complete record.
+  RawLogReader reader;
+  if (reader.Open((dir / "full-20261213-010203-000.lmlog").string()) != RawLogStatus::kOk) {
+    std::exit(3);
+  }
+  RawLogRecord r;
+  uint64_t n = 0;
+  while (reader.Next(&r) == RawLogStatus::kOk) ++n;
+  std::exit(ok && n >= 1 && n < 100 ? 0 : 1);
+}
+
+TEST(RawLogTest, AFullDiskIsCountedNeverFatal) {
+  const fs::path dir = TestDir("full");
+  // In a child process: a file size limit makes write(2) fail with EFBIG, as a full disk
+  // fails with ENOSPC.
+  EXPECT_EXIT(WriteIntoAFullDisk(dir), testing::ExitedWithCode(0), "");
+}
+
+}  // namespace
+}  // namespace sim
