@@ -4,7 +4,7 @@ limo_library(NAME limo_app FOLDER app
               CLI11::CLI11 PkgConfig::TOMLPP PkgConfig::SYSTEMD)
 add_executable(limo-mapper main.cc
   cmd_bench.cc bench_plot.cc bench_solvers.cc bench_workloads.cc
-  slam_config.cc
+  slam_config.cc daemon_config.cc
   cmd_lidar.cc
   cmd_chassis.cc
   cmd_demo.cc demo_sim.cc ${CMAKE_CURRENT_BINARY_DIR}/demo_world_embedded.cc
@@ -35,6 +35,9 @@ install(TARGETS limo-mapper RUNTIME DESTINATION bin)
 # The [trajectory_builder_2d] config loader, compiled in beside its test (as limo-mapper does).
 limo_test(NAME slam_config_test SOURCES slam_config_test.cc slam_config.cc LIBS limo_app
           LABELS config)
+# The daemon's config (app/daemon_config.h) and the shipped config files.
+limo_test(NAME daemon_config_test SOURCES daemon_config_test.cc daemon_config.cc slam_config.cc
+          LIBS limo_app LABELS config)
 # The daemon's GPIO panel (status LED, save-map button, lidar power) on the simulated GPIO.
 limo_test(NAME gpio_panel_test SOURCES gpio_panel_test.cc gpio_panel.cc LIBS limo_app
           LABELS gpio)
