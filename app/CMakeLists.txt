@@ -41,3 +41,8 @@ limo_test(NAME daemon_config_test SOURCES daemon_config_test.cc daemon_config.cc
 # The daemon's GPIO panel (status LED, save-map button, lidar power) on the simulated GPIO.
 limo_test(NAME gpio_panel_test SOURCES gpio_panel_test.cc gpio_panel.cc LIBS limo_app
           LABELS gpio)
+
+# systemd notification (READY, STATUS, WATCHDOG, STOPPING) and the SLAM loop's heartbeat.
+target_sources(limo-mapper PRIVATE systemd_notify.cc)
+limo_test(NAME systemd_notify_test SOURCES systemd_notify_test.cc systemd_notify.cc
+          LIBS limo_app LABELS systemd)
