@@ -57,3 +57,6 @@ add_subdirectory(app)
 if(LIMO_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
+
+# Install layout, the Debian package (CPack) and the packaging checks.
+include(cmake/packaging.cmake)
