@@ -103,6 +103,13 @@ if(LIMO_SYSTEMD_ANALYZE)
                        LABELS "packaging")
 endif()
 
+# The maintainer scripts through install, upgrade, remove and purge, against logging
+# stand-ins for adduser, systemctl, deb-systemd-helper and udevadm.
+add_test(NAME debian_maintainer_scripts
+         COMMAND "${LIMO_PACKAGING_DIR}/check_maintainer_scripts" "${PROJECT_SOURCE_DIR}"
+                 "${CMAKE_BINARY_DIR}/test_tmp/maintainer_scripts")
+set_tests_properties(debian_maintainer_scripts PROPERTIES LABELS "packaging")
+
 # The Debian package end to end (cpack into a temporary folder, then dpkg-deb).
 add_test(NAME debian_package
          COMMAND "${LIMO_PACKAGING_DIR}/check_package" "${CMAKE_BINARY_DIR}" "${PROJECT_SOURCE_DIR}"
