@@ -55,9 +55,11 @@ struct Entry {
 
 bool IsNameChar(char c) { return !(c == '/' || c == ' ' || c == '\t' || c == '\n' || c == '\r'); }
 
+// As the kernel's dev_valid_name(): 1..15 bytes (IFNAMSIZ - 1), not "." or "..", no '/', ':'
+// or blanks.
 bool IsInterfaceName(std::string_view s) {
   return !s.empty() && s.size() <= 15 && s != "." && s != ".." &&
-         std::all_of(s.begin(), s.end(), IsNameChar);
+         s.find(':') == std::string_view::npos && std::all_of(s.begin(), s.end(), IsNameChar);
 }
 
 bool IsGroupName(std::string_view s) {
@@ -97,7 +99,7 @@ const std::array kEntries = {
           "460800 (the LIMO's UART), 230400 or 115200", "unsupported baud rate"},
     Entry{"chassis", "interface", LIMO_FIELD(chassis.interface), nullptr,
           LIMO_TEXT(IsInterfaceName(s)),
-          "a network interface name such as \"can0\": 1..15 characters, no '/' or blanks",
+          "a network interface name such as \"can0\": 1..15 characters, no '/', ':' or blanks",
           "invalid interface name"},
     Entry{"chassis", "deadman_s", LIMO_FIELD(chassis.deadman_s), LIMO_NUMBER(v >= 0.05 && v <= 2.0),
           nullptr, "0.05..2 s"},
