@@ -8,7 +8,7 @@
 #   /usr/share/limo-mapper/worlds/, sim-robot.toml (the simulated robot)
 #
 # The unit names /usr/bin/limo-mapper and /etc/limo-mapper/limo-mapper.toml, so the default
-# install prefix is /usr (not /usr/local) and the config goes to /etc whatever the prefix.
+# install prefix is /usr (not /usr/local).
 #
 #   cmake --build build/release && cpack -G DEB --config build/release/CPackConfig.cmake -B out/deb
 #   sudo cmake --install build/release            (the same files, without dpkg)
@@ -21,14 +21,25 @@ endif()
 set(LIMO_PACKAGING_DIR "${PROJECT_SOURCE_DIR}/packaging")
 install(FILES "${LIMO_PACKAGING_DIR}/limo-mapper.service" DESTINATION lib/systemd/system)
 install(FILES "${LIMO_PACKAGING_DIR}/60-limo-mapper.rules" DESTINATION lib/udev/rules.d)
-install(FILES "${PROJECT_SOURCE_DIR}/config/limo-mapper.toml" DESTINATION /etc/limo-mapper)
+# /etc/limo-mapper for the prefix /usr (the package, the default), <prefix>/etc/limo-mapper for
+# any other (a trial install never writes to /etc). Decided at install time, when the prefix
+# (cmake --install --prefix, cpack) is known.
+install(CODE "
+  if(CMAKE_INSTALL_PREFIX STREQUAL \"/usr\")
+    set(limo_config_dir \"/etc/limo-mapper\")
+  else()
+    set(limo_config_dir \"\${CMAKE_INSTALL_PREFIX}/etc/limo-mapper\")
+  endif()
+  file(INSTALL DESTINATION \"\${limo_config_dir}\" TYPE FILE
+       FILES \"${PROJECT_SOURCE_DIR}/config/limo-mapper.toml\")")
 install(DIRECTORY "${PROJECT_SOURCE_DIR}/config/worlds" DESTINATION share/limo-mapper)
 install(FILES "${PROJECT_SOURCE_DIR}/config/sim-robot.toml" DESTINATION share/limo-mapper
         OPTIONAL)
 install(CODE "
   if(NOT CMAKE_INSTALL_PREFIX STREQUAL \"/usr\")
     message(WARNING \"limo-mapper: installing to \${CMAKE_INSTALL_PREFIX}, but \"
-                    \"limo-mapper.service starts /usr/bin/limo-mapper\")
+                    \"limo-mapper.service starts /usr/bin/limo-mapper with \"
+                    \"/etc/limo-mapper/limo-mapper.toml\")
   endif()")
 
 # The Debian package.
