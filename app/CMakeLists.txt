@@ -46,3 +46,23 @@ limo_test(NAME gpio_panel_test SOURCES gpio_panel_test.cc gpio_panel.cc LIBS lim
 target_sources(limo-mapper PRIVATE systemd_notify.cc)
 limo_test(NAME systemd_notify_test SOURCES systemd_notify_test.cc systemd_notify.cc
           LIBS limo_app LABELS systemd)
+
+# The control socket (protocol, server, client) and teleop's key decoding: the daemon,
+# `limo-mapper ctl` and `limo-mapper teleop` share them.
+add_library(limo_control STATIC control_protocol.cc control_socket.cc teleop.cc)
+target_link_libraries(limo_control PUBLIC limo_app)
+target_sources(limo-mapper PRIVATE cmd_ctl.cc cmd_teleop.cc)
+target_link_libraries(limo-mapper PRIVATE limo_control)
+limo_test(NAME control_protocol_test SOURCES control_protocol_test.cc LIBS limo_control
+          LABELS control)
+limo_test(NAME control_socket_test SOURCES control_socket_test.cc LIBS limo_control
+          LABELS control)
+limo_test(NAME teleop_test SOURCES teleop_test.cc LIBS limo_control LABELS control)
+# ctl and teleop end to end against a server in the test process.
+limo_test(NAME ctl_cli_test SOURCES ${PROJECT_SOURCE_DIR}/tests/ctl_cli_test.cc
+          LIBS limo_control LABELS control cli)
+if(TARGET ctl_cli_test)
+  target_compile_definitions(ctl_cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
+  target_include_directories(ctl_cli_test PRIVATE "${PROJECT_SOURCE_DIR}")
+  add_dependencies(ctl_cli_test limo-mapper)
+endif()

@@ -34,6 +34,12 @@ void AddEvalCommand(CLI::App& parent, int* exit_code);
 // limo-mapper replay LOG (app/cmd_replay.cc).
 void AddReplayCommand(CLI::App& parent, int* exit_code);
 
+// limo-mapper ctl COMMAND [ARGS] (app/cmd_ctl.cc).
+void AddCtlCommand(CLI::App& parent, int* exit_code);
+
+// limo-mapper teleop (app/cmd_teleop.cc).
+void AddTeleopCommand(CLI::App& parent, int* exit_code);
+
 }  // namespace app
 
 #endif  // LIMO_APP_COMMANDS_H_

@@ -1,0 +1,162 @@
+#ifndef LIMO_APP_CONTROL_SOCKET_H_
+#define LIMO_APP_CONTROL_SOCKET_H_
+
+// The daemon's control socket (a UNIX stream socket speaking app/control_protocol.h) and the
+// client that `limo-mapper ctl`, `teleop` and the tests use.
+
+#include <poll.h>
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <thread>
+#include <vector>
+
+#include "app/control_protocol.h"
+
+namespace app {
+
+inline constexpr char kDefaultControlSocketPath[] = "/run/limo-mapper/control.sock";
+
+struct ControlServerOptions {
+  std::string socket_path;      // at most 107 bytes (sun_path)
+  std::string group;            // the socket file's group, by name; empty: keep the process's
+  int max_clients = 8;          // connections beyond this get "too many clients" and are closed
+  int64_t idle_timeout_ns = 0;  // a client silent this long is closed; 0: never
+  // A client whose replies the socket has not taken for this long (it does not read them)
+  // is disconnected.
+  int64_t send_timeout_ns = 1'000'000'000;
+};
+
+// ControlServer: listens on options.socket_path and serves clients on its own thread.
+//
+// The thread poll()s the listening socket, the clients and an eventfd that Stop() signals.
+// Every socket is non-blocking: a client that sends half a line and stalls never holds up the
+// others; a client that does not read its replies is disconnected once its socket buffer is
+// full and has taken nothing for send_timeout_ns (requests are answered in order, and a
+// client's further requests wait while a reply of its own waits, so its backlog stays in the
+// kernel's buffers and never grows the server's); beyond max_clients a new connection gets
+// {"ok":false,"error":"too many clients"} and is closed. Each request line is parsed here;
+// a malformed one (or one longer than kMaxControlLineBytes, which is then discarded up to
+// its newline) gets an error reply and never reaches the handler. Blank lines get no reply.
+// Replies are sent with MSG_NOSIGNAL (a vanished client never raises SIGPIPE).
+//
+// Ownership: the handler is borrowed and must outlive Stop(); it is called on the server's
+// thread only. Threads: Start/Stop/destructor from one owner thread; counters() from any.
+// Allocates: Start() (client slots, buffers, the thread); per request, the handler's reply
+// string and its copy into the client's output buffer, on the server's thread.
+class ControlServer {
+ public:
+  static constexpr std::size_t kReadChunkBytes = 4096;
+
+  ControlServer(const ControlServerOptions& options, ControlHandler* handler);
+  ~ControlServer();  // Stop()
+  ControlServer(const ControlServer&) = delete;
+  ControlServer& operator=(const ControlServer&) = delete;
+
+  // Creates the parent folder (0755) when missing, removes a stale socket file (nobody
+  // listening), binds, sets mode 0660 and the group, listens and starts the thread. False
+  // and *error (naming the path, the group or the errno text) otherwise; a live socket at the
+  // path is "another limo-mapper is running on <path>".
+  [[nodiscard]] bool Start(std::string* error);
+  // Closes every connection and the listening socket and removes the socket file. Idempotent.
+  void Stop();
+  bool running() const { return thread_.joinable(); }
+
+  struct Counters {
+    uint64_t connections = 0;       // accepted and served
+    uint64_t requests = 0;          // non-blank lines received (malformed ones included)
+    uint64_t malformed = 0;         // lines that got a parse error (oversized ones included)
+    uint64_t rejected_clients = 0;  // turned away: too many clients
+    uint64_t oversized_lines = 0;   // lines longer than kMaxControlLineBytes
+    uint64_t disconnections = 0;    // served connections that ended (either side)
+    uint64_t slow_clients = 0;      // disconnected because they did not read their replies
+    uint64_t idle_timeouts = 0;     // disconnected after idle_timeout_ns of silence
+  };
+  Counters counters() const;
+
+ private:
+  struct Client {
+    int fd = -1;
+    std::vector<char> input;  // received, not yet parsed: [input_begin, input_end)
+    std::size_t input_begin = 0;
+    std::size_t input_end = 0;
+    std::string line;         // the partial request line (capacity kMaxControlLineBytes)
+    bool discarding = false;  // inside an oversized line, skipping to its newline
+    std::string output;       // reply bytes the socket has not taken yet
+    std::size_t output_sent = 0;
+    int64_t last_activity_ns = 0;
+    int64_t blocked_since_ns = 0;  // when the socket last refused output; 0: not blocked
+  };
+
+  void Run();
+  void Accept();
+  // Parses received bytes and answers complete lines until the input is used up or a reply
+  // waits for the socket; false when the client must be closed.
+  bool Process(Client& client);
+  void HandleLine(Client& client);
+  // Sends pending output; false when the client must be closed.
+  bool Flush(Client& client);
+  void Close(Client& client);
+  void CloseAll();
+  int64_t NextDeadlineNs() const;
+
+  const ControlServerOptions options_;
+  ControlHandler* const handler_;
+  int listen_fd_ = -1;
+  int wake_fd_ = -1;
+  bool bound_ = false;  // the socket file at the path is ours (Stop() unlinks it)
+  uint64_t bound_inode_ = 0;
+  std::vector<Client> clients_;
+  std::vector<struct pollfd> poll_fds_;  // wake, listen, then one per polled client
+  std::vector<int> poll_clients_;        // the client slot of poll_fds_[2 + k]
+  std::thread thread_;
+
+  std::atomic<uint64_t> connections_{0};
+  std::atomic<uint64_t> requests_{0};
+  std::atomic<uint64_t> malformed_{0};
+  std::atomic<uint64_t> rejected_clients_{0};
+  std::atomic<uint64_t> oversized_lines_{0};
+  std::atomic<uint64_t> disconnections_{0};
+  std::atomic<uint64_t> slow_clients_{0};
+  std::atomic<uint64_t> idle_timeouts_{0};
+};
+
+// ControlClient: one connection to a control socket; Call() sends a request line and waits
+// for its reply line. Every wait has a deadline (timeouts in nanoseconds of CLOCK_MONOTONIC).
+// Threads: one at a time. Allocates: the read buffer and the reply strings.
+class ControlClient {
+ public:
+  ControlClient() = default;
+  ~ControlClient() { Close(); }
+  ControlClient(const ControlClient&) = delete;
+  ControlClient& operator=(const ControlClient&) = delete;
+
+  // False and *error ("cannot connect to <path>: <reason>") when nobody answers in time.
+  bool Connect(const std::string& path, int64_t timeout_ns, std::string* error);
+  // Sends `line` plus a newline and reads one reply line (without its newline) into *reply.
+  bool Call(std::string_view line, std::string* reply, int64_t timeout_ns, std::string* error);
+  // Sends `line` plus a newline without reading (replies wait in the socket).
+  bool SendOnly(std::string_view line, std::string* error);
+  // Reads one reply line, waiting up to timeout_ns.
+  bool ReadLine(std::string* reply, int64_t timeout_ns, std::string* error);
+  void Close();
+  int fd() const { return fd_; }
+
+ private:
+  bool SendAll(std::string_view bytes, int64_t deadline_ns, std::string* error);
+  bool ReadLineBefore(std::string* reply, int64_t deadline_ns, int64_t timeout_ns,
+                      std::string* error);
+
+  int fd_ = -1;
+  std::string path_;
+  std::string buffer_;  // bytes received after the last reply line
+};
+
+// CLOCK_MONOTONIC in nanoseconds.
+int64_t ControlMonotonicNowNs();
+
+}  // namespace app
+
+#endif  // LIMO_APP_CONTROL_SOCKET_H_

@@ -1,0 +1,547 @@
+// The control server and client over real UNIX sockets, with a fake handler.
+
+#include "app/control_socket.h"
+
+#include <grp.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace app {
+namespace {
+
+using namespace std::chrono_literals;
+constexpr int64_t kTimeoutNs = 2'000'000'000;
+
+// Answers every request with its name and numbers; status replies can be made long.
+class FakeHandler : public ControlHandler {
+ public:
+  std::string Handle(const ControlRequest& request) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    requests_.push_back(request);
+    std::string reply =
+        "{\"ok\":true,\"request\":\"" + std::string(ControlRequestName(request.kind)) + "\"";
+    if (request.kind == ControlRequest::Kind::kVelocity) {
+      reply += ",\"v\":" + std::to_string(request.linear_mps) +
+               ",\"w\":" + std::to_string(request.angular_radps);
+    }
+    if (request.kind == ControlRequest::Kind::kStatus && status_padding_ > 0) {
+      reply += ",\"pad\":\"" + std::string(status_padding_, 'p') + "\"";
+    }
+    return reply + "}";
+  }
+  std::vector<ControlRequest> requests() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return requests_;
+  }
+  void set_status_padding(std::size_t n) { status_padding_ = n; }
+
+ private:
+  std::mutex mutex_;
+  std::vector<ControlRequest> requests_;
+  std::atomic<std::size_t> status_padding_{0};
+};
+
+std::string TestSocketPath(const std::string& tag) {
+  const std::string folder = std::string(LIMO_TEST_TMP_DIR) + "/control";
+  std::filesystem::create_directories(folder);
+  const std::string path = folder + "/" + tag + "_" + std::to_string(getpid()) + ".sock";
+  std::filesystem::remove(path);
+  return path;
+}
+
+// A plain blocking client socket (tests send exactly the bytes they want).
+int RawConnect(const std::string& path) {
+  const int fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_un address{};
+  address.sun_family = AF_UNIX;
+  std::strncpy(address.sun_path, path.c_str(), sizeof(address.sun_path) - 1);
+  if (connect(fd, reinterpret_cast<const sockaddr*>(&address), sizeof(address)) != 0) {
+    close(fd);
+    return -1;
+  }
+  timeval tv{2, 0};  // no test waits forever
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+  return fd;
+}
+
+void SendRaw(int fd, std::string_view bytes) {
+  ASSERT_EQ(send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL), static_cast<ssize_t>(bytes.size()));
+}
+
+// Reads until `lines` newlines arrived (or EOF/timeout); returns the lines.
+std::vector<std::string> ReadLines(int fd, std::size_t lines) {
+  std::vector<std::string> out;
+  std::string buffer;
+  while (out.size() < lines) {
+    char chunk[4096];
+    const ssize_t n = recv(fd, chunk, sizeof(chunk), 0);
+    if (n <= 0) break;
+    buffer.append(chunk, static_cast<std::size_t>(n));
+    std::size_t newline;
+    while ((newline = buffer.find('\n')) != std::string::npos) {
+      out.push_back(buffer.substr(0, newline));
+      buffer.erase(0, newline + 1);
+    }
+  }
+  return out;
+}
+
+// True when the peer closed the connection (recv gives 0) within the socket's timeout.
+bool SeesEof(int fd) {
+  char chunk[4096];
+  while (true) {
+    const ssize_t n = recv(fd, chunk, sizeof(chunk), 0);
+    if (n == 0) return true;
+    if (n < 0) return errno == ECONNRESET;
+  }
+}
+
+template <typename Predicate>
+bool WaitFor(Predicate predicate, std::chrono::milliseconds limit = 3000ms) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < end) {
+    if (predicate()) return true;
+    std::this_thread::sleep_for(5ms);
+  }
+  return predicate();
+}
+
+class ControlServerTest : public ::testing::Test {
+ protected:
+  void StartServer(ControlServerOptions options = {}) {
+    if (options.socket_path.empty()) options.socket_path = path_;
+    server_ = std::make_unique<ControlServer>(options, &handler_);
+    std::string error;
+    ASSERT_TRUE(server_->Start(&error)) << error;
+  }
+  std::string Call(ControlClient& client, std::string_view line) {
+    std::string reply, error;
+    EXPECT_TRUE(client.Call(line, &reply, kTimeoutNs, &error)) << error;
+    return reply;
+  }
+  void TearDown() override {
+    if (server_) server_->Stop();
+  }
+
+  std::string path_ =
+      TestSocketPath(::testing::UnitTest::GetInstance()->current_test_info()->name());
+  FakeHandler handler_;
+  std::unique_ptr<ControlServer> server_;
+};
+
+TEST_F(ControlServerTest, RequestAndReply) {
+  StartServer();
+  ControlClient client;
+  std::string error;
+  ASSERT_TRUE(client.Connect(path_, kTimeoutNs, &error)) << error;
+  EXPECT_EQ(Call(client, "status"), "{\"ok\":true,\"request\":\"status\"}");
+  EXPECT_EQ(Call(client, "  velocity 0.5 -0.25 "),
+            "{\"ok\":true,\"request\":\"velocity\",\"v\":0.500000,\"w\":-0.250000}");
+  EXPECT_EQ(Call(client, "velocity 0.2"),
+            "{\"ok\":false,\"error\":\"velocity needs 2 numbers (V m/s, W rad/s), got 1\"}");
+  ASSERT_EQ(handler_.requests().size(), 2u);  // the malformed one never reached it
+  const ControlServer::Counters c = server_->counters();
+  EXPECT_EQ(c.connections, 1u);
+  EXPECT_EQ(c.requests, 3u);
+  EXPECT_EQ(c.malformed, 1u);
+}
+
+TEST_F(ControlServerTest, PipelinedRequestsInOneWriteAreAnsweredInOrder) {
+  StartServer();
+  const int fd = RawConnect(path_);
+  ASSERT_GE(fd, 0);
+  SendRaw(fd, "status\nstop\n\n   \nvelocity 1 2\r\nbogus\nsave-map\nnew-map\n");
+  const std::vector<std::string> lines = ReadLines(fd, 6);
+  ASSERT_EQ(lines.size(), 6u);
+  EXPECT_EQ(lines[0], "{\"ok\":true,\"request\":\"status\"}");
+  EXPECT_EQ(lines[1], "{\"ok\":true,\"request\":\"stop\"}");
+  EXPECT_NE(lines[2].find("\"velocity\""), std::string::npos);
+  EXPECT_NE(lines[3].find("unknown command 'bogus'"), std::string::npos) << lines[3];
+  EXPECT_EQ(lines[4], "{\"ok\":true,\"request\":\"save-map\"}");
+  EXPECT_EQ(lines[5], "{\"ok\":true,\"request\":\"new-map\"}");
+  // Many more in one write than fit one read of the server's.
+  std::string many;
+  for (int i = 0; i < 1000; ++i) many += "velocity " + std::to_string(i) + " 0\n";
+  SendRaw(fd, many);
+  const std::vector<std::string> replies = ReadLines(fd, 1000);
+  ASSERT_EQ(replies.size(), 1000u);
+  EXPECT_NE(replies[999].find("\"v\":999.0"), std::string::npos) << replies[999];
+  EXPECT_EQ(handler_.requests().size(), 1005u);
+  close(fd);
+}
+
+TEST_F(ControlServerTest, ALineSplitAcrossWrites) {
+  StartServer();
+  const int fd = RawConnect(path_);
+  ASSERT_GE(fd, 0);
+  for (std::string_view piece : {"vel", "ocity 0.", "5", " 1", "\n"}) {
+    SendRaw(fd, piece);
+    std::this_thread::sleep_for(20ms);
+  }
+  const std::vector<std::string> lines = ReadLines(fd, 1);
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_NE(lines[0].find("\"v\":0.5"), std::string::npos) << lines[0];
+  ASSERT_EQ(handler_.requests().size(), 1u);
+  EXPECT_DOUBLE_EQ(handler_.requests()[0].angular_radps, 1.0);
+  close(fd);
+}
+
+TEST_F(ControlServerTest, AStalledPartialLineDoesNotHoldUpOthers) {
+  StartServer();
+  const int stalled = RawConnect(path_);
+  ASSERT_GE(stalled, 0);
+  SendRaw(stalled, "sta");
+  ControlClient other;
+  std::string error;
+  ASSERT_TRUE(other.Connect(path_, kTimeoutNs, &error)) << error;
+  EXPECT_EQ(Call(other, "stop"), "{\"ok\":true,\"request\":\"stop\"}");
+  SendRaw(stalled, "tus\n");
+  EXPECT_EQ(ReadLines(stalled, 1),
+            std::vector<std::string>{"{\"ok\":true,\"request\":\"status\"}"});
+  close(stalled);
+}
+
+TEST_F(ControlServerTest, AnOversizedLineGetsAnErrorAndIsDiscardedToItsNewline) {
+  StartServer();
+  const int fd = RawConnect(path_);
+  ASSERT_GE(fd, 0);
+  // 300 bytes in three writes, then a good request on the same connection.
+  SendRaw(fd, "status" + std::string(194, ' '));
+  SendRaw(fd, std::string(100, 'x'));
+  SendRaw(fd, "still the same line\nstatus\n");
+  const std::vector<std::string> lines = ReadLines(fd, 2);
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[0],
+            "{\"ok\":false,\"error\":\"request is longer than 256 bytes (discarded up to its "
+            "newline)\"}");
+  EXPECT_EQ(lines[1], "{\"ok\":true,\"request\":\"status\"}");
+  // Exactly 256 bytes is not too long.
+  SendRaw(fd, "stop" + std::string(252, ' ') + "\n");
+  EXPECT_EQ(ReadLines(fd, 1), std::vector<std::string>{"{\"ok\":true,\"request\":\"stop\"}"});
+  EXPECT_EQ(server_->counters().oversized_lines, 1u);
+  EXPECT_EQ(handler_.requests().size(), 2u);
+  close(fd);
+}
+
+TEST_F(ControlServerTest, BinaryGarbageGetsAnErrorAndTheConnectionStaysUsable) {
+  StartServer();
+  const int fd = RawConnect(path_);
+  ASSERT_GE(fd, 0);
+  const char garbage[] = "\x00\xff\xfe\x80\n\x1b[A\nstop\xc3\n\xde\xad\xbe\xef\n";
+  SendRaw(fd, std::string_view(garbage, sizeof(garbage) - 1));
+  SendRaw(fd, "status\n");
+  const std::vector<std::string> lines = ReadLines(fd, 5);
+  ASSERT_EQ(lines.size(), 5u);
+  EXPECT_EQ(
+      lines[0],
+      "{\"ok\":false,\"error\":\"request holds a control character (byte 0x00 at offset 0)\"}");
+  EXPECT_NE(lines[1].find("byte 0x1B"), std::string::npos) << lines[1];
+  EXPECT_NE(lines[2].find("not UTF-8 text (byte 0xC3 at offset 4)"), std::string::npos) << lines[2];
+  EXPECT_NE(lines[3].find("not UTF-8"), std::string::npos) << lines[3];
+  EXPECT_EQ(lines[4], "{\"ok\":true,\"request\":\"status\"}");
+  EXPECT_EQ(server_->counters().malformed, 4u);
+  EXPECT_EQ(handler_.requests().size(), 1u);
+  close(fd);
+}
+
+TEST_F(ControlServerTest, AClientThatNeverReadsIsDisconnected) {
+  ControlServerOptions options;
+  options.send_timeout_ns = 200'000'000;
+  StartServer(options);
+  handler_.set_status_padding(4000);
+  const int greedy = RawConnect(path_);
+  ASSERT_GE(greedy, 0);
+  std::string burst;
+  for (int i = 0; i < 3000; ++i) burst += "status\n";  // ~12 MB of replies, none read
+  std::size_t sent = 0;
+  const auto end = std::chrono::steady_clock::now() + 3s;
+  while (sent < burst.size() && std::chrono::steady_clock::now() < end) {
+    const ssize_t n =
+        send(greedy, burst.data() + sent, burst.size() - sent, MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (n > 0) sent += static_cast<std::size_t>(n);
+    if (n < 0 && errno != EAGAIN) break;  // the server closed it
+    if (n < 0) std::this_thread::sleep_for(5ms);
+  }
+  // Others are served while it hangs on.
+  ControlClient other;
+  std::string error;
+  ASSERT_TRUE(other.Connect(path_, kTimeoutNs, &error)) << error;
+  EXPECT_EQ(Call(other, "stop"), "{\"ok\":true,\"request\":\"stop\"}");
+  EXPECT_TRUE(WaitFor([&] { return server_->counters().slow_clients == 1; }))
+      << server_->counters().slow_clients;
+  EXPECT_TRUE(SeesEof(greedy));
+  EXPECT_EQ(Call(other, "stop"), "{\"ok\":true,\"request\":\"stop\"}");
+  close(greedy);
+}
+
+TEST_F(ControlServerTest, TooManyClientsAreToldSoAndClosed) {
+  ControlServerOptions options;
+  options.max_clients = 2;
+  StartServer(options);
+  ControlClient a, b, c, d;
+  std::string error, reply;
+  ASSERT_TRUE(a.Connect(path_, kTimeoutNs, &error)) << error;
+  ASSERT_TRUE(b.Connect(path_, kTimeoutNs, &error)) << error;
+  EXPECT_EQ(Call(a, "status"), "{\"ok\":true,\"request\":\"status\"}");
+  EXPECT_EQ(Call(b, "status"), "{\"ok\":true,\"request\":\"status\"}");
+  ASSERT_TRUE(c.Connect(path_, kTimeoutNs, &error)) << error;
+  ASSERT_TRUE(c.ReadLine(&reply, kTimeoutNs, &error)) << error;
+  EXPECT_EQ(reply, "{\"ok\":false,\"error\":\"too many clients\"}");
+  EXPECT_FALSE(c.ReadLine(&reply, kTimeoutNs, &error));
+  EXPECT_NE(error.find("closed the connection"), std::string::npos) << error;
+  EXPECT_EQ(server_->counters().rejected_clients, 1u);
+  // A free slot is taken again.
+  a.Close();
+  ASSERT_TRUE(WaitFor([&] { return server_->counters().disconnections == 1; }));
+  ASSERT_TRUE(d.Connect(path_, kTimeoutNs, &error)) << error;
+  EXPECT_EQ(Call(d, "stop"), "{\"ok\":true,\"request\":\"stop\"}");
+  EXPECT_EQ(server_->counters().connections, 3u);
+}
+
+TEST_F(ControlServerTest, AClientClosingMidLineIsForgotten) {
+  StartServer();
+  for (int i = 0; i < 5; ++i) {
+    const int fd = RawConnect(path_);
+    ASSERT_GE(fd, 0);
+    SendRaw(fd, "velocity 1");
+    close(fd);
+  }
+  ASSERT_TRUE(WaitFor([&] { return server_->counters().disconnections == 5; }));
+  EXPECT_TRUE(handler_.requests().empty());
+  ControlClient client;
+  std::string error;
+  ASSERT_TRUE(client.Connect(path_, kTimeoutNs, &error)) << error;
+  EXPECT_EQ(Call(client, "stop"), "{\"ok\":true,\"request\":\"stop\"}");
+}
+
+TEST_F(ControlServerTest, ClientsThatLeaveBeforeTheirRepliesRaiseNoSigpipe) {
+  ControlServerOptions options;
+  options.max_clients = 32;
+  StartServer(options);
+  handler_.set_status_padding(20000);
+  for (int i = 0; i < 20; ++i) {
+    const int fd = RawConnect(path_);
+    ASSERT_GE(fd, 0);
+    std::string burst;
+    for (int k = 0; k < 50; ++k) burst += "status\n";
+    SendRaw(fd, burst);
+    close(fd);
+  }
+  // The process is still alive (SIGPIPE's default would have ended it) and serving.
+  ASSERT_TRUE(WaitFor([&] { return server_->counters().disconnections == 20; }))
+      << server_->counters().disconnections << " " << server_->counters().connections << " "
+      << server_->counters().requests;
+  ControlClient client;
+  std::string error;
+  ASSERT_TRUE(client.Connect(path_, kTimeoutNs, &error)) << error;
+  EXPECT_EQ(Call(client, "stop"), "{\"ok\":true,\"request\":\"stop\"}");
+}
+
+TEST_F(ControlServerTest, StopClosesConnectedClientsAndRemovesTheSocketFile) {
+  StartServer();
+  std::vector<int> fds;
+  for (int i = 0; i < 3; ++i) {
+    fds.push_back(RawConnect(path_));
+    ASSERT_GE(fds.back(), 0);
+  }
+  SendRaw(fds[0], "stat");  // one mid-line
+  SendRaw(fds[1], "status\n");
+  ASSERT_EQ(ReadLines(fds[1], 1).size(), 1u);
+  server_->Stop();
+  for (int fd : fds) {
+    EXPECT_TRUE(SeesEof(fd));
+    close(fd);
+  }
+  EXPECT_FALSE(std::filesystem::exists(path_));
+  EXPECT_FALSE(server_->running());
+  server_->Stop();  // again: nothing happens
+  ControlClient client;
+  std::string error;
+  EXPECT_FALSE(client.Connect(path_, kTimeoutNs, &error));
+  EXPECT_EQ(error, "cannot connect to " + path_ + ": No such file or directory");
+}
+
+TEST_F(ControlServerTest, IdleClientsAreClosedAfterTheTimeout) {
+  ControlServerOptions options;
+  options.idle_timeout_ns = 100'000'000;
+  StartServer(options);
+  const int fd = RawConnect(path_);
+  ASSERT_GE(fd, 0);
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_TRUE(SeesEof(fd));
+  EXPECT_GE(std::chrono::steady_clock::now() - start, 90ms);
+  EXPECT_EQ(server_->counters().idle_timeouts, 1u);
+  close(fd);
+}
+
+TEST_F(ControlServerTest, TheSocketFileIsMode0660WithTheGroup) {
+  const group* own = getgrgid(getegid());
+  ASSERT_NE(own, nullptr);
+  ControlServerOptions options;
+  options.group = own->gr_name;
+  StartServer(options);
+  struct stat st {};
+  ASSERT_EQ(lstat(path_.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISSOCK(st.st_mode));
+  EXPECT_EQ(st.st_mode & 07777, 0660u);
+  EXPECT_EQ(st.st_gid, getegid());
+}
+
+TEST_F(ControlServerTest, AnUnknownGroupIsAnErrorNamingIt) {
+  ControlServerOptions options;
+  options.socket_path = path_;
+  options.group = "no-such-group-limo";
+  ControlServer server(options, &handler_);
+  std::string error;
+  EXPECT_FALSE(server.Start(&error));
+  EXPECT_EQ(error, "unknown group 'no-such-group-limo' for the control socket");
+  EXPECT_FALSE(std::filesystem::exists(path_));
+}
+
+TEST_F(ControlServerTest, AGroupWeAreNotInIsAnErrorNamingItAndTheReason) {
+  if (geteuid() == 0) GTEST_SKIP() << "root may give the file to any group";
+  const group* root = getgrgid(0);
+  ASSERT_NE(root, nullptr);
+  int count = getgroups(0, nullptr);
+  std::vector<gid_t> groups(static_cast<std::size_t>(count));
+  getgroups(count, groups.data());
+  for (gid_t g : groups) {
+    if (g == 0) GTEST_SKIP() << "this user is in group " << root->gr_name;
+  }
+  ControlServerOptions options;
+  options.socket_path = path_;
+  options.group = root->gr_name;
+  ControlServer server(options, &handler_);
+  std::string error;
+  EXPECT_FALSE(server.Start(&error));
+  EXPECT_EQ(error,
+            "cannot give " + path_ + " to group '" + root->gr_name + "': Operation not permitted");
+  EXPECT_FALSE(std::filesystem::exists(path_));  // not left behind
+}
+
+TEST_F(ControlServerTest, AStaleSocketFileIsReplaced) {
+  {  // a socket file nobody listens on, as a killed daemon leaves it
+    const int fd = socket(AF_UNIX, SOCK_STREAM, 0);
+    sockaddr_un address{};
+    address.sun_family = AF_UNIX;
+    std::strncpy(address.sun_path, path_.c_str(), sizeof(address.sun_path) - 1);
+    ASSERT_EQ(bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof(address)), 0);
+    close(fd);
+  }
+  ASSERT_TRUE(std::filesystem::is_socket(path_));
+  StartServer();
+  ControlClient client;
+  std::string error;
+  ASSERT_TRUE(client.Connect(path_, kTimeoutNs, &error)) << error;
+  EXPECT_EQ(Call(client, "status"), "{\"ok\":true,\"request\":\"status\"}");
+}
+
+TEST_F(ControlServerTest, ALiveSocketIsRefusedAndKept) {
+  StartServer();
+  FakeHandler other_handler;
+  ControlServerOptions options;
+  options.socket_path = path_;
+  ControlServer second(options, &other_handler);
+  std::string error;
+  EXPECT_FALSE(second.Start(&error));
+  EXPECT_EQ(error, "another limo-mapper is running on " + path_);
+  second.Stop();  // must not remove the first one's socket file
+  ControlClient client;
+  ASSERT_TRUE(client.Connect(path_, kTimeoutNs, &error)) << error;
+  EXPECT_EQ(Call(client, "status"), "{\"ok\":true,\"request\":\"status\"}");
+  EXPECT_TRUE(other_handler.requests().empty());
+}
+
+TEST_F(ControlServerTest, AFileThatIsNotASocketIsNotTouched) {
+  { std::ofstream(path_) << "precious"; }
+  ControlServerOptions options;
+  options.socket_path = path_;
+  ControlServer server(options, &handler_);
+  std::string error;
+  EXPECT_FALSE(server.Start(&error));
+  EXPECT_EQ(error, path_ + " exists and is not a socket (not removed)");
+  std::ifstream in(path_);
+  std::string text;
+  in >> text;
+  EXPECT_EQ(text, "precious");
+  std::filesystem::remove(path_);
+}
+
+TEST_F(ControlServerTest, TheParentFolderIsCreated0755) {
+  const std::string folder =
+      std::string(LIMO_TEST_TMP_DIR) + "/control/made_" + std::to_string(getpid());
+  std::filesystem::remove_all(folder);
+  ControlServerOptions options;
+  options.socket_path = folder + "/run/c.sock";
+  StartServer(options);
+  struct stat st {};
+  ASSERT_EQ(stat((folder + "/run").c_str(), &st), 0);
+  EXPECT_TRUE(S_ISDIR(st.st_mode));
+  EXPECT_EQ(st.st_mode & 07777, 0755u);
+  ControlClient client;
+  std::string error;
+  ASSERT_TRUE(client.Connect(options.socket_path, kTimeoutNs, &error)) << error;
+  server_->Stop();
+  std::filesystem::remove_all(folder);
+}
+
+TEST_F(ControlServerTest, BadOptionsAreNamed) {
+  ControlServerOptions options;
+  options.socket_path = "/tmp/" + std::string(120, 'x');
+  ControlServer too_long(options, &handler_);
+  std::string error;
+  EXPECT_FALSE(too_long.Start(&error));
+  EXPECT_NE(error.find("longer than 107 bytes"), std::string::npos) << error;
+  options.socket_path = path_;
+  options.max_clients = 0;
+  ControlServer no_clients(options, &handler_);
+  EXPECT_FALSE(no_clients.Start(&error));
+  EXPECT_NE(error.find("max_clients 0"), std::string::npos) << error;
+}
+
+TEST(ControlClient, NoServerNamesThePathAndTheReason) {
+  const std::string path = TestSocketPath("absent");
+  ControlClient client;
+  std::string error;
+  EXPECT_FALSE(client.Connect(path, kTimeoutNs, &error));
+  EXPECT_EQ(error, "cannot connect to " + path + ": No such file or directory");
+  EXPECT_EQ(client.fd(), -1);
+  std::string reply;
+  EXPECT_FALSE(client.Call("status", &reply, kTimeoutNs, &error));
+}
+
+TEST(ControlClient, ASilentServerTimesOut) {
+  const std::string path = TestSocketPath("silent");
+  const int listener = socket(AF_UNIX, SOCK_STREAM, 0);
+  sockaddr_un address{};
+  address.sun_family = AF_UNIX;
+  std::strncpy(address.sun_path, path.c_str(), sizeof(address.sun_path) - 1);
+  ASSERT_EQ(bind(listener, reinterpret_cast<const sockaddr*>(&address), sizeof(address)), 0);
+  ASSERT_EQ(listen(listener, 4), 0);
+  ControlClient client;
+  std::string error, reply;
+  ASSERT_TRUE(client.Connect(path, kTimeoutNs, &error)) << error;
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_FALSE(client.Call("status", &reply, 100'000'000, &error));
+  EXPECT_EQ(error, path + ": no reply within 100 ms");
+  EXPECT_GE(std::chrono::steady_clock::now() - start, 90ms);
+  close(listener);
+  unlink(path.c_str());
+}
+
+}  // namespace
+}  // namespace app
