@@ -8,6 +8,7 @@ add_executable(limo-mapper main.cc
   cmd_lidar.cc
   cmd_chassis.cc
   cmd_demo.cc demo_sim.cc ${CMAKE_CURRENT_BINARY_DIR}/demo_world_embedded.cc
+  sim_robot.cc
   cmd_eval.cc relations_metric.cc trajectory_file.cc
   map_files.cc
   gpio_panel.cc
@@ -35,6 +36,9 @@ install(TARGETS limo-mapper RUNTIME DESTINATION bin)
 # The [trajectory_builder_2d] config loader, compiled in beside its test (as limo-mapper does).
 limo_test(NAME slam_config_test SOURCES slam_config_test.cc slam_config.cc LIBS limo_app
           LABELS config)
+# The simulated LIMO in real time (the daemon's simulated devices) under the real drivers.
+limo_test(NAME sim_robot_test SOURCES sim_robot_test.cc sim_robot.cc demo_sim.cc LIBS limo_app
+          LABELS sim_hal lidar chassis)
 # The daemon's config (app/daemon_config.h) and the shipped config files.
 limo_test(NAME daemon_config_test SOURCES daemon_config_test.cc daemon_config.cc slam_config.cc
           LIBS limo_app LABELS config)

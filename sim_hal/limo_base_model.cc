@@ -126,6 +126,11 @@ void LimoBaseModel::SetVehicleState(uint8_t state) {
   vehicle_state_ = state;
 }
 
+void LimoBaseModel::SetSilent(bool silent) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  silent_ = silent;
+}
+
 uint8_t LimoBaseModel::control_mode() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return control_mode_;
@@ -197,6 +202,10 @@ void LimoBaseModel::ReceiveAll(int64_t now_ns) {
 
 void LimoBaseModel::Handle(uint32_t id, uint8_t dlc, const Payload& data, int64_t now_ns) {
   ++counters_.frames_received;
+  if (silent_) {
+    ++counters_.silent_ignored_frames;
+    return;
+  }
   if (dlc != 8) {
     ++counters_.unknown_frames;
     return;
@@ -379,7 +388,7 @@ void LimoBaseModel::Step(int64_t now_ns) {
     physics_time_ns_ += step;
   }
   truth_.time_ns = now_ns;
-  EmitDue(now_ns);
+  if (!silent_) EmitDue(now_ns);
 }
 
 bool LimoBaseModel::StartThread(hal::Clock& clock) {

@@ -22,6 +22,9 @@
 //   reports the body's true rate plus a bias and Gaussian noise; 0x323 the yaw integrated
 //   from that gyro (wrapped to +-180 deg); 0x321 the wheel acceleration, the centripetal
 //   term and gravity, plus noise.
+// - SetSilent(true) makes it a hung controller: it sends nothing and ignores what it
+//   receives (counted in silent_ignored_frames) while its physics runs on (so the command
+//   timeout stops it); SetSilent(false) resumes both.
 //
 // Driving: single-threaded, a test calls Step(now_ns) as its SimClock advances (physics
 // runs in options.physics_step_ns steps up to now, then the frames that are due go out,
@@ -102,6 +105,7 @@ struct LimoBaseModelCounters {
   uint64_t send_failures = 0;
   uint64_t uart_bad_headers = 0;
   uint64_t uart_checksum_errors = 0;
+  uint64_t silent_ignored_frames = 0;  // received while SetSilent(true)
 };
 
 class LimoBaseModel {
@@ -121,6 +125,8 @@ class LimoBaseModel {
   void SetErrorCode(uint16_t code);
   void SetBatteryVoltage(double volts);
   void SetVehicleState(uint8_t state);  // 0 normal, 1 emergency stop, 2 exception
+  // A hung controller (true): no frames out, received frames ignored; physics runs on.
+  void SetSilent(bool silent);
 
   [[nodiscard]] uint8_t control_mode() const;  // the 0x211 D1 value
   [[nodiscard]] LimoBaseTruth truth() const;
@@ -165,6 +171,7 @@ class LimoBaseModel {
   uint16_t error_code_ = 0;
   double battery_v_ = 0.0;
   uint8_t vehicle_state_ = 0;
+  bool silent_ = false;
   double wheel_accel_mps2_ = 0.0;
 
   // IMU as the sensor sees it.

@@ -137,6 +137,33 @@ TEST(LimoBaseModel, StopsByItselfWhenCommandsStopFor500ms) {
   EXPECT_EQ(I16(rig.Of(0x221).back(), 0), 0);
 }
 
+TEST(LimoBaseModel, ASilentBaseSendsNothingIgnoresCommandsAndResumes) {
+  Rig rig;
+  ASSERT_EQ(rig.host.Send(Enable()), hal::CanStatus::kOk);
+  ASSERT_EQ(rig.host.Send(Motion(300, 0)), hal::CanStatus::kOk);
+  rig.RunUntil(400 * kMs);
+  EXPECT_NEAR(rig.model.truth().wheel_linear_mps, 0.3, 1e-9);
+  rig.model.SetSilent(true);
+  rig.received.clear();
+  // Commands keep coming but are ignored: the 500 ms timeout stops the base.
+  for (int i = 0; i < 50; ++i) {
+    ASSERT_EQ(rig.host.Send(Motion(300, 0)), hal::CanStatus::kOk);
+    rig.RunUntil(rig.clock.NowNs() + 20 * kMs);
+  }
+  EXPECT_TRUE(rig.received.empty());
+  EXPECT_EQ(rig.model.counters().silent_ignored_frames, 50u);
+  EXPECT_EQ(rig.model.counters().command_timeouts, 1u);
+  EXPECT_DOUBLE_EQ(rig.model.truth().wheel_linear_mps, 0.0);
+  const double x = rig.model.truth().x_m;
+  EXPECT_GT(x, 0.1);  // it moved on until the timeout
+  rig.model.SetSilent(false);
+  ASSERT_EQ(rig.host.Send(Motion(300, 0)), hal::CanStatus::kOk);
+  rig.RunUntil(rig.clock.NowNs() + 100 * kMs);
+  EXPECT_GE(rig.Of(0x211).size(), 1u);
+  EXPECT_GE(rig.Of(0x221).size(), 5u);
+  EXPECT_GT(rig.model.truth().wheel_linear_mps, 0.05);
+}
+
 TEST(LimoBaseModel, TheRemoteTakesControl) {
   Rig rig;
   ASSERT_EQ(rig.host.Send(Enable()), hal::CanStatus::kOk);

@@ -172,11 +172,21 @@ void TminiProModel::Reply(uint8_t type, const uint8_t* payload, std::size_t leng
   (void)port_.Write(std::span<const uint8_t>(reply).first(7 + length));
 }
 
+void TminiProModel::ResumeScan(int64_t now_ns) {
+  if (scanning_ && stalled_) {
+    BeginRevolutions(now_ns);
+  }
+}
+
 void TminiProModel::StartScan(int64_t now_ns) {
   ++counters_.starts;
+  BeginRevolutions(now_ns + options_.spin_up_ns);
+}
+
+void TminiProModel::BeginRevolutions(int64_t first_sample_ns) {
   scanning_ = true;
   stalled_ = false;
-  scan_start_ns_ = now_ns + options_.spin_up_ns;
+  scan_start_ns_ = first_sample_ns;
   next_sample_ = 0;
   revolution_start_ = 0;
   revolution_samples_ = static_cast<uint32_t>(std::lround(kSampleRateHz * 100.0 / centi_hz_));

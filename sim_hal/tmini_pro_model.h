@@ -96,6 +96,9 @@ class TminiProModel final : public SteppedDevice {
   // Device faults on demand.
   void SetHealth(uint8_t status, uint16_t error_code);
   void StallScan();  // stops the packets; the next start command resumes them
+  // Ends a stall without a command: a new revolution starts at now_ns (no reply header, no
+  // spin-up). Nothing happens when the scan is not stalled.
+  void ResumeScan(int64_t now_ns);
 
   [[nodiscard]] bool scanning() const { return scanning_; }
   [[nodiscard]] double frequency_hz() const { return centi_hz_ / 100.0; }
@@ -104,6 +107,7 @@ class TminiProModel final : public SteppedDevice {
  private:
   void HandleCommand(uint8_t command, int64_t now_ns);
   void StartScan(int64_t now_ns);
+  void BeginRevolutions(int64_t first_sample_ns);
   void Reply(uint8_t type, const uint8_t* payload, std::size_t length);
   void EmitPacket();
   void ScheduleNextPacket();
