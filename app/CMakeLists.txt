@@ -12,7 +12,7 @@ add_executable(limo-mapper main.cc
   cmd_eval.cc relations_metric.cc trajectory_file.cc
   map_files.cc
   gpio_panel.cc
-  cmd_replay.cc replay.cc replay_outputs.cc)
+  cmd_replay.cc replay.cc replay_outputs.cc raw_replay.cc)
 # limo-mapper demo's default world is compiled in, so the demo runs from any folder.
 set(LIMO_DEMO_WORLD "${PROJECT_SOURCE_DIR}/config/worlds/apartment.world")
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${LIMO_DEMO_WORLD}")
@@ -32,6 +32,11 @@ target_link_libraries(limo-mapper PRIVATE limo_app PNG::PNG BZip2::BZip2 limo_ha
 target_compile_definitions(limo-mapper PRIVATE LIMO_VERSION="${PROJECT_VERSION}")
 set_target_properties(limo-mapper PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
 install(TARGETS limo-mapper RUNTIME DESTINATION bin)
+
+# A raw recording of the real drivers on the simulated robot replays to the same poses.
+limo_test(NAME raw_replay_test
+          SOURCES raw_replay_test.cc raw_replay.cc replay.cc slam_config.cc demo_sim.cc
+          LIBS limo_app LABELS recording slam)
 
 # The [trajectory_builder_2d] config loader, compiled in beside its test (as limo-mapper does).
 limo_test(NAME slam_config_test SOURCES slam_config_test.cc slam_config.cc LIBS limo_app

@@ -11,6 +11,7 @@
 #include <mutex>
 #include <thread>
 
+#include "app/slam_stream.h"
 #include "sim_hal/carmen_log.h"
 
 namespace app {
@@ -126,6 +127,7 @@ bool RunReplay(const ReplayOptions& options, ReplayResult* result, std::string* 
   bool have_first_label = false;
   int64_t laser_clock_ns = INT64_MIN;
   int64_t odom_clock_ns = INT64_MIN;
+  PoseDigest digest;
   RecordPipe pipe(reader.get());
   for (;;) {
     sim::CarmenStatus status = sim::CarmenStatus::kOk;
@@ -209,6 +211,7 @@ bool RunReplay(const ReplayOptions& options, ReplayResult* result, std::string* 
         scan.status == Status::kMatchFailed) {
       result->trajectory.push_back(
           TrajectoryEntry{record->label_time_s, scan.pose.x, scan.pose.y, scan.pose.theta});
+      digest.Add(scan);
     }
     if (scan.status == Status::kMatched) {
       iterations += static_cast<uint64_t>(scan.solver_iterations);
@@ -223,6 +226,8 @@ bool RunReplay(const ReplayOptions& options, ReplayResult* result, std::string* 
     return false;
   }
   result->counters = result->slam->counters();
+  result->pose_digest = digest.value();
+  result->pose_count = digest.count();
   result->data_seconds = static_cast<double>(last_time_ns - first_time_ns) * 1e-9;
   result->slam_seconds = slam_seconds;
   if (!scan_us.empty()) {

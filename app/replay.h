@@ -51,6 +51,9 @@ struct ReplayResult {
   double mean_solver_iterations = 0.0;
   core::SensorMounting2D mounting;
   std::vector<TrajectoryEntry> trajectory;  // one per scan with a pose, in file order
+  // app::PoseDigest over the scans with a pose (their pipeline time and pose), and how many.
+  uint64_t pose_digest = 0;
+  uint64_t pose_count = 0;
   core::LocalSlam2D::Counters counters;
   std::string log_summary;                  // the reader's statistics
   std::unique_ptr<core::LocalSlam2D> slam;  // the pipeline after the last scan (submaps)

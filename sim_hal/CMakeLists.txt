@@ -11,6 +11,7 @@ limo_library(NAME limo_sim_hal FOLDER sim_hal
     world_file.cc
     carmen_log.cc
     raw_log.cc
+    raw_log_player.cc
   PUBLIC_LIBS limo_hal limo_core
   PRIVATE_LIBS BZip2::BZip2)
 
@@ -42,4 +43,11 @@ if(LIMO_FUZZ)
       $<TARGET_PROPERTY:limo_sim_hal,INTERFACE_INCLUDE_DIRECTORIES>
       $<TARGET_PROPERTY:limo_core,INTERFACE_INCLUDE_DIRECTORIES>)
   target_link_libraries(carmen_log_fuzz PRIVATE BZip2::BZip2 Boost::headers)
+  add_executable(raw_log_fuzz raw_log_fuzz.cc raw_log.cc)
+  target_compile_options(raw_log_fuzz PRIVATE -fsanitize=fuzzer,address,undefined
+                                              -fno-omit-frame-pointer)
+  target_link_options(raw_log_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_include_directories(raw_log_fuzz PRIVATE
+      $<TARGET_PROPERTY:limo_sim_hal,INTERFACE_INCLUDE_DIRECTORIES>
+      $<TARGET_PROPERTY:limo_hal,INTERFACE_INCLUDE_DIRECTORIES>)
 endif()
