@@ -692,6 +692,35 @@ TEST(DaemonConfigTest, MalformedTomlGivesTheParsersLineAndColumn) {
   EXPECT_THAT(ErrorOf("[lidar]\nbaud = 230400\nbaud = 230400\n"), StartsWith("test.toml:3:"));
 }
 
+TEST(DaemonConfigTest, DamagedFilesFailCleanly) {
+  // Prefixes of the shipped file (a file cut short) and single changed bytes: each parses or
+  // fails with located messages, and never throws or crashes.
+  std::ifstream in(kShippedPath);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GT(text.size(), 1000u);
+  int failures = 0;
+  const auto check = [&failures](const std::string& damaged) {
+    const Parsed p = Parse(damaged);
+    if (p.ok) return;
+    ++failures;
+    std::size_t start = 0;
+    while (start < p.error.size()) {
+      const std::size_t end = std::min(p.error.find('\n', start), p.error.size());
+      ASSERT_THAT(p.error.substr(start, end - start), MatchesRegex("test\\.toml:[0-9]+:[0-9]+: .+"))
+          << damaged;
+      start = end + 1;
+    }
+  };
+  for (std::size_t n = 0; n < text.size(); n += 13) check(text.substr(0, n));
+  const char replacements[] = {'"', '[', '=', '\n', 'x', '1', '\0', '.'};
+  for (std::size_t i = 0; i < text.size(); i += 29) {
+    std::string damaged = text;
+    damaged[i] = replacements[(i / 29) % sizeof(replacements)];
+    check(damaged);
+  }
+  EXPECT_GT(failures, 100);  // most damage is caught
+}
+
 TEST(DaemonConfigTest, ConfigIsUntouchedOnFailure) {
   DaemonConfig config;
   config.lidar.device = "/dev/keep";
