@@ -74,8 +74,11 @@ std::string ByteText(const char* what, unsigned char byte, std::size_t offset) {
 
 // 'token' for an error message, cut at kMaxQuotedBytes.
 std::string Quoted(std::string_view token) {
-  if (token.size() <= kMaxQuotedBytes) return "'" + std::string(token) + "'";
-  return "'" + std::string(token.substr(0, kMaxQuotedBytes)) + "...'";
+  std::string quoted = "'";
+  quoted.append(token.substr(0, kMaxQuotedBytes));
+  if (token.size() > kMaxQuotedBytes) quoted += "...";
+  quoted += '\'';
+  return quoted;
 }
 
 enum class NumberStatus : uint8_t { kOk, kNotANumber, kNotFinite };

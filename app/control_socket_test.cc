@@ -6,10 +6,12 @@
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstring>
@@ -388,15 +390,46 @@ TEST_F(ControlServerTest, IdleClientsAreClosedAfterTheTimeout) {
   close(fd);
 }
 
+// A group the socket can be given that differs from the one it gets by default, where there
+// is one: root may use any; others their supplementary groups.
+gid_t OtherUsableGroup() {
+  if (geteuid() == 0) {
+    setgrent();
+    while (const group* g = getgrent()) {
+      if (g->gr_gid != getegid()) {
+        const gid_t gid = g->gr_gid;
+        endgrent();
+        return gid;
+      }
+    }
+    endgrent();
+  }
+  const int count = getgroups(0, nullptr);
+  std::vector<gid_t> groups(static_cast<std::size_t>(std::max(count, 0)));
+  getgroups(count, groups.data());
+  for (gid_t g : groups) {
+    if (g != getegid()) return g;
+  }
+  return getegid();
+}
+
 TEST_F(ControlServerTest, TheSocketFileIsMode0660WithTheGroup) {
-  const group* own = getgrgid(getegid());
-  ASSERT_NE(own, nullptr);
+  const gid_t gid = OtherUsableGroup();
+  const group* target = getgrgid(gid);
+  ASSERT_NE(target, nullptr);
   ControlServerOptions options;
-  options.group = own->gr_name;
+  options.group = target->gr_name;
   StartServer(options);
   struct stat st {};
   ASSERT_EQ(lstat(path_.c_str(), &st), 0);
   EXPECT_TRUE(S_ISSOCK(st.st_mode));
+  EXPECT_EQ(st.st_mode & 07777, 0660u);
+  EXPECT_EQ(st.st_gid, gid) << options.group;
+  if (gid == getegid()) std::printf("note: no second group to try; checked the own group\n");
+  // And without a group the file keeps the process's.
+  server_->Stop();
+  StartServer();
+  ASSERT_EQ(lstat(path_.c_str(), &st), 0);
   EXPECT_EQ(st.st_mode & 07777, 0660u);
   EXPECT_EQ(st.st_gid, getegid());
 }
@@ -413,24 +446,59 @@ TEST_F(ControlServerTest, AnUnknownGroupIsAnErrorNamingIt) {
 }
 
 TEST_F(ControlServerTest, AGroupWeAreNotInIsAnErrorNamingItAndTheReason) {
-  if (geteuid() == 0) GTEST_SKIP() << "root may give the file to any group";
   const group* root = getgrgid(0);
   ASSERT_NE(root, nullptr);
-  int count = getgroups(0, nullptr);
-  std::vector<gid_t> groups(static_cast<std::size_t>(count));
-  getgroups(count, groups.data());
-  for (gid_t g : groups) {
-    if (g == 0) GTEST_SKIP() << "this user is in group " << root->gr_name;
-  }
+  const std::string root_group = root->gr_name;
+  // A folder anyone may write, so that a process without root can bind there too.
+  const std::string folder = "/tmp/limo_ctl_eperm_" + std::to_string(getpid());
+  std::filesystem::remove_all(folder);
+  ASSERT_EQ(mkdir(folder.c_str(), 0777), 0);
+  ASSERT_EQ(chmod(folder.c_str(), 0777), 0);
+  const std::string path = folder + "/c.sock";
   ControlServerOptions options;
-  options.socket_path = path_;
-  options.group = root->gr_name;
-  ControlServer server(options, &handler_);
+  options.socket_path = path;
+  options.group = root_group;
   std::string error;
-  EXPECT_FALSE(server.Start(&error));
+  if (geteuid() != 0) {
+    const int count = getgroups(0, nullptr);
+    std::vector<gid_t> groups(static_cast<std::size_t>(count));
+    getgroups(count, groups.data());
+    if (getegid() == 0 || std::find(groups.begin(), groups.end(), 0) != groups.end()) {
+      std::filesystem::remove_all(folder);
+      GTEST_SKIP() << "this user is in group " << root_group;
+    }
+    ControlServer server(options, &handler_);
+    EXPECT_FALSE(server.Start(&error));
+  } else {
+    // Root may give the file to any group: a child that has given up root tries instead.
+    int fds[2];
+    ASSERT_EQ(pipe(fds), 0);
+    const pid_t child = fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      close(fds[0]);
+      if (setgroups(0, nullptr) != 0 || setgid(65534) != 0 || setuid(65534) != 0) _exit(3);
+      ControlServer server(options, &handler_);
+      std::string child_error;
+      const bool started = server.Start(&child_error);
+      (void)!write(fds[1], child_error.data(), child_error.size());
+      _exit(started ? 1 : 0);
+    }
+    close(fds[1]);
+    char chunk[512];
+    ssize_t n = 0;
+    while ((n = read(fds[0], chunk, sizeof(chunk))) > 0) error.append(chunk, n);
+    close(fds[0]);
+    int status = 0;
+    ASSERT_EQ(waitpid(child, &status, 0), child);
+    ASSERT_TRUE(WIFEXITED(status));
+    ASSERT_NE(WEXITSTATUS(status), 3) << "could not become nobody";
+    EXPECT_EQ(WEXITSTATUS(status), 0) << "the server started";
+  }
   EXPECT_EQ(error,
-            "cannot give " + path_ + " to group '" + root->gr_name + "': Operation not permitted");
-  EXPECT_FALSE(std::filesystem::exists(path_));  // not left behind
+            "cannot give " + path + " to group '" + root_group + "': Operation not permitted");
+  EXPECT_FALSE(std::filesystem::exists(path));  // not left behind
+  std::filesystem::remove_all(folder);
 }
 
 TEST_F(ControlServerTest, AStaleSocketFileIsReplaced) {

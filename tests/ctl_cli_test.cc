@@ -2,9 +2,11 @@
 // test process with a fake handler.
 
 #include <fcntl.h>
+#include <pty.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
+#include <termios.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
@@ -193,13 +195,17 @@ TEST(Ctl, HelpListsTheCommandsAndTheDefaultSocket) {
 // limo-mapper teleop with stdin a pipe the test writes keys into; stdout and stderr to a file.
 class Teleop {
  public:
-  Teleop(const std::string& socket, const std::string& log, std::vector<std::string> extra = {})
+  // With terminal >= 0, stdin is that terminal instead of a pipe.
+  Teleop(const std::string& socket, const std::string& log, std::vector<std::string> extra = {},
+         int terminal = -1)
       : log_(log) {
-    int fds[2];
-    EXPECT_EQ(pipe2(fds, O_CLOEXEC), 0);
+    int fds[2] = {-1, -1};
+    if (terminal < 0) {
+      EXPECT_EQ(pipe2(fds, O_CLOEXEC), 0);
+    }
     posix_spawn_file_actions_t actions;
     posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_adddup2(&actions, fds[0], 0);
+    posix_spawn_file_actions_adddup2(&actions, terminal >= 0 ? terminal : fds[0], 0);
     posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     posix_spawn_file_actions_adddup2(&actions, 1, 2);
     std::vector<std::string> args = {"limo-mapper", "teleop", "--socket", socket};
@@ -209,7 +215,7 @@ class Teleop {
     argv.push_back(nullptr);
     EXPECT_EQ(posix_spawn(&pid_, LIMO_MAPPER_BIN, &actions, nullptr, argv.data(), environ), 0);
     posix_spawn_file_actions_destroy(&actions);
-    close(fds[0]);
+    if (fds[0] >= 0) close(fds[0]);
     stdin_ = fds[1];
   }
   ~Teleop() {
@@ -353,6 +359,46 @@ TEST_F(TeleopTest, TheDaemonGoingAwayEndsItWithExitOne) {
                               ": the daemon closed the connection"),
             std::string::npos)
       << teleop.log();
+}
+
+// On a terminal: raw mode while it runs, the settings as they were on every way out.
+TEST_F(TeleopTest, TheTerminalIsRawWhileItRunsAndRestoredOnEveryWayOut) {
+  struct WayOut {
+    const char* name;
+    int signal_number;  // 0: a key
+    const char* key;
+    int exit_code;
+  };
+  for (const WayOut& way :
+       {WayOut{"q", 0, "q", 0}, WayOut{"Ctrl-C", 0, "\x03", 0}, WayOut{"SIGTERM", SIGTERM, "", 1},
+        WayOut{"SIGHUP", SIGHUP, "", 1}, WayOut{"SIGINT", SIGINT, "", 0}}) {
+    int master = -1;
+    int slave = -1;
+    ASSERT_EQ(openpty(&master, &slave, nullptr, nullptr, nullptr), 0);
+    termios before{};
+    ASSERT_EQ(tcgetattr(slave, &before), 0);
+    const std::size_t sent = daemon_.received().size();
+    Teleop teleop(path_, Log(), {}, slave);
+    ASSERT_TRUE(WaitForRequests(sent + 2)) << way.name << ": " << teleop.log();
+    termios during{};
+    ASSERT_EQ(tcgetattr(slave, &during), 0);
+    EXPECT_EQ(during.c_lflag & (ICANON | ECHO | ISIG), 0u) << way.name;
+    if (way.signal_number != 0) {
+      kill(teleop.pid(), way.signal_number);
+    } else {
+      ASSERT_EQ(write(master, way.key, 1), 1);
+    }
+    EXPECT_EQ(teleop.Wait(), way.exit_code) << way.name << ": " << teleop.log();
+    EXPECT_EQ(Last().kind, ControlRequest::Kind::kStop) << way.name;
+    termios after{};
+    ASSERT_EQ(tcgetattr(slave, &after), 0);
+    EXPECT_EQ(after.c_lflag, before.c_lflag) << way.name;
+    EXPECT_EQ(after.c_iflag, before.c_iflag) << way.name;
+    EXPECT_EQ(after.c_oflag, before.c_oflag) << way.name;
+    EXPECT_EQ(after.c_cc[VMIN], before.c_cc[VMIN]) << way.name;
+    close(master);
+    close(slave);
+  }
 }
 
 TEST(TeleopCli, NoDaemonAndBadSpeeds) {
