@@ -4,12 +4,17 @@
 #include <signal.h>
 #include <sys/resource.h>
 
+#include <algorithm>
+#include <array>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <string>
 #include <vector>
+
+#include "sim_hal/raw_log_player.h"
+#include "sim_hal/sim_clock.h"
 
 namespace sim {
 namespace {
@@ -442,6 +447,72 @@ TEST(RawLogTest, AFullDiskIsCountedNeverFatal) {
   // In a child process: a file size limit makes write(2) fail with EFBIG, as a full disk
   // fails with ENOSPC.
   EXPECT_EXIT(WriteIntoAFullDisk(dir), testing::ExitedWithCode(0), "");
+}
+
+TEST(RawLogPlayerTest, ServesEachRecordAtItsTimeOnItsPort) {
+  const fs::path dir = TestDir("player");
+  RawLogWriter w;
+  std::string error;
+  ASSERT_TRUE(w.Open(dir.string(), "p", "", TestOptions(), &error)) << error;
+  const std::vector<uint8_t> chunk = Bytes(300, 2);
+  w.AppendLidarBytes(chunk, 5'000);
+  w.AppendCanFrame(Frame(0x221, 4'000, 1), false);  // behind the lidar: its own clock
+  w.AppendCanFrame(Frame(0x111, 0, 2), true, 4'500);
+  w.AppendLidarReset(6'000);
+  w.AppendLidarBytes(chunk, 5'500);  // back in time: served at the clock's time, counted
+  const std::string path(w.path());
+  w.Close();
+  RawLogReader reader;
+  ASSERT_EQ(reader.Open(path), RawLogStatus::kOk);
+  SimClock lidar_clock;
+  SimClock can_clock;
+  RawLogPlayer player(reader, lidar_clock, &can_clock);
+  std::array<uint8_t, 512> buffer{};
+  hal::CanFrame frame;
+  // Nothing staged: both ports time out at once and move no clock.
+  EXPECT_EQ(player.lidar_port().Read(buffer, 1'000'000).status, hal::SerialStatus::kTimeout);
+  EXPECT_EQ(player.can_bus().Receive(&frame, 1'000'000), hal::CanStatus::kTimeout);
+  EXPECT_EQ(lidar_clock.NowNs(), 0);
+
+  ASSERT_EQ(player.Advance(), RawLogPlayer::Event::kLidarBytes);
+  EXPECT_EQ(lidar_clock.NowNs(), 0);  // moved when the bytes are handed out
+  std::span<uint8_t> small(buffer.data(), 200);
+  hal::SerialResult r = player.lidar_port().Read(small, 0);
+  ASSERT_EQ(r.status, hal::SerialStatus::kOk);
+  ASSERT_EQ(r.bytes, 200u);
+  EXPECT_EQ(lidar_clock.NowNs(), 5'000);
+  r = player.lidar_port().Read(buffer, 0);  // the rest of the chunk
+  ASSERT_EQ(r.bytes, 100u);
+  EXPECT_TRUE(std::equal(buffer.begin(), buffer.begin() + 100, chunk.begin() + 200));
+  EXPECT_EQ(player.lidar_port().Read(buffer, 0).status, hal::SerialStatus::kTimeout);
+
+  ASSERT_EQ(player.Advance(), RawLogPlayer::Event::kCanReceived);
+  ASSERT_EQ(player.can_bus().Receive(&frame, 0), hal::CanStatus::kOk);
+  EXPECT_EQ(frame.id, 0x221u);
+  EXPECT_EQ(frame.timestamp_ns, 4'000);
+  EXPECT_EQ(can_clock.NowNs(), 4'000);
+  EXPECT_EQ(lidar_clock.NowNs(), 5'000);
+  EXPECT_EQ(player.can_bus().Receive(&frame, 0), hal::CanStatus::kTimeout);
+
+  ASSERT_EQ(player.Advance(), RawLogPlayer::Event::kCanSent);
+  EXPECT_EQ(player.record().time_ns, 4'500);
+  EXPECT_EQ(player.record().frame.id, 0x111u);
+  EXPECT_EQ(player.can_bus().Receive(&frame, 0), hal::CanStatus::kTimeout);  // not served
+
+  ASSERT_EQ(player.Advance(), RawLogPlayer::Event::kLidarReset);
+  EXPECT_EQ(lidar_clock.NowNs(), 6'000);
+  ASSERT_EQ(player.Advance(), RawLogPlayer::Event::kLidarBytes);
+  EXPECT_EQ(player.lidar_port().Read(buffer, 0).bytes, 300u);
+  EXPECT_EQ(lidar_clock.NowNs(), 6'000);
+  EXPECT_EQ(player.counters().time_backsteps, 1u);
+  // A driver's writes are swallowed and counted.
+  const std::array<uint8_t, 2> command{0xA5, 0x60};
+  EXPECT_EQ(player.lidar_port().Write(command).bytes, 2u);
+  EXPECT_EQ(player.counters().writes, 2u);
+
+  EXPECT_EQ(player.Advance(), RawLogPlayer::Event::kEnd);
+  EXPECT_EQ(player.status(), RawLogStatus::kEndOfLog);
+  EXPECT_EQ(player.Advance(), RawLogPlayer::Event::kEnd);
 }
 
 }  // namespace
