@@ -41,12 +41,12 @@ limo_test(NAME raw_replay_test
 # The [trajectory_builder_2d] config loader, compiled in beside its test (as limo-mapper does).
 limo_test(NAME slam_config_test SOURCES slam_config_test.cc slam_config.cc LIBS limo_app
           LABELS config)
-# The simulated LIMO in real time (the daemon's simulated devices) under the real drivers.
-limo_test(NAME sim_robot_test SOURCES sim_robot_test.cc sim_robot.cc demo_sim.cc LIBS limo_app
-          LABELS sim_hal lidar chassis)
 # The daemon's config (app/daemon_config.h) and the shipped config files.
 limo_test(NAME daemon_config_test SOURCES daemon_config_test.cc daemon_config.cc slam_config.cc
           LIBS limo_app LABELS config)
+# The simulated LIMO in real time (the daemon's simulated devices) under the real drivers.
+limo_test(NAME sim_robot_test SOURCES sim_robot_test.cc sim_robot.cc demo_sim.cc LIBS limo_app
+          LABELS sim_hal lidar chassis)
 # The daemon's GPIO panel (status LED, save-map button, lidar power) on the simulated GPIO.
 limo_test(NAME gpio_panel_test SOURCES gpio_panel_test.cc gpio_panel.cc LIBS limo_app
           LABELS gpio)
@@ -75,3 +75,10 @@ if(TARGET ctl_cli_test)
   target_include_directories(ctl_cli_test PRIVATE "${PROJECT_SOURCE_DIR}")
   add_dependencies(ctl_cli_test limo-mapper)
 endif()
+
+# The daemon (`limo-mapper run`, app/daemon.h): the SLAM loop, the map writer and the wiring
+# of devices, threads, control socket, recorder and systemd.
+add_library(limo_daemon STATIC daemon.cc slam_loop.cc map_writer.cc)
+target_link_libraries(limo_daemon PUBLIC limo_app limo_control limo_hal_linux)
+target_sources(limo-mapper PRIVATE cmd_run.cc)
+target_link_libraries(limo-mapper PRIVATE limo_daemon)

@@ -34,6 +34,9 @@ void AddEvalCommand(CLI::App& parent, int* exit_code);
 // limo-mapper replay LOG (app/cmd_replay.cc).
 void AddReplayCommand(CLI::App& parent, int* exit_code);
 
+// limo-mapper run --config FILE: the daemon (app/cmd_run.cc).
+void AddRunCommand(CLI::App& parent, int* exit_code);
+
 // limo-mapper ctl COMMAND [ARGS] (app/cmd_ctl.cc).
 void AddCtlCommand(CLI::App& parent, int* exit_code);
 

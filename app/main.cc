@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   app::AddDemoCommand(cli, &exit_code);
   app::AddEvalCommand(cli, &exit_code);
   app::AddReplayCommand(cli, &exit_code);
+  app::AddRunCommand(cli, &exit_code);
   app::AddCtlCommand(cli, &exit_code);
   app::AddTeleopCommand(cli, &exit_code);
 

@@ -12,6 +12,10 @@ if(NOT LIMO_SANITIZE)
             SOURCES local_slam_alloc_test.cc ${PROJECT_SOURCE_DIR}/app/slam_config.cc
             LIBS limo_alloc_guard limo_app LABELS alloc slam)
   target_include_directories(local_slam_alloc_test PRIVATE "${PROJECT_SOURCE_DIR}/tests/slam")
+  # The daemon's SLAM loop (app/slam_loop.h) on its own thread.
+  limo_test(NAME daemon_alloc_test SOURCES daemon_alloc_test.cc
+            LIBS limo_alloc_guard limo_daemon LABELS alloc daemon)
+  target_include_directories(daemon_alloc_test PRIVATE "${PROJECT_SOURCE_DIR}/tests/slam")
 endif()
 
 # Eigen's runtime allocation check around a static LM solve, with assertions on.

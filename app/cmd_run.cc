@@ -1,0 +1,73 @@
+// limo-mapper run --config FILE: the daemon (app/daemon.h).
+
+#include <signal.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "app/commands.h"
+#include "app/daemon.h"
+#include "app/daemon_config.h"
+
+namespace app {
+namespace {
+
+struct RunArgs {
+  std::string config_path = "/etc/limo-mapper/limo-mapper.toml";
+  bool check = false;
+  bool print_config = false;
+};
+
+int RunDaemon(const RunArgs& args) {
+  DaemonConfig config;
+  std::string error;
+  if (!LoadDaemonConfig(args.config_path, &config, &error)) {
+    std::fprintf(stderr, "limo-mapper run: %s\n", error.c_str());
+    return kExitUsage;
+  }
+  if (args.print_config) {
+    std::fputs(FormatDaemonConfig(config).c_str(), stdout);
+    return kExitOk;
+  }
+  if (args.check) {
+    std::printf("%s: ok\n", args.config_path.c_str());
+    return kExitOk;
+  }
+  // The stop and save signals are taken by Daemon::Run() with sigtimedwait; every thread
+  // inherits the mask. A closed control client must not kill the daemon.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGHUP);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+
+  auto daemon = std::make_unique<Daemon>(config);
+  if (!daemon->Start(&error)) {
+    DaemonLog(3, "cannot start: %s", error.c_str());
+    return kExitFailure;
+  }
+  return daemon->Run();
+}
+
+}  // namespace
+
+void AddRunCommand(CLI::App& parent, int* exit_code) {
+  auto args = std::make_shared<RunArgs>();
+  CLI::App* run = parent.add_subcommand(
+      "run",
+      "Run the mapper as a service: read the lidar and the chassis (real or simulated, as the "
+      "config says), map, and write map.pgm/map.yaml/map.png/trajectory.txt to the output "
+      "directory periodically, on request and at SIGTERM. systemd Type=notify.");
+  run->add_option("--config,-c", args->config_path, "TOML config (see config/limo-mapper.toml)")
+      ->capture_default_str();
+  run->add_flag("--check", args->check, "only load and check the config, then exit");
+  run->add_flag("--print-config", args->print_config,
+                "print the config with every value (defaults filled in), then exit");
+  run->callback([args, exit_code] { *exit_code = RunDaemon(*args); });
+}
+
+}  // namespace app

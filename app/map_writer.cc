@@ -1,0 +1,157 @@
+#include "app/map_writer.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+#include "app/map_files.h"
+#include "app/trajectory_file.h"
+#include "core/map_renderer_2d.h"
+
+namespace app {
+
+MapWriter::MapWriter(const MapWriterOptions& options, SlamLoop& loop, hal::Clock& clock)
+    : options_(options), loop_(loop), clock_(clock) {}
+
+MapWriter::~MapWriter() { Stop(); }
+
+void MapWriter::Start() {
+  if (thread_.joinable()) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = false;
+  }
+  thread_ = std::thread([this] { Run(); });
+}
+
+void MapWriter::Stop() {
+  if (!thread_.joinable()) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+uint64_t MapWriter::RequestSave() {
+  uint64_t ticket = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ticket = ++requested_;
+  }
+  cv_.notify_all();
+  return ticket;
+}
+
+bool MapWriter::WaitForSave(uint64_t ticket, int64_t timeout_ns, std::string* error) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (!cv_.wait_for(lock, std::chrono::nanoseconds(timeout_ns), [&] { return done_ >= ticket; })) {
+    *error = "the map writer did not finish in time";
+    return false;
+  }
+  if (!last_ok_) {
+    *error = status_.last_error;
+    return false;
+  }
+  return true;
+}
+
+bool MapWriter::SaveNow(std::string* error) {
+  uint64_t serving = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    serving = requested_;
+  }
+  const bool ok = SaveLocked(error);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    done_ = std::max(done_, serving);
+    last_ok_ = ok;
+  }
+  cv_.notify_all();
+  return ok;
+}
+
+void MapWriter::Reset() {
+  std::lock_guard<std::mutex> lock(save_mutex_);
+  snapshot_ = SlamSnapshot();
+}
+
+MapWriterStatus MapWriter::status() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return status_;
+}
+
+void MapWriter::Run() {
+  int64_t next_periodic = options_.period_ns > 0 ? clock_.NowNs() + options_.period_ns : 0;
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      const auto wait = std::chrono::nanoseconds(
+          options_.period_ns > 0 ? std::max<int64_t>(next_periodic - clock_.NowNs(), 0)
+                                 : int64_t{3'600'000'000'000});
+      cv_.wait_for(lock, wait, [&] { return stop_ || requested_ > done_; });
+      if (stop_) return;
+      const bool due = options_.period_ns > 0 && clock_.NowNs() >= next_periodic;
+      if (!due && requested_ <= done_) continue;
+    }
+    std::string error;
+    if (!SaveNow(&error)) {
+      std::fprintf(stderr, "limo-mapper: saving the map failed: %s\n", error.c_str());
+    }
+    if (options_.period_ns > 0) next_periodic = clock_.NowNs() + options_.period_ns;
+  }
+}
+
+bool MapWriter::SaveLocked(std::string* error) {
+  std::lock_guard<std::mutex> save_lock(save_mutex_);
+  const auto t0 = std::chrono::steady_clock::now();
+  loop_.Snapshot(&snapshot_);
+  const std::string& dir = options_.directory;
+  auto fail = [&](const std::string& why) {
+    *error = why;
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++status_.failures;
+    status_.last_error = why;
+    return false;
+  };
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return fail("cannot create " + dir + ": " + ec.message());
+  int width = 0;
+  int height = 0;
+  std::vector<const core::ProbabilityGrid2D*> grids;
+  grids.reserve(snapshot_.grids.size());
+  for (const SlamSnapshot::Grid& g : snapshot_.grids) grids.push_back(g.grid.get());
+  std::string why;
+  if (!grids.empty()) {
+    core::OccupancyGrid2D map;
+    core::MapRenderer2D renderer;
+    const core::RenderStatus render = renderer.Render(grids, &map);
+    if (render == core::RenderStatus::kTooLarge) return fail("the map is too large to render");
+    if (render == core::RenderStatus::kRendered) {
+      if (!WriteRosMap(map, dir, "map", &why)) return fail(why);
+      if (options_.png && !WriteMapPng(map, dir + "/map.png", &why)) return fail(why);
+      width = map.limits.cell_limits().num_y_cells;
+      height = map.limits.cell_limits().num_x_cells;
+    }
+  }
+  if (!WriteTrajectoryFile(dir + "/trajectory.txt", snapshot_.trajectory, &why)) return fail(why);
+  if (!snapshot_.truth.empty()) {
+    if (!WriteTrajectoryFile(dir + "/truth.txt", snapshot_.truth, &why)) return fail(why);
+  }
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++status_.saves;
+  status_.last_save_ns = clock_.NowNs();
+  status_.last_save_ms = ms;
+  status_.last_pose_count = snapshot_.pose_count;
+  status_.last_width = width;
+  status_.last_height = height;
+  status_.last_error.clear();
+  return true;
+}
+
+}  // namespace app
