@@ -42,7 +42,7 @@ int RunCtlCommand(const CtlArgs& args) {
   const auto timeout_ns = static_cast<int64_t>(args.timeout_s * 1e9);
   ControlClient client;
   if (!client.Connect(args.socket, timeout_ns, &error)) {
-    std::fprintf(stderr, "limo-mapper ctl: %s; is limo-mapper running?\n", error.c_str());
+    std::fprintf(stderr, "limo-mapper ctl: %s; %s\n", error.c_str(), ControlConnectHint(error));
     return kExitFailure;
   }
   std::string reply;

@@ -140,7 +140,7 @@ int RunTeleopCommand(const TeleopArgs& args) {
   ControlClient client;
   std::string error;
   if (!client.Connect(args.socket, kConnectTimeoutNs, &error)) {
-    std::fprintf(stderr, "limo-mapper teleop: %s; is limo-mapper running?\n", error.c_str());
+    std::fprintf(stderr, "limo-mapper teleop: %s; %s\n", error.c_str(), ControlConnectHint(error));
     return kExitFailure;
   }
   RawTerminal terminal;

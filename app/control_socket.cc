@@ -19,6 +19,7 @@ namespace app {
 namespace {
 
 constexpr int kListenBacklog = 16;
+constexpr int64_t kAcceptPauseNs = 100'000'000;  // after accept() ran out of descriptors
 constexpr int kMaxClientsLimit = 1024;
 constexpr std::size_t kMaxReplyBytes = 1 << 20;  // client side: a longer reply is an error
 constexpr char kTooManyClients[] = "{\"ok\":false,\"error\":\"too many clients\"}\n";
@@ -243,7 +244,9 @@ int64_t ControlServer::NextDeadlineNs() const {
 void ControlServer::Run() {
   while (true) {
     poll_fds_[0] = pollfd{wake_fd_, POLLIN, 0};
-    poll_fds_[1] = pollfd{listen_fd_, POLLIN, 0};
+    // Out of descriptors: the backlog waits (polling it would spin) until the pause ends.
+    const bool accepting = ControlMonotonicNowNs() >= accept_paused_until_ns_;
+    poll_fds_[1] = pollfd{listen_fd_, static_cast<short>(accepting ? POLLIN : 0), 0};
     std::size_t n = 2;
     for (std::size_t i = 0; i < clients_.size(); ++i) {
       const Client& client = clients_[i];
@@ -253,7 +256,11 @@ void ControlServer::Run() {
       poll_clients_[n - 2] = static_cast<int>(i);
       poll_fds_[n++] = pollfd{client.fd, events, 0};
     }
-    const int rc = poll(poll_fds_.data(), n, PollMs(NextDeadlineNs()));
+    int64_t deadline = NextDeadlineNs();
+    if (!accepting && (deadline < 0 || accept_paused_until_ns_ < deadline)) {
+      deadline = accept_paused_until_ns_;
+    }
+    const int rc = poll(poll_fds_.data(), n, PollMs(deadline));
     if (rc < 0 && errno != EINTR) return;  // cannot happen with valid descriptors
     if (rc > 0 && poll_fds_[0].revents != 0) return;
     if (rc > 0) {
@@ -305,7 +312,10 @@ void ControlServer::Accept() {
     const int fd = accept4(listen_fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
     if (fd < 0) {
       if (errno == EINTR || errno == ECONNABORTED) continue;
-      return;  // EAGAIN: no more waiting; EMFILE and the like: try again on the next wake-up
+      if (errno == EMFILE || errno == ENFILE || errno == ENOBUFS || errno == ENOMEM) {
+        accept_paused_until_ns_ = ControlMonotonicNowNs() + kAcceptPauseNs;
+      }
+      return;  // EAGAIN: nobody else is waiting
     }
     Client* slot = nullptr;
     for (Client& client : clients_) {

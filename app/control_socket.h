@@ -7,7 +7,9 @@
 #include <poll.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cstdint>
+#include <cstring>
 #include <string>
 #include <string_view>
 #include <thread>
@@ -108,6 +110,7 @@ class ControlServer {
   int wake_fd_ = -1;
   bool bound_ = false;  // the socket file at the path is ours (Stop() unlinks it)
   uint64_t bound_inode_ = 0;
+  int64_t accept_paused_until_ns_ = 0;
   std::vector<Client> clients_;
   std::vector<struct pollfd> poll_fds_;  // wake, listen, then one per polled client
   std::vector<int> poll_clients_;        // the client slot of poll_fds_[2 + k]
@@ -156,6 +159,14 @@ class ControlClient {
 
 // CLOCK_MONOTONIC in nanoseconds.
 int64_t ControlMonotonicNowNs();
+
+// What to suggest after a failed Connect(): the group when permission was denied, the daemon
+// otherwise.
+inline const char* ControlConnectHint(const std::string& connect_error) {
+  return connect_error.find(std::strerror(EACCES)) != std::string::npos
+             ? "is this user in the control socket's group?"
+             : "is limo-mapper running?";
+}
 
 }  // namespace app
 

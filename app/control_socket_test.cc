@@ -592,6 +592,13 @@ TEST(ControlClient, NoServerNamesThePathAndTheReason) {
   EXPECT_FALSE(client.Call("status", &reply, kTimeoutNs, &error));
 }
 
+TEST(ControlClient, TheHintNamesTheGroupWhenPermissionIsDenied) {
+  const std::string denied = "cannot connect to /x: " + std::string(std::strerror(EACCES));
+  EXPECT_STREQ(ControlConnectHint(denied), "is this user in the control socket's group?");
+  EXPECT_STREQ(ControlConnectHint("cannot connect to /x: No such file or directory"),
+               "is limo-mapper running?");
+}
+
 TEST(ControlClient, ASilentServerTimesOut) {
   const std::string path = TestSocketPath("silent");
   const int listener = socket(AF_UNIX, SOCK_STREAM, 0);
