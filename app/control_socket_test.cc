@@ -162,6 +162,26 @@ TEST_F(ControlServerTest, RequestAndReply) {
   EXPECT_EQ(c.malformed, 1u);
 }
 
+TEST_F(ControlServerTest, SequentialCallsRoundTrip) {
+  StartServer();
+  ControlClient client;
+  std::string error;
+  ASSERT_TRUE(client.Connect(path_, kTimeoutNs, &error)) << error;
+  constexpr int kCalls = 2000;
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 0; i < kCalls; ++i) {
+    std::string reply;
+    ASSERT_TRUE(client.Call("velocity " + std::to_string(i) + " 0", &reply, kTimeoutNs, &error))
+        << error;
+    ASSERT_NE(reply.find("\"v\":" + std::to_string(i) + ".0"), std::string::npos) << reply;
+  }
+  const double us =
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count() /
+      kCalls;
+  std::printf("round trip (velocity, fake handler): %.1f us mean over %d calls\n", us, kCalls);
+  EXPECT_LT(us, 20000.0);  // far below teleop's 50 ms period even on a loaded machine
+}
+
 TEST_F(ControlServerTest, PipelinedRequestsInOneWriteAreAnsweredInOrder) {
   StartServer();
   const int fd = RawConnect(path_);

@@ -287,6 +287,8 @@ TEST_F(TeleopTest, SendsAt20HzFollowsTheKeysAndStopsAtEndOfInput) {
       ++in_window;
     }
   }
+  std::printf("teleop sent %zu velocity requests in %.3f s\n", in_window,
+              std::chrono::duration<double>(end - start).count());
   EXPECT_GE(in_window, 12u);
   EXPECT_LE(in_window, 28u);
 
