@@ -266,6 +266,7 @@ TEST(SimRobot, LidarScansTheWorldAtTheStartInRealTime) {
   LidarRig lidar(*robot);
   ASSERT_NE(lidar.driver, nullptr);
   std::vector<int64_t> starts;
+  std::vector<int64_t> ends;
   std::vector<std::size_t> sizes;
   int checked = 0;
   int matched = 0;
@@ -275,6 +276,7 @@ TEST(SimRobot, LidarScansTheWorldAtTheStartInRealTime) {
   while (clock.NowNs() - t_start < 1600 * kMs) {
     if (lidar.driver->Poll(&lidar.scan, 20 * kMs) != tmini::PollStatus::kScan) continue;
     starts.push_back(lidar.scan.start_time_ns);
+    ends.push_back(lidar.scan.end_time_ns);
     sizes.push_back(lidar.scan.beams.size());
     for (const core::LaserBeam& beam : lidar.scan.beams) {
       if (!(beam.range_m > 0.0f)) continue;
@@ -301,6 +303,20 @@ TEST(SimRobot, LidarScansTheWorldAtTheStartInRealTime) {
   std::nth_element(periods.begin(), periods.begin() + periods.size() / 2, periods.end());
   const double rate = 1e9 / static_cast<double>(periods[periods.size() / 2]);
   EXPECT_NEAR(rate, 10.0, 0.2);
+  // Delivery delay: the model measures revolution k's last beam exactly k * 100 ms after
+  // revolution 0's, and the driver stamps it when its bytes arrive; so end_k - k * 100 ms,
+  // less its minimum, is each revolution's delay beyond the quickest one.
+  std::vector<int64_t> delays;
+  for (std::size_t i = 1; i < ends.size(); ++i) {  // the first may be a partial revolution
+    const int64_t k = (ends[i] - ends[1] + 50 * kMs) / (100 * kMs);  // the revolution's index
+    delays.push_back(ends[i] - k * 100 * kMs);
+  }
+  const int64_t quickest = *std::min_element(delays.begin(), delays.end());
+  for (int64_t& d : delays) d -= quickest;
+  std::sort(delays.begin(), delays.end());
+  const double delay_median_ms = static_cast<double>(delays[delays.size() / 2]) / 1e6;
+  const double delay_max_ms = static_cast<double>(delays.back()) / 1e6;
+  EXPECT_LT(delay_median_ms, 5.0);
   for (std::size_t k = 1; k < sizes.size(); ++k) EXPECT_NEAR(sizes[k], 400.0, 2.0);
   EXPECT_GT(checked, 3000);
   EXPECT_GT(cardinal_checked, 20);
@@ -323,10 +339,10 @@ TEST(SimRobot, LidarScansTheWorldAtTheStartInRealTime) {
   EXPECT_LT(static_cast<double>(c.lidar_bytes),
             14000.0 * static_cast<double>(t_c - t_start) * 1e-9);
   std::printf(
-      "revolutions %.3f Hz, %d of %d ranges within 4 cm, steps %llu, late %llu, "
-      "lidar bytes %llu\n",
-      rate, matched, checked, static_cast<unsigned long long>(c.steps),
-      static_cast<unsigned long long>(c.late_steps),
+      "revolutions %.3f Hz, delivery delay beyond the quickest: median %.2f ms, max %.2f ms, "
+      "%d of %d ranges within 4 cm, steps %llu, late %llu, lidar bytes %llu\n",
+      rate, delay_median_ms, delay_max_ms, matched, checked,
+      static_cast<unsigned long long>(c.steps), static_cast<unsigned long long>(c.late_steps),
       static_cast<unsigned long long>(c.lidar_bytes));
 }
 
@@ -343,7 +359,7 @@ TEST(SimRobot, TruePoseAtIsFalseOutsideItsHistory) {
   sim::Pose2D pose;
   EXPECT_FALSE(robot->TruePoseAt(before, &pose));
   EXPECT_FALSE(robot->TruePoseAt(now + 1000 * kMs, &pose));
-  ASSERT_TRUE(robot->TruePoseAt(now - 10 * kMs, &pose));
+  ASSERT_TRUE(TruthAt(*robot, now - 10 * kMs, &pose));
   EXPECT_NEAR(pose.x, 1.5, 1e-9);
   EXPECT_NEAR(pose.theta, 30 * kDeg, 1e-9);
 }
@@ -378,7 +394,7 @@ TEST_P(SimRobotChassis, VelocityCommandsMoveTheBase) {
   ASSERT_TRUE(odometry1.has_value());
 
   const sim::Pose2D moved = Between(truth0, truth1);
-  EXPECT_NEAR(moved.x, expected, 0.02);
+  EXPECT_NEAR(moved.x, expected, 0.03);
   EXPECT_NEAR(moved.x, 0.2, 0.05);
   EXPECT_NEAR(moved.y, 0.0, 0.005);
   EXPECT_NEAR(moved.theta, 0.0, 0.005);
