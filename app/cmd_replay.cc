@@ -140,9 +140,10 @@ void AddReplayCommand(CLI::App& parent, int* exit_code) {
                    "recording session (the whole session is replayed)")
       ->required()
       ->check(CLI::ExistingFile);
-  replay->add_option("--config", args->config,
-                     "TOML options ([trajectory_builder_2d]); a raw recording's own config "
-                     "is the default")
+  replay
+      ->add_option("--config", args->config,
+                   "TOML options ([trajectory_builder_2d]); a raw recording's own config "
+                   "is the default")
       ->check(CLI::ExistingFile);
   replay->add_option("--solver", args->solver,
                      "scan-matcher backend: static_lm (default) or ceres");
