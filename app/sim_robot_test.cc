@@ -1,6 +1,7 @@
 #include "app/sim_robot.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
@@ -267,6 +268,7 @@ TEST(SimRobot, LidarScansTheWorldAtTheStartInRealTime) {
   ASSERT_NE(lidar.driver, nullptr);
   std::vector<int64_t> starts;
   std::vector<int64_t> ends;
+  std::vector<uint32_t> sequences;
   std::vector<std::size_t> sizes;
   int checked = 0;
   int matched = 0;
@@ -277,6 +279,7 @@ TEST(SimRobot, LidarScansTheWorldAtTheStartInRealTime) {
     if (lidar.driver->Poll(&lidar.scan, 20 * kMs) != tmini::PollStatus::kScan) continue;
     starts.push_back(lidar.scan.start_time_ns);
     ends.push_back(lidar.scan.end_time_ns);
+    sequences.push_back(lidar.scan.sequence);
     sizes.push_back(lidar.scan.beams.size());
     for (const core::LaserBeam& beam : lidar.scan.beams) {
       if (!(beam.range_m > 0.0f)) continue;
@@ -303,13 +306,13 @@ TEST(SimRobot, LidarScansTheWorldAtTheStartInRealTime) {
   std::nth_element(periods.begin(), periods.begin() + periods.size() / 2, periods.end());
   const double rate = 1e9 / static_cast<double>(periods[periods.size() / 2]);
   EXPECT_NEAR(rate, 10.0, 0.2);
-  // Delivery delay: the model measures revolution k's last beam exactly k * 100 ms after
-  // revolution 0's, and the driver stamps it when its bytes arrive; so end_k - k * 100 ms,
+  // Delivery delay: the model measures the last beams of consecutive revolutions exactly
+  // 100 ms apart, and the driver stamps them when their bytes arrive; so end_i - i * 100 ms,
   // less its minimum, is each revolution's delay beyond the quickest one.
   std::vector<int64_t> delays;
-  for (std::size_t i = 1; i < ends.size(); ++i) {  // the first may be a partial revolution
-    const int64_t k = (ends[i] - ends[1] + 50 * kMs) / (100 * kMs);  // the revolution's index
-    delays.push_back(ends[i] - k * 100 * kMs);
+  for (std::size_t i = 1; i < ends.size(); ++i) {   // the first may be a partial revolution
+    EXPECT_EQ(sequences[i], sequences[i - 1] + 1);  // consecutive revolutions
+    delays.push_back(ends[i] - static_cast<int64_t>(i) * 100 * kMs);
   }
   const int64_t quickest = *std::min_element(delays.begin(), delays.end());
   for (int64_t& d : delays) d -= quickest;
@@ -362,6 +365,31 @@ TEST(SimRobot, TruePoseAtIsFalseOutsideItsHistory) {
   ASSERT_TRUE(TruthAt(*robot, now - 10 * kMs, &pose));
   EXPECT_NEAR(pose.x, 1.5, 1e-9);
   EXPECT_NEAR(pose.theta, 30 * kDeg, 1e-9);
+}
+
+double ProcessCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
+}
+
+// The model thread sleeps between its steps: with both devices running (the lidar scanning
+// into its port) the process uses a small share of one core while this thread sleeps.
+TEST(SimRobot, SleepsBetweenSteps) {
+  auto robot = StartRobot(SimRobotOptions{}, "cpu");
+  ASSERT_NE(robot, nullptr);
+  LidarRig lidar(*robot);
+  ASSERT_NE(lidar.driver, nullptr);
+  const uint64_t bytes = robot->counters().lidar_bytes;
+  const uint64_t steps = robot->counters().steps;
+  const double cpu0 = ProcessCpuSeconds();
+  SleepMs(1000);
+  const double cpu = ProcessCpuSeconds() - cpu0;
+  EXPECT_GT(robot->counters().lidar_bytes, bytes + 10000);  // it was scanning
+  EXPECT_GT(robot->counters().steps, steps + 900);
+  EXPECT_LT(cpu, 0.3);
+  std::printf("model thread: %.1f %% of a core (lidar scanning, base running)\n", 100.0 * cpu);
 }
 
 class SimRobotChassis : public ::testing::TestWithParam<bool> {};
