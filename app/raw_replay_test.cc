@@ -129,6 +129,13 @@ class RecordingBus final : public hal::CanBus {
   const hal::Clock& clock_;
 };
 
+void ExpectSameEntry(const TrajectoryEntry& a, const TrajectoryEntry& b, std::size_t i) {
+  ASSERT_EQ(a.time_s, b.time_s) << i;
+  ASSERT_EQ(a.x_m, b.x_m) << i;
+  ASSERT_EQ(a.y_m, b.y_m) << i;
+  ASSERT_EQ(a.theta_rad, b.theta_rad) << i;
+}
+
 struct LiveRun {
   std::vector<TrajectoryEntry> trajectory;
   uint64_t digest = 0;
@@ -139,10 +146,13 @@ struct LiveRun {
   std::string first_file;
   std::string last_file;
   uint64_t files = 0;
+  uint64_t watchdog_restarts = 0;
 };
 
-// Drives the simulated LIMO for `drive_s` seconds (a gentle curve) while recording.
-void RunLive(const fs::path& dir, double drive_s, LiveRun* live) {
+// Drives the simulated LIMO for `drive_s` seconds (a gentle curve) while recording. With
+// stall_at_s >= 0 the lidar stops sending packets that long into the drive, so that the
+// driver's watchdog restarts it (stop and start commands, decoder resets).
+void RunLive(const fs::path& dir, double drive_s, double stall_at_s, LiveRun* live) {
   std::string error;
   const std::optional<sim::WorldFile> world =
       sim::LoadWorldFile(std::string(LIMO_SOURCE_DIR) + "/config/worlds/apartment.world", &error);
@@ -205,6 +215,9 @@ void RunLive(const fs::path& dir, double drive_s, LiveRun* live) {
   const int64_t drive_ns = begin_ns + 1'000 * kMs;
   const int64_t end_ns = drive_ns + static_cast<int64_t>(drive_s * 1e9);
   int64_t next_flush_ns = begin_ns + 1'000 * kMs;
+  const int64_t stall_ns =
+      stall_at_s >= 0.0 ? drive_ns + static_cast<int64_t>(stall_at_s * 1e9) : -1;
+  bool stalled = false;
   core::LaserScan scan;
   while (clock.NowNs() < end_ns) {
     const int64_t now = (clock.NowNs() / kMs + 1) * kMs;
@@ -222,6 +235,10 @@ void RunLive(const fs::path& dir, double drive_s, LiveRun* live) {
     if (now >= drive_ns && now % (20 * kMs) == 0) {
       (void)chassis.RequestVelocity(0.25, 0.25, 0.0, now);
     }
+    if (stall_ns >= 0 && !stalled && now >= stall_ns) {
+      lidar_model.StallScan();
+      stalled = true;
+    }
     if (lidar.Poll(&scan, 0) == tmini::PollStatus::kScan) give_scan(scan);
     if (now >= next_flush_ns) {
       writer.Flush();
@@ -237,20 +254,34 @@ void RunLive(const fs::path& dir, double drive_s, LiveRun* live) {
   live->digest = digest.value();
   live->poses = digest.count();
   live->resets = lidar_recorder.resets;
+  live->watchdog_restarts = lidar.counters().watchdog_restarts;
 }
 
-void ExpectSameEntry(const TrajectoryEntry& a, const TrajectoryEntry& b, std::size_t i) {
-  ASSERT_EQ(a.time_s, b.time_s) << i;
-  ASSERT_EQ(a.x_m, b.x_m) << i;
-  ASSERT_EQ(a.y_m, b.y_m) << i;
-  ASSERT_EQ(a.theta_rad, b.theta_rad) << i;
+// Replays `live`'s recording and expects its poses bit for bit.
+void ExpectSameReplay(const LiveRun& live, const std::string& path) {
+  RawReplayOptions options;
+  options.log_path = path;
+  ReplayResult result;
+  std::string error;
+  ASSERT_TRUE(RunRawReplay(options, &result, &error)) << error;
+  EXPECT_EQ(result.pose_digest, live.digest) << path;
+  EXPECT_EQ(result.pose_count, live.poses);
+  EXPECT_EQ(result.scans, live.scans);
+  ASSERT_EQ(result.trajectory.size(), live.trajectory.size());
+  for (std::size_t i = 0; i < live.trajectory.size(); ++i) {
+    ExpectSameEntry(result.trajectory[i], live.trajectory[i], i);
+  }
+  // The recorded config gave the mounting.
+  EXPECT_EQ(result.mounting.x, 0.10);
+  EXPECT_NE(result.log_summary.find("0 corrupt stretches"), std::string::npos)
+      << result.log_summary;
 }
 
 TEST(RawReplayTest, RecordingReplaysToTheLiveTrajectoryBitForBit) {
   const fs::path dir = fs::path(LIMO_TEST_TMP_DIR) / "raw_replay_test";
   fs::remove_all(dir);
   LiveRun live;
-  ASSERT_NO_FATAL_FAILURE(RunLive(dir, 9.0, &live));
+  ASSERT_NO_FATAL_FAILURE(RunLive(dir, 9.0, -1.0, &live));
   ASSERT_GE(live.poses, 80u);
   ASSERT_GE(live.files, 3u);                   // the session spans rotated files
   EXPECT_GE(live.resets, 2);                   // bring-up, and the stream's start
@@ -263,24 +294,8 @@ TEST(RawReplayTest, RecordingReplaysToTheLiveTrajectoryBitForBit) {
       live.resets, static_cast<unsigned long long>(live.digest));
 
   // From the first file, and from the last one: the whole session.
-  for (const std::string& path : {live.first_file, live.last_file}) {
-    RawReplayOptions options;
-    options.log_path = path;
-    ReplayResult result;
-    std::string error;
-    ASSERT_TRUE(RunRawReplay(options, &result, &error)) << error;
-    EXPECT_EQ(result.pose_digest, live.digest) << path;
-    EXPECT_EQ(result.pose_count, live.poses);
-    EXPECT_EQ(result.scans, live.scans);
-    ASSERT_EQ(result.trajectory.size(), live.trajectory.size());
-    for (std::size_t i = 0; i < live.trajectory.size(); ++i) {
-      ExpectSameEntry(result.trajectory[i], live.trajectory[i], i);
-    }
-    // The recorded config gave the mounting.
-    EXPECT_EQ(result.mounting.x, 0.10);
-    EXPECT_NE(result.log_summary.find("0 corrupt stretches"), std::string::npos)
-        << result.log_summary;
-  }
+  ASSERT_NO_FATAL_FAILURE(ExpectSameReplay(live, live.first_file));
+  ASSERT_NO_FATAL_FAILURE(ExpectSameReplay(live, live.last_file));
 
   // Other SLAM options (--config) give another trajectory: the digest tells them apart.
   RawReplayOptions other;
@@ -335,6 +350,17 @@ TEST(RawReplayTest, RecordingReplaysToTheLiveTrajectoryBitForBit) {
   EXPECT_FALSE(RunRawReplay(broken, &broken_result, &error));
   EXPECT_NE(error.find("bad.lmlog"), std::string::npos) << error;
   EXPECT_NE(error.find("version 9"), std::string::npos) << error;
+}
+
+TEST(RawReplayTest, RecordingWithAWatchdogRestartReplaysBitForBit) {
+  const fs::path dir = fs::path(LIMO_TEST_TMP_DIR) / "raw_replay_test_restart";
+  fs::remove_all(dir);
+  LiveRun live;
+  ASSERT_NO_FATAL_FAILURE(RunLive(dir, 5.0, 1.5, &live));
+  ASSERT_EQ(live.watchdog_restarts, 1u);
+  EXPECT_GE(live.resets, 4);  // bring-up and its stream's start, the restart and its start
+  ASSERT_GE(live.poses, 30u);
+  ASSERT_NO_FATAL_FAILURE(ExpectSameReplay(live, live.first_file));
 }
 
 }  // namespace
