@@ -154,7 +154,9 @@ TEST(TminiDriverTest, PendingBytesKeepTheTimeOfTheirRead) {
     FakeClock clock;
     ChunkPort port(clock);
     QueueChunks(stream, kChunk, kT0, kDt, &port);
-    Driver driver(port, clock, DriverOptions{});
+    DriverOptions options;
+    options.assembler.clock_window_ns = 0;  // stamps by arrival, so the read time shows
+    Driver driver(port, clock, options);
     driver.BeginDecoding();
     results[run] = PollAll(&driver, &port, &clock, run == 0 ? 7 * kMs : 0);
   }

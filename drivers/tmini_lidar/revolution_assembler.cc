@@ -1,5 +1,6 @@
 #include "drivers/tmini_lidar/revolution_assembler.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -65,6 +66,8 @@ RevolutionAssembler::RevolutionAssembler(const RevolutionAssemblerOptions& optio
 void RevolutionAssembler::Reset() {
   active_ = false;
   current_.beams.clear();
+  clock_size_ = 0;
+  clock_samples_ = 0;
 }
 
 bool RevolutionAssembler::Add(const ScanPacket& packet, core::LaserScan* scan) {
@@ -134,7 +137,27 @@ bool RevolutionAssembler::Masked(double a) const {
 
 void RevolutionAssembler::Append(const ScanPacket& packet) {
   const std::size_t n = packet.sample_count;
-  const int64_t last_time = packet.arrival_time_ns - options_.latency_ns;
+  int64_t last_time = packet.arrival_time_ns - options_.latency_ns;
+  if (options_.clock_window_ns > 0 && n > 0) {
+    // The packet's last sample on the recovered sample clock (see the header).
+    clock_samples_ += static_cast<int64_t>(n);
+    const int64_t device_ns = (clock_samples_ - 1) * sample_period_ns_;
+    while (clock_size_ > 0 &&
+           (clock_size_ == kClockRing ||
+            packet.arrival_time_ns - clock_arrival_[clock_head_] > options_.clock_window_ns)) {
+      clock_head_ = (clock_head_ + 1) % kClockRing;
+      --clock_size_;
+    }
+    const std::size_t slot = (clock_head_ + clock_size_) % kClockRing;
+    clock_arrival_[slot] = packet.arrival_time_ns;
+    clock_offset_[slot] = last_time - device_ns;
+    ++clock_size_;
+    int64_t offset = clock_offset_[slot];
+    for (std::size_t k = 0; k < clock_size_; ++k) {
+      offset = std::min(offset, clock_offset_[(clock_head_ + k) % kClockRing]);
+    }
+    last_time = device_ns + offset;
+  }
   for (std::size_t i = 0; i < n; ++i) {
     const ScanSample& s = packet.samples[i];
     if (current_.beams.empty()) {

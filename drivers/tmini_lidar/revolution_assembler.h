@@ -14,11 +14,18 @@
 // Beams outside [min_range_m, max_range_m] or inside a mask (the robot's own body, in the
 // scan frame) keep their angle and time with range 0 (no return).
 //
-// Time: the last sample of a packet is taken at arrival_time_ns - latency_ns and the
-// samples before it 1 / sample_rate_hz apart (4000 Hz).
+// Time: samples are 1 / sample_rate_hz apart (4000 Hz). A packet's bytes arrive at
+// arrival_time_ns, at least latency_ns after its last sample was taken, and later when the
+// USB adapter or the reading thread held them back (bursts). With clock_window_ns > 0 the
+// sample clock is recovered: the k-th sample since the stream began is stamped
+// k / sample_rate_hz + the smallest (arrival - latency - k_last / sample_rate_hz) over the
+// packets of the last clock_window_ns (the least delayed packet gives the offset), so a
+// burst of late packets keeps its true spacing. With 0, every packet's last sample is
+// stamped at arrival_time_ns - latency_ns. The recovery restarts after Reset() and a gap.
 //
 // Units: radians, metres, nanoseconds. Threads: one. Allocates: never (two fixed scans).
 
+#include <array>
 #include <boost/container/static_vector.hpp>
 #include <cstddef>
 #include <cstdint>
@@ -52,6 +59,8 @@ struct RevolutionAssemblerOptions {
   bool cut_without_zero_packet = true;
   // A gap between packets longer than this drops the revolution in progress.
   int64_t max_packet_gap_ns = 2'000'000'000;
+  // Sample-clock recovery window (see above); 0 stamps each packet by its arrival.
+  int64_t clock_window_ns = 500'000'000;
 };
 
 // Empty when the options are usable, otherwise what is wrong with them.
@@ -94,6 +103,13 @@ class RevolutionAssembler {
   double progress_deg_ = 0.0;    // device angle swept since the revolution's first sample
   int64_t last_arrival_ns_ = 0;
   uint32_t next_sequence_ = 0;
+  // Sample-clock recovery: per packet (arrival, offset) in a ring, and the samples so far.
+  static constexpr std::size_t kClockRing = 512;
+  std::array<int64_t, kClockRing> clock_arrival_{};
+  std::array<int64_t, kClockRing> clock_offset_{};
+  std::size_t clock_head_ = 0;
+  std::size_t clock_size_ = 0;
+  int64_t clock_samples_ = 0;
   core::LaserScan current_;
   RevolutionCounters counters_{};
 };

@@ -215,3 +215,49 @@ TEST(RevolutionAssemblerTest, ValidateNamesBadOptions) {
 
 }  // namespace
 }  // namespace tmini
+
+namespace tmini {
+namespace {
+
+// Packets held back and delivered in a burst (a stalled reader, a USB adapter's latency
+// timer) keep their samples' true spacing on the recovered sample clock; stamped by arrival
+// they would bunch at the burst's time.
+TEST(RevolutionAssemblerTest, SampleClockRecoveryKeepsTheSpacingOfABurst) {
+  constexpr int kSamples = 40;  // 10 ms of samples at 4000 Hz
+  constexpr int64_t kPacketNs = 10'000'000;
+  for (const int64_t window : {int64_t{500'000'000}, int64_t{0}}) {
+    RevolutionAssemblerOptions o = Loose();
+    o.clock_window_ns = window;
+    RevolutionAssembler assembler(o);
+    core::LaserScan scan;
+    // A zero packet, then 35 packets of 9 degrees each round (315 degrees); packets 20..27
+    // arrive together, 80 ms late; then a zero packet closes the revolution.
+    int64_t t = 1'000'000'000;
+    ASSERT_FALSE(assembler.Add(MakePacket(true, 0.0, 1, 0.0, t), &scan));
+    for (int k = 0; k < 35; ++k) {
+      const int64_t due = t + (k + 1) * kPacketNs;
+      const int64_t arrival = (k >= 20 && k < 28) ? t + 28 * kPacketNs : due;
+      ASSERT_FALSE(assembler.Add(
+          MakePacket(false, 0.5 + 9.0 * k, kSamples, 9.0 / kSamples, arrival), &scan));
+    }
+    ASSERT_TRUE(assembler.Add(MakePacket(true, 359.0, 1, 0.0, t + 36 * kPacketNs), &scan));
+    ASSERT_EQ(scan.beams.size(), 1u + 35u * kSamples);
+    int bunched = 0;
+    for (std::size_t i = 1; i < scan.beams.size(); ++i) {
+      const int64_t step = scan.beams[i].time_ns - scan.beams[i - 1].time_ns;
+      if (window > 0) {
+        EXPECT_EQ(step, 250'000) << i;  // every sample 1 / 4000 s after the one before
+      } else {
+        bunched += step <= 0 ? 1 : 0;
+      }
+    }
+    if (window > 0) {
+      EXPECT_EQ(scan.end_time_ns, t + 35 * kPacketNs);
+    } else {
+      EXPECT_GT(bunched, 0);  // arrival stamps go back in time inside the burst
+    }
+  }
+}
+
+}  // namespace
+}  // namespace tmini
