@@ -445,7 +445,7 @@ void Daemon::Impl::RecorderLoop() {
           (void)recorder.AppendCanFrame(item.frame, false);
           break;
         case RecordItem::Kind::kCanSent:
-          (void)recorder.AppendCanFrame(item.frame, true);
+          (void)recorder.AppendCanFrame(item.frame, true, item.time_ns);
           break;
       }
       ++n;
@@ -886,7 +886,8 @@ int Daemon::Run() {
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGHUP);
   const int64_t watchdog_ns = d.notifier.watchdog_interval_ns();
-  Heartbeat heartbeat(watchdog_ns > 0 ? watchdog_ns : 5'000'000'000);
+  // A loop that has not beaten for half the watchdog interval counts as stuck.
+  Heartbeat heartbeat(watchdog_ns > 0 ? watchdog_ns / 2 : 5'000'000'000);
   uint64_t last_beat = d.slam->heartbeat();
   int64_t next_watchdog = d.clock.NowNs();
   int64_t next_status = d.clock.NowNs();
