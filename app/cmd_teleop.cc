@@ -187,7 +187,9 @@ int RunTeleopCommand(const TeleopArgs& args) {
       }
       next_send_ns += kSendPeriodNs;
       now = ControlMonotonicNowNs();
-      if (next_send_ns <= now) next_send_ns = now + kSendPeriodNs;  // late: no burst
+      // A late tick is made up by the next one (20 a second on average); more than a period
+      // late, the schedule starts again from now instead of sending a burst.
+      if (next_send_ns <= now - kSendPeriodNs) next_send_ns = now + kSendPeriodNs;
     }
     int64_t wake_ns = next_send_ns;
     if (decoder.pending()) wake_ns = std::min(wake_ns, last_input_ns + kLoneEscapeNs);
