@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "app/slam_config.h"
+#include "app/toml_text.h"
 #include "core/scan_matcher_2d.h"
 
 namespace app {
@@ -254,37 +255,7 @@ std::string Quote(std::string_view s) {
 
 // A bare key as written, else quoted.
 std::string KeyText(std::string_view key) {
-  const bool bare = !key.empty() && std::all_of(key.begin(), key.end(), [](char c) {
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
-           c == '-';
-  });
-  return bare ? std::string(key) : Quote(key);
-}
-
-std::string_view TypeName(toml::node_type type) {
-  switch (type) {
-    case toml::node_type::table:
-      return "a table";
-    case toml::node_type::array:
-      return "an array";
-    case toml::node_type::string:
-      return "a string";
-    case toml::node_type::integer:
-      return "an integer";
-    case toml::node_type::floating_point:
-      return "a float";
-    case toml::node_type::boolean:
-      return "a boolean";
-    case toml::node_type::date:
-      return "a date";
-    case toml::node_type::time:
-      return "a time";
-    case toml::node_type::date_time:
-      return "a date-time";
-    case toml::node_type::none:
-      break;
-  }
-  return "nothing";
+  return IsBareTomlKey(key) ? std::string(key) : Quote(key);
 }
 
 // The value of a scalar as a config would write it; long strings are cut.
@@ -296,12 +267,12 @@ std::string ValueText(const toml::node& node) {
   if (const auto* i = node.as_integer()) return std::to_string(i->get());
   if (const auto* f = node.as_floating_point()) return FormatDouble(f->get());
   if (const auto* b = node.as_boolean()) return b->get() ? "true" : "false";
-  return std::string(TypeName(node.type()));
+  return std::string(TomlTypeName(node.type()));
 }
 
 // For a wrong type: the type, and the value when it is a scalar.
 std::string TypedValueText(const toml::node& node) {
-  std::string out(TypeName(node.type()));
+  std::string out(TomlTypeName(node.type()));
   if (node.is_string() || node.is_integer() || node.is_floating_point() || node.is_boolean()) {
     out += ' ';
     out += ValueText(node);

@@ -22,6 +22,7 @@
 #include <variant>
 #include <vector>
 
+#include "app/toml_text.h"
 #include "core/scan_matcher_2d.h"
 #include "core/voxel_filter_2d.h"
 
@@ -205,41 +206,6 @@ bool IsTable(std::string_view path) {
   return false;
 }
 
-// A key that TOML could write unquoted; others (with dots, spaces, ...) are never ours.
-bool IsBareKey(std::string_view key) {
-  if (key.empty()) return false;
-  return std::all_of(key.begin(), key.end(), [](char c) {
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
-           c == '-';
-  });
-}
-
-std::string_view TypeName(toml::node_type type) {
-  switch (type) {
-    case toml::node_type::table:
-      return "a table";
-    case toml::node_type::array:
-      return "an array";
-    case toml::node_type::string:
-      return "a string";
-    case toml::node_type::integer:
-      return "an integer";
-    case toml::node_type::floating_point:
-      return "a float";
-    case toml::node_type::boolean:
-      return "a boolean";
-    case toml::node_type::date:
-      return "a date";
-    case toml::node_type::time:
-      return "a time";
-    case toml::node_type::date_time:
-      return "a date-time";
-    case toml::node_type::none:
-      break;
-  }
-  return "nothing";
-}
-
 struct Located {
   uint32_t line = 0;
   uint32_t column = 0;
@@ -269,7 +235,7 @@ class Reader {
           ReadTable(*table, "");
         } else {
           Error(key.source(), std::string(name),
-                "expected a table, got " + std::string(TypeName(node.type())));
+                "expected a table, got " + std::string(TomlTypeName(node.type())));
         }
       } else if (std::find(reserved_tables.begin(), reserved_tables.end(), name) ==
                  reserved_tables.end()) {
@@ -303,7 +269,7 @@ class Reader {
 
  private:
   static std::string Quoted(std::string_view name) {
-    if (IsBareKey(name)) return std::string(name);
+    if (IsBareTomlKey(name)) return std::string(name);
     std::string quoted(1, '"');  // appended, not '"' + name (GCC 12's -Wrestrict misfires)
     quoted += name;
     quoted += '"';
@@ -315,14 +281,15 @@ class Reader {
       const std::string_view name = key.str();
       const std::string rel = path.empty() ? Quoted(name) : path + "." + Quoted(name);
       const std::string full = std::string(kRootTable) + "." + rel;
-      const Entry* entry = IsBareKey(name) ? FindEntry(rel) : nullptr;
+      const Entry* entry = IsBareTomlKey(name) ? FindEntry(rel) : nullptr;
       if (entry != nullptr) {
         Apply(*entry, node, full, key.source());
-      } else if (IsBareKey(name) && IsTable(rel)) {
+      } else if (IsBareTomlKey(name) && IsTable(rel)) {
         if (const toml::table* sub = node.as_table()) {
           ReadTable(*sub, rel);
         } else {
-          Error(key.source(), full, "expected a table, got " + std::string(TypeName(node.type())));
+          Error(key.source(), full,
+                "expected a table, got " + std::string(TomlTypeName(node.type())));
         }
       } else {
         std::string_view what = "unknown key";
@@ -337,7 +304,7 @@ class Reader {
   void Apply(const Entry& entry, const toml::node& node, const std::string& full,
              const toml::source_region& key_source) {
     const toml::source_region& where = node.source();
-    const std::string got = "got " + std::string(TypeName(node.type()));
+    const std::string got = "got " + std::string(TomlTypeName(node.type()));
     std::visit(
         [&](auto target) {
           using T = decltype(target);
