@@ -183,16 +183,7 @@ bool RunRawReplay(const RawReplayOptions& options, ReplayResult* result, std::st
   result->data_seconds =
       horizon_ns > first_ns ? static_cast<double>(horizon_ns - first_ns) * 1e-9 : 0.0;
   result->slam_seconds = slam_seconds;
-  if (!scan_us.empty()) {
-    double sum = 0.0;
-    for (const double us : scan_us) sum += us;
-    result->mean_scan_us = sum / static_cast<double>(scan_us.size());
-    std::vector<double> sorted = scan_us;
-    const std::size_t k = std::min(sorted.size() - 1, sorted.size() * 99 / 100);
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
-    result->p99_scan_us = sorted[k];
-    result->max_scan_us = *std::max_element(scan_us.begin(), scan_us.end());
-  }
+  SetScanTimes(scan_us, result);
   result->mean_solver_iterations =
       matched > 0 ? static_cast<double>(iterations) / static_cast<double>(matched) : 0.0;
   result->log_summary =

@@ -230,21 +230,24 @@ bool RunReplay(const ReplayOptions& options, ReplayResult* result, std::string* 
   result->pose_count = digest.count();
   result->data_seconds = static_cast<double>(last_time_ns - first_time_ns) * 1e-9;
   result->slam_seconds = slam_seconds;
-  if (!scan_us.empty()) {
-    double sum = 0.0;
-    for (const double us : scan_us) sum += us;
-    result->mean_scan_us = sum / static_cast<double>(scan_us.size());
-    std::vector<double> sorted = scan_us;
-    const std::size_t k = std::min(sorted.size() - 1, sorted.size() * 99 / 100);
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
-    result->p99_scan_us = sorted[k];
-    result->max_scan_us = *std::max_element(scan_us.begin(), scan_us.end());
-  }
+  SetScanTimes(scan_us, result);
   result->mean_solver_iterations =
       matched > 0 ? static_cast<double>(iterations) / static_cast<double>(matched) : 0.0;
   result->log_summary = sim::FormatCarmenLogStats(reader->stats());
   result->wall_seconds = Seconds(SteadyClock::now() - start);
   return true;
+}
+
+void SetScanTimes(const std::vector<double>& scan_us, ReplayResult* result) {
+  if (scan_us.empty()) return;
+  double sum = 0.0;
+  for (const double us : scan_us) sum += us;
+  result->mean_scan_us = sum / static_cast<double>(scan_us.size());
+  std::vector<double> sorted = scan_us;
+  const std::size_t k = std::min(sorted.size() - 1, sorted.size() * 99 / 100);
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
+  result->p99_scan_us = sorted[k];
+  result->max_scan_us = *std::max_element(scan_us.begin(), scan_us.end());
 }
 
 std::vector<std::unique_ptr<core::ProbabilityGrid2D>> CopySubmapGrids(

@@ -64,6 +64,9 @@ struct ReplayResult {
 [[nodiscard]] bool RunReplay(const ReplayOptions& options, ReplayResult* result,
                              std::string* error);
 
+// Sets mean_scan_us, p99_scan_us and max_scan_us from the per-scan times (microseconds).
+void SetScanTimes(const std::vector<double>& scan_us, ReplayResult* result);
+
 // Every submap the pipeline holds, as grids the map renderer takes (finished ones copied).
 std::vector<std::unique_ptr<core::ProbabilityGrid2D>> CopySubmapGrids(
     const core::ActiveSubmaps2D& submaps);
