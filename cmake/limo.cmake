@@ -95,3 +95,21 @@ function(limo_benchmark)
   add_executable(${ARG_NAME} ${ARG_SOURCES})
   target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} benchmark::benchmark)
 endfunction()
+
+# limo_kernel_test(NAME <exe> SOURCES ... [LIBS ...])
+# A GoogleTest executable that needs a real kernel CAN stack (vcan): it is not run on the
+# host but inside the QEMU guest that scripts/kernel-tests boots (CTest label `kernel`). The
+# names of these executables are collected in the global property LIMO_KERNEL_TESTS, from
+# which the build writes the guest's manifest. Inside the guest the tests find the files they
+# need through the environment (LIMO_GUEST_ROOT: the folder holding the project files copied
+# into the guest; LIMO_MAPPER_BIN: the limo-mapper binary; TMPDIR: a writable folder).
+function(limo_kernel_test)
+  if(NOT LIMO_BUILD_TESTS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "NAME" "SOURCES;LIBS" ${ARGN})
+  add_executable(${ARG_NAME} ${ARG_SOURCES})
+  target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} GTest::gmock GTest::gtest_main)
+  target_include_directories(${ARG_NAME} PRIVATE "${PROJECT_SOURCE_DIR}")
+  set_property(GLOBAL APPEND PROPERTY LIMO_KERNEL_TESTS ${ARG_NAME})
+endfunction()
