@@ -170,8 +170,9 @@ TEST(ChassisVcanTest, BringsUpDrivesInClosedLoopAndTheDeadmanStopsTheBase) {
   EXPECT_GT(moving_commands, 40);  // about 50 Hz while driving
   ASSERT_TRUE(first_zero.has_value()) << "no zero command on the wire after the last request";
   const double delay_ms = (first_zero->time_ns - last_request) / 1e6;
+  // 250 ms + one command period, plus 5 ms for the chassis thread's wake-up.
   const double limit_ms =
-      (chassis_options.deadman_timeout_ns + chassis_options.command_period_ns) / 1e6;
+      (chassis_options.deadman_timeout_ns + chassis_options.command_period_ns) / 1e6 + 5.0;
   std::printf(
       "deadman: %zu commands on the wire, first zero %.1f ms after the last request "
       "(limit %.0f ms)\n",

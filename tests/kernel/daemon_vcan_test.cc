@@ -53,6 +53,11 @@ bool LinkOk(const std::string& status) {
   return status.find("\"link_ok\":true") != std::string::npos;
 }
 
+// The link is up and the daemon has put the base in command mode (0x211 D1 = 0x01).
+bool CommandMode(const std::string& status) {
+  return LinkOk(status) && JsonNumber(status, "control_mode", "\"chassis\":{") == 1.0;
+}
+
 TEST(DaemonVcanTest, RunsWithItsChassisOnSocketCanAndWritesItsOutputs) {
   LIMO_REQUIRE_VCAN();
   ASSERT_TRUE(SetVcanLink(true));
@@ -67,8 +72,12 @@ TEST(DaemonVcanTest, RunsWithItsChassisOnSocketCanAndWritesItsOutputs) {
   ASSERT_TRUE(model.StartThread(clock));
 
   const std::string dir = DaemonTestDir("vcan");
+  // The simulated lidar stands still (the base on vcan0 does not move it), so every scan is
+  // inserted (the motion filter would insert one per 5 s) to give the short run a map.
   const std::string config = WriteDaemonConfig(
-      dir, "[chassis]\nsource = \"real\"\ntransport = \"socketcan\"\ninterface = \"vcan0\"\n",
+      dir,
+      "[chassis]\nsource = \"real\"\ntransport = \"socketcan\"\ninterface = \"vcan0\"\n"
+      "[trajectory_builder_2d.motion_filter]\nmax_time_seconds = 0.05\n",
       /*save_period_s=*/2.0);
   const std::string socket = dir + "/ctl.sock";
   DaemonProcess daemon;
@@ -79,9 +88,9 @@ TEST(DaemonVcanTest, RunsWithItsChassisOnSocketCanAndWritesItsOutputs) {
 
   // The chassis link: the base's state frames over vcan0 (battery from the model).
   std::string status;
-  for (int i = 0; i < 100; ++i) {
+  for (int i = 0; i < 200; ++i) {
     status = ControlCall(socket, "status");
-    if (LinkOk(status)) break;
+    if (CommandMode(status)) break;
     std::this_thread::sleep_for(milliseconds(50));
   }
   ASSERT_TRUE(LinkOk(status)) << status << "\n" << daemon.Log();
