@@ -30,8 +30,8 @@ RawLogPlayer::Event RawLogPlayer::Advance() {
       ++counters_.can_sent;
       return Event::kCanSent;
     default:
+      // A reset decodes nothing, so it leaves the clock to the bytes that follow it.
       ++counters_.lidar_resets;
-      (void)MoveClock(&lidar_clock_, record_.time_ns);
       return Event::kLidarReset;
   }
 }

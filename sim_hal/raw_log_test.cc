@@ -459,7 +459,8 @@ TEST(RawLogPlayerTest, ServesEachRecordAtItsTimeOnItsPort) {
   w.AppendCanFrame(Frame(0x221, 4'000, 1), false);  // behind the lidar: its own clock
   w.AppendCanFrame(Frame(0x111, 0, 2), true, 4'500);
   w.AppendLidarReset(6'000);
-  w.AppendLidarBytes(chunk, 5'500);  // back in time: served at the clock's time, counted
+  w.AppendLidarBytes(chunk, 5'500);  // before the reset's time: the reset does not move the clock
+  w.AppendLidarBytes(chunk, 5'200);  // back in time: served at the clock's time, counted
   const std::string path(w.path());
   w.Close();
   RawLogReader reader;
@@ -499,11 +500,17 @@ TEST(RawLogPlayerTest, ServesEachRecordAtItsTimeOnItsPort) {
   EXPECT_EQ(player.record().frame.id, 0x111u);
   EXPECT_EQ(player.can_bus().Receive(&frame, 0), hal::CanStatus::kTimeout);  // not served
 
+  // A reset decodes nothing and leaves the clock to the bytes after it, even when they were
+  // read before the reset was noted (the start reply's read: reset at 6000, rest read at 5500).
   ASSERT_EQ(player.Advance(), RawLogPlayer::Event::kLidarReset);
-  EXPECT_EQ(lidar_clock.NowNs(), 6'000);
+  EXPECT_EQ(lidar_clock.NowNs(), 5'000);
   ASSERT_EQ(player.Advance(), RawLogPlayer::Event::kLidarBytes);
   EXPECT_EQ(player.lidar_port().Read(buffer, 0).bytes, 300u);
-  EXPECT_EQ(lidar_clock.NowNs(), 6'000);
+  EXPECT_EQ(lidar_clock.NowNs(), 5'500);
+  EXPECT_EQ(player.counters().time_backsteps, 0u);
+  ASSERT_EQ(player.Advance(), RawLogPlayer::Event::kLidarBytes);
+  EXPECT_EQ(player.lidar_port().Read(buffer, 0).bytes, 300u);
+  EXPECT_EQ(lidar_clock.NowNs(), 5'500);
   EXPECT_EQ(player.counters().time_backsteps, 1u);
   // A driver's writes are swallowed and counted.
   const std::array<uint8_t, 2> command{0xA5, 0x60};

@@ -189,7 +189,9 @@ hal::SerialStatus Driver::AwaitReply(uint8_t type, bool feed_rest, uint64_t* byt
     // The scan stream starts after the reply: the decoder (reset before the command and fed
     // nothing since) takes the rest of this read.
     if (observer_ != nullptr) observer_->OnBytes(got.first(fr.consumed), read_ns);
-    ResetDecoder();  // a no-op for the decoder; it marks the stream's start for the observer
+    // A no-op for the decoder; it marks the stream's start for the observer, at the time of
+    // the read whose rest follows (a later time would move a replay's clock past that rest).
+    ResetDecoder(read_ns);
     if (observer_ != nullptr && fr.consumed < r.bytes) {
       observer_->OnBytes(got.subspan(fr.consumed), read_ns);
     }
@@ -261,11 +263,13 @@ bool Driver::StartScan(BringUpResult* result) {
   return true;
 }
 
-void Driver::ResetDecoder() {
+void Driver::ResetDecoder() { ResetDecoder(clock_.NowNs()); }
+
+void Driver::ResetDecoder(int64_t time_ns) {
   parser_.Reset();
   assembler_.Reset();
   pending_begin_ = pending_end_ = 0;
-  if (observer_ != nullptr) observer_->OnDecoderReset(clock_.NowNs());
+  if (observer_ != nullptr) observer_->OnDecoderReset(time_ns);
 }
 
 void Driver::BeginDecoding() {

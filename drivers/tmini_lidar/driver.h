@@ -145,8 +145,9 @@ class Driver final : private PacketSink {
   // never sends a command, restarts or reconnects. Resets the decoder.
   void BeginDecoding();
   // Forgets the parser's and assembler's state and the bytes not fed yet (and tells the
-  // observer).
+  // observer, with the clock's time or `time_ns`).
   void ResetDecoder();
+  void ResetDecoder(int64_t time_ns);
 
   void set_observer(ByteObserver* observer) { observer_ = observer; }
   [[nodiscard]] DriverCounters counters() const;
