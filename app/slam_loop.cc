@@ -163,6 +163,7 @@ void SlamLoop::ProcessScan(const core::LaserScan& scan) {
 }
 
 void SlamLoop::Run() {
+  const int64_t start_ns = clock_.NowNs();
   if (options_.realtime_priority > 0) {
     sched_param param{};
     param.sched_priority = options_.realtime_priority;
@@ -183,9 +184,11 @@ void SlamLoop::Run() {
     heartbeat_ns_.store(now, std::memory_order_relaxed);
     const bool stopping = stop_.load();
     DrainOdometry(now);
+    // Before the first sample the chassis gets odometry_silence_ns from the loop's start.
+    const int64_t last_heard =
+        newest_odometry_arrival_ns_ == INT64_MIN ? start_ns : newest_odometry_arrival_ns_;
     const bool silent = odometry_source_ == nullptr || !options_.expect_odometry ||
-                        newest_odometry_arrival_ns_ == INT64_MIN ||
-                        now - newest_odometry_arrival_ns_ > options_.odometry_silence_ns;
+                        now - last_heard > options_.odometry_silence_ns;
     while (scans_->read_available() > 0) {
       const core::LaserScan& scan = scans_->front();
       const bool newer_odometry = newest_odometry_ns_ > scan.end_time_ns;

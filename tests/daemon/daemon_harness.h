@@ -176,6 +176,10 @@ inline bool WaitForDaemon(const std::string& socket_path, DaemonProcess& daemon,
   return false;
 }
 
+// Polls `status` until the chassis reports command mode (control_mode 1: velocity requests
+// are accepted) or `timeout_s` passes.
+inline bool WaitForCommandMode(const std::string& socket_path, double timeout_s = 10.0);
+
 // The number after `"key":` at its first occurrence after `after` (a path prefix such as
 // "\"pose\":{"), NaN when absent.
 inline double JsonNumber(const std::string& json, const std::string& key,
@@ -216,6 +220,17 @@ inline double DistanceToSegment(double px, double py, const sim::Segment2D& seg)
   double t = len2 > 0.0 ? ((px - seg.a.x) * dx + (py - seg.a.y) * dy) / len2 : 0.0;
   t = std::clamp(t, 0.0, 1.0);
   return std::hypot(px - (seg.a.x + t * dx), py - (seg.a.y + t * dy));
+}
+
+inline bool WaitForCommandMode(const std::string& socket_path, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (JsonNumber(ControlCall(socket_path, "status", nullptr, 2.0), "control_mode") == 1.0) {
+      return true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return false;
 }
 
 struct MapScore {

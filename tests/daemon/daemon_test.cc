@@ -160,6 +160,7 @@ TEST(DaemonTest, MapsTheFurnishedRoomAndItsRecordingReplaysToTheSameTrajectory) 
   DaemonProcess daemon;
   ASSERT_TRUE(daemon.Start(config, dir + "/daemon.log"));
   ASSERT_TRUE(WaitForDaemon(dir + "/ctl.sock", daemon)) << daemon.Log();
+  ASSERT_TRUE(WaitForCommandMode(dir + "/ctl.sock")) << ControlCall(dir + "/ctl.sock", "status");
   std::this_thread::sleep_for(milliseconds(1500));  // a few scans standing still
 
   const DriveResult drive = DriveWaypoints(dir + "/ctl.sock", *world, 120.0);
@@ -286,6 +287,7 @@ TEST(DaemonTest, MalformedRequestsGetErrorsAndTheDaemonGoesOn) {
   ASSERT_TRUE(daemon.Start(config, dir + "/daemon.log"));
   const std::string socket = dir + "/ctl.sock";
   ASSERT_TRUE(WaitForDaemon(socket, daemon)) << daemon.Log();
+  ASSERT_TRUE(WaitForCommandMode(socket)) << ControlCall(socket, "status");
   const std::vector<std::string> bad = {"fly",
                                         "velocity",
                                         "velocity 0.2",
@@ -334,6 +336,7 @@ TEST(DaemonTest, TeleopDrivesAndTheDeadmanStopsTheRobotWhenItDies) {
   ASSERT_TRUE(daemon.Start(config, dir + "/daemon.log"));
   const std::string socket = dir + "/ctl.sock";
   ASSERT_TRUE(WaitForDaemon(socket, daemon)) << daemon.Log();
+  ASSERT_TRUE(WaitForCommandMode(socket)) << ControlCall(socket, "status");
   // teleop reading keys from a pipe that stays open: "w" (forward) and nothing more.
   const std::string fifo = dir + "/keys";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
@@ -473,6 +476,7 @@ TEST(DaemonTest, NewMapKeepsThePreviousMapAndRealtimePrioritiesAreAppliedOrWarne
   ASSERT_TRUE(daemon.Start(config, dir + "/daemon.log"));
   const std::string socket = dir + "/ctl.sock";
   ASSERT_TRUE(WaitForDaemon(socket, daemon)) << daemon.Log();
+  ASSERT_TRUE(WaitForCommandMode(socket)) << ControlCall(socket, "status");
   std::this_thread::sleep_for(milliseconds(1500));
   const std::string before = ControlCall(socket, "status");
   const double scans_before = JsonNumber(before, "scans");
