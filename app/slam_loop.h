@@ -7,7 +7,7 @@
 // own queue (an OdometrySource). It gives both to core::LocalSlam2D in the order of
 // app/slam_stream.h (time order, odometry first on equal times), which needs a scan to wait
 // until odometry newer than its last beam has arrived: a scan is held for at most
-// `odometry_hold_ns`, and not at all while the chassis is silent (no odometry for
+// `odometry_hold_ns` (300 ms), and not at all while the chassis is silent (no odometry for
 // `odometry_silence_ns`) or absent. Held odometry waits in a fixed ring; when it fills (the
 // lidar is silent), the oldest sample is given to the pipeline.
 //
@@ -63,7 +63,7 @@ struct SlamLoopOptions {
   core::LocalSlamOptions2D slam;
   int scan_queue_capacity = 8;
   int max_trajectory_poses = 1'000'000;
-  int64_t odometry_hold_ns = 150'000'000;
+  int64_t odometry_hold_ns = 300'000'000;
   int64_t odometry_silence_ns = 500'000'000;
   int64_t idle_wake_ns = 20'000'000;  // the loop wakes at least this often (heartbeat)
   bool expect_odometry = true;        // false: never hold a scan (no chassis)

@@ -229,7 +229,12 @@ TEST(DaemonTest, MapsTheFurnishedRoomAndItsRecordingReplaysToTheSameTrajectory) 
   ASSERT_EQ(replay.exit_code, 0) << replay.output;
   const std::string digest = FinalDigest(log);
   ASSERT_EQ(digest.size(), 16u) << log;
-  EXPECT_EQ(JsonString(replay.output, "pose_digest"), digest) << replay.output;
+  // The live run must have kept the time order for this to hold (slam_stream.h): its counters.
+  EXPECT_EQ(JsonString(replay.output, "pose_digest"), digest)
+      << replay.output << "\nlive: odometry_late " << JsonNumber(status, "odometry_late")
+      << ", scans_not_held " << JsonNumber(status, "scans_not_held") << ", scans_dropped "
+      << JsonNumber(status, "scans_dropped") << ", records dropped "
+      << JsonNumber(status, "dropped", "\"recording\":{");
   const std::vector<app::TrajectoryEntry> replayed = ReadTrajectory(dir + "/replay/trajectory.txt");
   ASSERT_EQ(replayed.size(), trajectory.size());
   for (std::size_t i = 0; i < replayed.size(); ++i) {
