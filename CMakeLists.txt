@@ -60,3 +60,5 @@ endif()
 
 # Install layout, the Debian package (CPack) and the packaging checks.
 include(cmake/packaging.cmake)
+# The kernel-level tests: the guest's manifest and the CTest test that boots it (label kernel).
+include(cmake/kernel_tests.cmake)
