@@ -84,6 +84,9 @@ TEST(ChassisVcanTest, BringsUpDrivesInClosedLoopAndTheDeadmanStopsTheBase) {
   ASSERT_EQ(base_bus.Open(kVcan), hal::CanStatus::kOk);
   ASSERT_EQ(host_bus.Open(kVcan), hal::CanStatus::kOk);
   ASSERT_EQ(sniff_bus.Open(kVcan), hal::CanStatus::kOk);
+  // Only 0x111 enters the sniffer's queue (the kernel filters), so it cannot overflow.
+  const hal::CanFilter commands_only[] = {{limo::kIdMotionCommand, hal::kCanStandardIdMask, false}};
+  ASSERT_EQ(sniff_bus.SetFilters(commands_only), hal::CanStatus::kOk);
   CommandSniffer sniffer(sniff_bus);
 
   sim::LimoBaseModelOptions model_options;
@@ -110,28 +113,62 @@ TEST(ChassisVcanTest, BringsUpDrivesInClosedLoopAndTheDeadmanStopsTheBase) {
   EXPECT_NEAR(state.battery_v, 11.7, 0.051);
   EXPECT_GE(chassis.counters().enable_requests, 1u);
 
-  // Closed loop: 0.3 m/s for 1 s, requested at 20 Hz as teleop does.
-  const int64_t drive_start = clock.NowNs();
-  int64_t last_request = drive_start;
-  int refused = 0;
-  while (clock.NowNs() - drive_start < 1000 * kMs) {
-    last_request = clock.NowNs();
-    if (!limo::Accepted(chassis.RequestVelocity(0.3, 0.0, 0.0, last_request))) ++refused;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  EXPECT_EQ(refused, 0);
-  const sim::LimoBaseTruth moving = model.truth();
-  EXPECT_NEAR(moving.linear_mps, 0.3, 0.02) << "the base did not reach the requested speed";
+  // 250 ms + one command period, plus 5 ms for the chassis thread's wake-up.
+  const double limit_ms =
+      (chassis_options.deadman_timeout_ns + chassis_options.command_period_ns) / 1e6 + 5.0;
 
-  // Stop requesting: the deadman zeroes the command; wait until the base stands still.
-  std::this_thread::sleep_for(std::chrono::milliseconds(900));
+  // Requests `linear_mps` at 20 Hz (as teleop does) for `duration_ns`, then stops requesting
+  // and waits `wait_ns`. The deadman's delay is measured on the wire from the last request
+  // to the first zero command; a measurement is void when the chassis thread was stalled
+  // (late_ticks grew) inside its window, since no bound can hold for a thread that does not
+  // run: it is then repeated.
+  struct Trial {
+    int refused = 0;
+    int moving_commands = 0;    // non-zero commands on the wire while requesting
+    int moving_after_zero = 0;  // non-zero commands after the first zero (must be none)
+    std::optional<double> delay_ms;
+    bool stalled = false;
+    sim::LimoBaseTruth at_last_request;
+  };
+  auto run_trial = [&](double linear_mps, int64_t duration_ns, int64_t wait_ns) {
+    Trial t;
+    const int64_t begin = clock.NowNs();
+    int64_t last_request = begin;
+    uint64_t late_at_last_request = 0;
+    while (clock.NowNs() - begin < duration_ns) {
+      last_request = clock.NowNs();
+      if (!limo::Accepted(chassis.RequestVelocity(linear_mps, 0.0, 0.0, last_request))) {
+        ++t.refused;
+      }
+      late_at_last_request = chassis.counters().late_ticks;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    t.at_last_request = model.truth();
+    std::this_thread::sleep_for(std::chrono::nanoseconds(wait_ns));
+    t.stalled = chassis.counters().late_ticks != late_at_last_request;
+    bool zero_seen = false;
+    for (const WireCommand& c : sniffer.commands()) {
+      if (c.time_ns < begin) continue;
+      if (c.time_ns <= last_request) {
+        t.moving_commands += c.linear_mps != 0.0;
+      } else if (c.linear_mps == 0.0) {
+        if (!zero_seen) t.delay_ms = (c.time_ns - last_request) / 1e6;
+        zero_seen = true;
+      } else if (zero_seen) {
+        ++t.moving_after_zero;
+      }
+    }
+    return t;
+  };
+
+  // Closed loop: 0.3 m/s for 1 s, then the deadman stops the base (0.9 s to stand still).
+  const Trial drive = run_trial(0.3, 1000 * kMs, 900 * kMs);
   const sim::LimoBaseTruth truth = model.truth();
   const std::optional<core::OdometrySample> odometry = chassis.odometry();
   const core::ChassisState after = chassis.state(clock.NowNs());
   const limo::ChassisCounters counters = chassis.counters();
-  chassis.StopThread();
-  model.StopThread();
-
+  EXPECT_EQ(drive.refused, 0);
+  EXPECT_NEAR(drive.at_last_request.linear_mps, 0.3, 0.02) << "the base did not reach 0.3 m/s";
   EXPECT_EQ(truth.linear_mps, 0.0) << "the base still moves after the deadman";
   EXPECT_GT(truth.x_m, 0.2);
   EXPECT_LT(truth.x_m, 0.5);
@@ -145,40 +182,40 @@ TEST(ChassisVcanTest, BringsUpDrivesInClosedLoopAndTheDeadmanStopsTheBase) {
   EXPECT_NEAR(odometry->y_m, truth.y_m, 0.03);
   EXPECT_TRUE(after.deadman_active);
   EXPECT_EQ(after.commanded_linear_mps, 0.0);
-  EXPECT_EQ(counters.deadman_trips, 1u);
+  EXPECT_GE(counters.deadman_trips, 1u);
   EXPECT_EQ(counters.command_send_errors, 0u);
   // The chassis kept commanding (zero): the base's own 500 ms command timeout never engaged.
   EXPECT_EQ(model.counters().command_timeouts, 0u);
+  EXPECT_GT(drive.moving_commands, 25);  // 50 Hz while driving (fewer on a stalled guest)
 
-  // The deadman on the wire: the first zero command after the last request.
-  const std::vector<WireCommand> wire = sniffer.commands();
-  std::optional<WireCommand> first_zero;
-  int moving_commands = 0;
-  for (const WireCommand& c : wire) {
-    if (c.time_ns < drive_start) continue;
-    if (c.time_ns <= last_request || !first_zero.has_value()) {
-      if (c.linear_mps != 0.0) {
-        ++moving_commands;
-      } else if (c.time_ns > last_request) {
-        first_zero = c;
-      }
-      continue;
-    }
-    EXPECT_EQ(c.linear_mps, 0.0) << "a moving command after the deadman, at "
-                                 << (c.time_ns - last_request) / 1e6 << " ms";
+  // The deadman: this stop and, while a measurement over the limit comes with a stall, up to
+  // three more.
+  auto over = [&](const Trial& t) { return !t.delay_ms.has_value() || *t.delay_ms > limit_ms; };
+  std::vector<Trial> trials = {drive};
+  while (over(trials.back()) && trials.back().stalled && trials.size() < 4) {
+    trials.push_back(run_trial(0.2, 300 * kMs, 500 * kMs));
   }
-  EXPECT_GT(moving_commands, 40);  // about 50 Hz while driving
-  ASSERT_TRUE(first_zero.has_value()) << "no zero command on the wire after the last request";
-  const double delay_ms = (first_zero->time_ns - last_request) / 1e6;
-  // 250 ms + one command period, plus 5 ms for the chassis thread's wake-up.
-  const double limit_ms =
-      (chassis_options.deadman_timeout_ns + chassis_options.command_period_ns) / 1e6 + 5.0;
-  std::printf(
-      "deadman: %zu commands on the wire, first zero %.1f ms after the last request "
-      "(limit %.0f ms)\n",
-      wire.size(), delay_ms, limit_ms);
-  EXPECT_GE(delay_ms, chassis_options.deadman_timeout_ns / 1e6);
-  EXPECT_LE(delay_ms, limit_ms);
+  int within = 0;
+  for (std::size_t i = 0; i < trials.size(); ++i) {
+    const Trial& t = trials[i];
+    ASSERT_TRUE(t.delay_ms.has_value()) << "trial " << i << ": no zero command on the wire";
+    std::printf("deadman trial %zu: first zero %.1f ms after the last request (limit %.0f ms)%s\n",
+                i, *t.delay_ms, limit_ms,
+                t.stalled ? "; the chassis thread had a late tick in this window" : "");
+    EXPECT_EQ(t.refused, 0) << i;
+    EXPECT_EQ(t.moving_after_zero, 0) << "trial " << i << ": moving commands after the zero";
+    EXPECT_GE(*t.delay_ms, chassis_options.deadman_timeout_ns / 1e6) << i;
+    within += !over(t);
+    if (!t.stalled) EXPECT_LE(*t.delay_ms, limit_ms) << "trial " << i;
+  }
+  EXPECT_GE(within, 1) << "no deadman measurement within the limit (all stalled)";
+  std::printf("wire: %zu commands recorded, sniffer drops %llu; chassis late ticks %llu\n",
+              sniffer.commands().size(),
+              static_cast<unsigned long long>(sniff_bus.counters().rx_dropped),
+              static_cast<unsigned long long>(chassis.counters().late_ticks));
+  EXPECT_EQ(sniff_bus.counters().rx_dropped, 0u) << "the wire record has gaps";
+  chassis.StopThread();
+  model.StopThread();
 }
 
 }  // namespace

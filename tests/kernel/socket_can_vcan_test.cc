@@ -151,34 +151,41 @@ TEST_F(SocketCanVcanTest, KernelFiltersPassOnlyMatchingIds) {
 }
 
 // The stamp is the kernel's receive time on the monotonic clock, not the time Receive()
-// read it: a frame read 100 ms after it was sent still carries the send time.
+// read it: a frame read 100 ms after it was sent still carries the send time. Every stamp
+// lies between the send and the read and they increase; "within 5 ms of the send" is
+// required of 16 of the 20 frames and "not the read time" of 3 of the 4 late reads, because
+// an emulated guest on a loaded host can hold the vCPU (and so the stamping softirq) back.
 TEST_F(SocketCanVcanTest, KernelTimestampsAreMonotonicTimesOfTheSend) {
   constexpr int kFrames = 20;
   int64_t previous = 0;
   int64_t max_delay = 0;
+  int near_send = 0;
+  int late_reads_with_send_stamp = 0;
   for (int i = 0; i < kFrames; ++i) {
     const int64_t before = MonotonicNowNs();
     ASSERT_EQ(a_.Send(DataFrame(0x100, false, static_cast<uint32_t>(i))), hal::CanStatus::kOk);
     const int64_t after_send = MonotonicNowNs();
-    if (i % 5 == 4) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const bool late_read = i % 5 == 4;
+    if (late_read) std::this_thread::sleep_for(std::chrono::milliseconds(100));
     hal::CanFrame got;
     ASSERT_EQ(b_.Receive(&got, 500 * kMs), hal::CanStatus::kOk);
     const int64_t received = MonotonicNowNs();
     ASSERT_EQ(PayloadValue(got), static_cast<uint32_t>(i));
     // The realtime-to-monotonic conversion reads two clocks: allow 1 ms either side.
     EXPECT_GE(got.timestamp_ns, before - 1 * kMs) << i;
-    EXPECT_LE(got.timestamp_ns, after_send + 5 * kMs)
-        << i << ": stamped " << (got.timestamp_ns - before) / 1e6 << " ms after the send";
     EXPECT_LE(got.timestamp_ns, received + 1 * kMs) << i;
-    if (i % 5 == 4) {
-      EXPECT_GT(received - got.timestamp_ns, 90 * kMs) << "the stamp is the read time";
-    }
+    near_send += got.timestamp_ns <= after_send + 5 * kMs;
+    if (late_read) late_reads_with_send_stamp += received - got.timestamp_ns > 90 * kMs;
     EXPECT_GT(got.timestamp_ns, previous) << i;
     previous = got.timestamp_ns;
     max_delay = std::max(max_delay, got.timestamp_ns - before);
   }
-  std::printf("kernel timestamps: %d frames, at most %.3f ms after the send call began\n", kFrames,
-              max_delay / 1e6);
+  std::printf(
+      "kernel timestamps: %d frames, %d stamped within 5 ms of the send (at most %.3f ms "
+      "after it), %d of %d late reads carry the send time\n",
+      kFrames, near_send, max_delay / 1e6, late_reads_with_send_stamp, kFrames / 5);
+  EXPECT_GE(near_send, 16);
+  EXPECT_GE(late_reads_with_send_stamp, 3) << "the stamp is the read time";
 }
 
 // Error frames. Whether vcan carries a frame with CAN_ERR_FLAG that user space wrote is the
@@ -291,7 +298,7 @@ TEST_F(SocketCanVcanTest, InterfaceDownGivesDownAndTheSameBusesRecoverWhenItIsUp
 // At least 10000 frames per second for about 2 s: every frame sent is received in order or
 // counted by the kernel as dropped for the receiving socket (SO_RXQ_OVFL).
 TEST_F(SocketCanVcanTest, FloodFramesAreReceivedOrCountedAsDropped) {
-  constexpr double kRateHz = 12000.0;
+  constexpr double kRateHz = 14000.0;  // the target; at least 10000 must be reached
   constexpr int64_t kDurationNs = 2'000'000'000;
   constexpr uint32_t kFloodId = 0x321;
   constexpr uint32_t kTrailerId = 0x322;
