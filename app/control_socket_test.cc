@@ -485,6 +485,7 @@ TEST_F(ControlServerTest, AGroupWeAreNotInIsAnErrorNamingItAndTheReason) {
     getgroups(count, groups.data());
     if (getegid() == 0 || std::find(groups.begin(), groups.end(), 0) != groups.end()) {
       std::filesystem::remove_all(folder);
+      // A member of the root group may give the socket to it: there is no EPERM to provoke.
       GTEST_SKIP() << "this user is in group " << root_group;
     }
     ControlServer server(options, &handler_);

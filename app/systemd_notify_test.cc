@@ -154,6 +154,8 @@ TEST_F(SystemdNotifyTest, SocketPathInTheFileSystem) {
   std::filesystem::create_directories(LIMO_TEST_TMP_DIR);
   const std::string path = std::string(LIMO_TEST_TMP_DIR) + "/" + UniqueName("path") + ".sock";
   if (path.size() >= sizeof(sockaddr_un{}.sun_path)) {
+    // sun_path holds 107 bytes; a deep build folder cannot host the socket (the abstract
+    // socket tests cover the same code).
     GTEST_SKIP() << "test folder path too long for a UNIX socket: " << path;
   }
   FakeSystemd systemd = FakeSystemd::AtPath(path);
