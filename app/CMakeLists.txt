@@ -66,6 +66,10 @@ limo_test(NAME control_protocol_test SOURCES control_protocol_test.cc LIBS limo_
           LABELS control)
 limo_test(NAME control_socket_test SOURCES control_socket_test.cc LIBS limo_control
           LABELS control)
+if(TARGET control_socket_test)
+  # tests/support/socket_path.h: socket paths short enough for any build folder.
+  target_include_directories(control_socket_test PRIVATE "${PROJECT_SOURCE_DIR}")
+endif()
 limo_test(NAME teleop_test SOURCES teleop_test.cc LIBS limo_control LABELS control)
 # ctl and teleop end to end against a server in the test process.
 limo_test(NAME ctl_cli_test SOURCES ${PROJECT_SOURCE_DIR}/tests/ctl_cli_test.cc

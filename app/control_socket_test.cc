@@ -1,6 +1,7 @@
 // The control server and client over real UNIX sockets, with a fake handler.
 
 #include "app/control_socket.h"
+#include "tests/support/socket_path.h"
 
 #include <grp.h>
 #include <sys/socket.h>
@@ -57,13 +58,7 @@ class FakeHandler : public ControlHandler {
   std::atomic<std::size_t> status_padding_{0};
 };
 
-std::string TestSocketPath(const std::string& tag) {
-  const std::string folder = std::string(LIMO_TEST_TMP_DIR) + "/control";
-  std::filesystem::create_directories(folder);
-  const std::string path = folder + "/" + tag + "_" + std::to_string(getpid()) + ".sock";
-  std::filesystem::remove(path);
-  return path;
-}
+std::string TestSocketPath(const std::string& tag) { return tests::ShortSocketPath(tag); }
 
 // A plain blocking client socket (tests send exactly the bytes they want).
 int RawConnect(const std::string& path) {
@@ -571,8 +566,7 @@ TEST_F(ControlServerTest, AFileThatIsNotASocketIsNotTouched) {
 }
 
 TEST_F(ControlServerTest, TheParentFolderIsCreated0755) {
-  const std::string folder =
-      std::string(LIMO_TEST_TMP_DIR) + "/control/made_" + std::to_string(getpid());
+  const std::string folder = tests::ShortSocketDir() + "/made_" + std::to_string(getpid());
   std::filesystem::remove_all(folder);
   ControlServerOptions options;
   options.socket_path = folder + "/run/c.sock";

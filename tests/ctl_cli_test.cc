@@ -22,6 +22,7 @@
 
 #include "app/control_socket.h"
 #include "tests/support/run_limo_mapper.h"
+#include "tests/support/socket_path.h"
 
 extern char** environ;
 
@@ -84,7 +85,7 @@ std::string ReadFile(const std::string& path) {
 class CtlTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    path_ = TmpPath(::testing::UnitTest::GetInstance()->current_test_info()->name()) + ".sock";
+    path_ = tests::ShortSocketPath(::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::filesystem::remove(path_);
     app::ControlServerOptions options;
     options.socket_path = path_;
@@ -171,7 +172,7 @@ TEST_F(CtlTest, UsageErrorsExitTwoAndNameTheProblem) {
 }
 
 TEST(Ctl, NoDaemonExitsOneWithTheMessage) {
-  const std::string path = TmpPath("nobody") + ".sock";
+  const std::string path = tests::ShortSocketPath("nobody");
   std::filesystem::remove(path);
   const tests::CommandOutcome o = tests::RunLimoMapper("ctl --socket " + path + " status");
   EXPECT_EQ(o.exit_code, 1) << o.output;
@@ -404,7 +405,7 @@ TEST_F(TeleopTest, TheTerminalIsRawWhileItRunsAndRestoredOnEveryWayOut) {
 }
 
 TEST(TeleopCli, NoDaemonAndBadSpeeds) {
-  const std::string path = TmpPath("teleop_nobody") + ".sock";
+  const std::string path = tests::ShortSocketPath("teleop_nobody");
   std::filesystem::remove(path);
   tests::CommandOutcome o = tests::RunLimoMapper("teleop --socket " + path + " < /dev/null");
   EXPECT_EQ(o.exit_code, 1) << o.output;

@@ -29,6 +29,7 @@
 #include "app/map_files.h"
 #include "app/trajectory_file.h"
 #include "sim_hal/world_file.h"
+#include "tests/support/socket_path.h"
 
 extern char** environ;
 
@@ -45,7 +46,12 @@ inline std::string FurnishedRoomPath() {
   return std::string(LIMO_SOURCE_DIR) + "/tests/daemon/furnished_room.world";
 }
 
-// A config for the simulated robot in `dir` (output dir/out, socket dir/ctl.sock); `extra`
+// The control socket of the daemon whose test folder is `dir` (short: sun_path is 107 bytes).
+inline std::string DaemonSocketPath(const std::string& dir) {
+  return ShortSocketPathFor(dir + "/ctl");
+}
+
+// A config for the simulated robot in `dir` (output dir/out, socket DaemonSocketPath(dir)); `extra`
 // is appended (TOML tables the test adds or overrides must not repeat a table given here,
 // so the sections below are opened only when `extra` does not name them).
 inline std::string WriteDaemonConfig(const std::string& dir, const std::string& extra = "",
@@ -59,7 +65,7 @@ inline std::string WriteDaemonConfig(const std::string& dir, const std::string& 
   }
   o << "[output]\ndirectory = \"" << dir << "/out\"\nmap_save_period_s = " << save_period_s
     << "\nrecord = " << (record ? "true" : "false") << "\n";
-  o << "[control]\nsocket_path = \"" << dir << "/ctl.sock\"\n";
+  o << "[control]\nsocket_path = \"" << ShortSocketPath(dir + "/ctl") << "\"\n";
   o << "[sim]\nworld = \"" << FurnishedRoomPath() << "\"\nseed = 3\n";
   o << "[trajectory_builder_2d]\nmin_range = 0.05\nmax_range = 12.0\n"
        "missing_data_ray_length = 5.0\nuse_odometry = true\n"

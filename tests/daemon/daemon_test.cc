@@ -159,16 +159,17 @@ TEST(DaemonTest, MapsTheFurnishedRoomAndItsRecordingReplaysToTheSameTrajectory) 
 
   DaemonProcess daemon;
   ASSERT_TRUE(daemon.Start(config, dir + "/daemon.log"));
-  ASSERT_TRUE(WaitForDaemon(dir + "/ctl.sock", daemon)) << daemon.Log();
-  ASSERT_TRUE(WaitForCommandMode(dir + "/ctl.sock")) << ControlCall(dir + "/ctl.sock", "status");
+  ASSERT_TRUE(WaitForDaemon(DaemonSocketPath(dir), daemon)) << daemon.Log();
+  ASSERT_TRUE(WaitForCommandMode(DaemonSocketPath(dir)))
+      << ControlCall(DaemonSocketPath(dir), "status");
   std::this_thread::sleep_for(milliseconds(1500));  // a few scans standing still
 
-  const DriveResult drive = DriveWaypoints(dir + "/ctl.sock", *world, 120.0);
+  const DriveResult drive = DriveWaypoints(DaemonSocketPath(dir), *world, 120.0);
   EXPECT_EQ(drive.reached, drive.total) << drive.last_status;
   EXPECT_EQ(drive.velocity_errors, 0);
   std::this_thread::sleep_for(milliseconds(1000));
 
-  const std::string status = ControlCall(dir + "/ctl.sock", "status");
+  const std::string status = ControlCall(DaemonSocketPath(dir), "status");
   EXPECT_EQ(JsonString(status, "state"), "mapping") << status;
   EXPECT_GT(JsonNumber(status, "scans"), 100.0) << status;
   EXPECT_EQ(JsonNumber(status, "checksum_errors"), 0.0) << status;
@@ -254,15 +255,15 @@ TEST(DaemonTest, SigkillDuringMapWritesLeavesTheMapReadable) {
   for (int round = 0; round < 3; ++round) {
     DaemonProcess daemon;
     ASSERT_TRUE(daemon.Start(config, dir + "/daemon.log"));
-    ASSERT_TRUE(WaitForDaemon(dir + "/ctl.sock", daemon)) << daemon.Log();
+    ASSERT_TRUE(WaitForDaemon(DaemonSocketPath(dir), daemon)) << daemon.Log();
     for (int i = 0; i < 100 && !std::filesystem::exists(dir + "/out/map.yaml"); ++i) {
       std::this_thread::sleep_for(milliseconds(50));
     }
-    ASSERT_EQ(ControlCall(dir + "/ctl.sock", "save-map").find("\"ok\":true"), 1u);
+    ASSERT_EQ(ControlCall(DaemonSocketPath(dir), "save-map").find("\"ok\":true"), 1u);
     // Saves back to back, killed at a random moment among them.
     app::ControlClient client;
     std::string error;
-    ASSERT_TRUE(client.Connect(dir + "/ctl.sock", 2'000'000'000, &error)) << error;
+    ASSERT_TRUE(client.Connect(DaemonSocketPath(dir), 2'000'000'000, &error)) << error;
     for (int k = 0; k < 5; ++k) ASSERT_TRUE(client.SendOnly("save-map", &error)) << error;
     std::this_thread::sleep_for(milliseconds(std::uniform_int_distribution<int>(0, 40)(random)));
     daemon.Signal(SIGKILL);
@@ -276,7 +277,7 @@ TEST(DaemonTest, SigkillDuringMapWritesLeavesTheMapReadable) {
   // A clean start removes the leftovers of the interrupted writes.
   DaemonProcess daemon;
   ASSERT_TRUE(daemon.Start(config, dir + "/daemon.log"));
-  ASSERT_TRUE(WaitForDaemon(dir + "/ctl.sock", daemon)) << daemon.Log();
+  ASSERT_TRUE(WaitForDaemon(DaemonSocketPath(dir), daemon)) << daemon.Log();
   for (const auto& entry : std::filesystem::directory_iterator(dir + "/out")) {
     const std::string name = entry.path().filename().string();
     EXPECT_EQ(name.find(".tmp"), std::string::npos) << name;
@@ -290,7 +291,7 @@ TEST(DaemonTest, MalformedRequestsGetErrorsAndTheDaemonGoesOn) {
   const std::string config = WriteDaemonConfig(dir);
   DaemonProcess daemon;
   ASSERT_TRUE(daemon.Start(config, dir + "/daemon.log"));
-  const std::string socket = dir + "/ctl.sock";
+  const std::string socket = DaemonSocketPath(dir);
   ASSERT_TRUE(WaitForDaemon(socket, daemon)) << daemon.Log();
   ASSERT_TRUE(WaitForCommandMode(socket)) << ControlCall(socket, "status");
   const std::vector<std::string> bad = {"fly",
@@ -339,7 +340,7 @@ TEST(DaemonTest, TeleopDrivesAndTheDeadmanStopsTheRobotWhenItDies) {
   const std::string config = WriteDaemonConfig(dir);
   DaemonProcess daemon;
   ASSERT_TRUE(daemon.Start(config, dir + "/daemon.log"));
-  const std::string socket = dir + "/ctl.sock";
+  const std::string socket = DaemonSocketPath(dir);
   ASSERT_TRUE(WaitForDaemon(socket, daemon)) << daemon.Log();
   ASSERT_TRUE(WaitForCommandMode(socket)) << ControlCall(socket, "status");
   // teleop reading keys from a pipe that stays open: "w" (forward) and nothing more.
@@ -408,7 +409,7 @@ TEST(DaemonTest, ConfigErrorsStopStartUpNamingTheKey) {
     const CommandOutcome outcome = RunLimoMapper("run --config " + config);
     EXPECT_EQ(outcome.exit_code, 2) << c.extra << outcome.output;
     EXPECT_NE(outcome.output.find(c.expected), std::string::npos) << c.extra << outcome.output;
-    EXPECT_FALSE(std::filesystem::exists(dir + "/ctl.sock"));
+    EXPECT_FALSE(std::filesystem::exists(DaemonSocketPath(dir)));
   }
   const CommandOutcome missing = RunLimoMapper("run --config " + dir + "/nope.toml");
   EXPECT_EQ(missing.exit_code, 2);
@@ -425,7 +426,7 @@ TEST(DaemonTest, ConfigErrorsStopStartUpNamingTheKey) {
 TEST(DaemonTest, TellsSystemdReadyStatusWatchdogAndStopping) {
   const std::string dir = DaemonTestDir("notify");
   const std::string config = WriteDaemonConfig(dir);
-  const std::string notify_path = dir + "/notify.sock";
+  const std::string notify_path = ShortSocketPath(dir + "/notify");
   const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
   ASSERT_GE(fd, 0);
   sockaddr_un address{};
@@ -479,7 +480,7 @@ TEST(DaemonTest, NewMapKeepsThePreviousMapAndRealtimePrioritiesAreAppliedOrWarne
       dir, "[realtime]\nslam_priority = 5\nlidar_priority = 5\nchassis_priority = 5\n");
   DaemonProcess daemon;
   ASSERT_TRUE(daemon.Start(config, dir + "/daemon.log"));
-  const std::string socket = dir + "/ctl.sock";
+  const std::string socket = DaemonSocketPath(dir);
   ASSERT_TRUE(WaitForDaemon(socket, daemon)) << daemon.Log();
   ASSERT_TRUE(WaitForCommandMode(socket)) << ControlCall(socket, "status");
   std::this_thread::sleep_for(milliseconds(1500));
