@@ -79,7 +79,7 @@ TEST(DaemonVcanTest, RunsWithItsChassisOnSocketCanAndWritesItsOutputs) {
       "[chassis]\nsource = \"real\"\ntransport = \"socketcan\"\ninterface = \"vcan0\"\n"
       "[trajectory_builder_2d.motion_filter]\nmax_time_seconds = 0.05\n",
       /*save_period_s=*/2.0);
-  const std::string socket = dir + "/ctl.sock";
+  const std::string socket = DaemonSocketPath(dir);
   DaemonProcess daemon;
   const auto t0 = std::chrono::steady_clock::now();
   ASSERT_TRUE(daemon.Start(config, dir + "/daemon.log")) << KernelTestMapperBin();
