@@ -725,41 +725,10 @@ bool ParseDaemonConfig(std::string_view toml_text, std::string_view source_name,
 }
 
 bool LoadDaemonConfig(const std::string& path, DaemonConfig* config, std::string* error) {
-  try {
-    std::error_code ec;
-    if (std::filesystem::is_directory(path, ec)) {
-      *error = path + ": is a directory, not a config file";
-      return false;
-    }
-    const std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(path.c_str(), "rb"),
-                                                               &std::fclose);
-    if (!file) {
-      *error = path + ": cannot open: " + std::strerror(errno);
-      return false;
-    }
-    std::string text;
-    std::array<char, 4096> buffer{};
-    std::size_t n = 0;
-    while ((n = std::fread(buffer.data(), 1, buffer.size(), file.get())) > 0) {
-      text.append(buffer.data(), n);
-      if (text.size() > kMaxConfigBytes) {
-        *error =
-            path + ": larger than " + std::to_string(kMaxConfigBytes) + " bytes; not a config file";
-        return false;
-      }
-    }
-    if (std::ferror(file.get())) {
-      *error = path + ": read error: " + std::strerror(errno);
-      return false;
-    }
-    const std::string base_dir = std::filesystem::path(path).parent_path().string();
-    return ParseDaemonConfig(text, path, base_dir, config, error);
-  } catch (const std::exception& e) {
-    *error = path + ": " + e.what();
-  } catch (...) {
-    *error = path + ": unexpected failure while reading the config";
-  }
-  return false;
+  std::string text;
+  if (!ReadConfigFile(path, &text, error)) return false;
+  const std::string base_dir = std::filesystem::path(path).parent_path().string();
+  return ParseDaemonConfig(text, path, base_dir, config, error);
 }
 
 std::string FormatDaemonConfig(const DaemonConfig& config) {

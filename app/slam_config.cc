@@ -450,8 +450,7 @@ bool ParseLocalSlamOptions(std::string_view toml_text, std::string_view source_n
   return false;
 }
 
-bool LoadLocalSlamOptions(const std::string& path, core::LocalSlamOptions2D* options,
-                          std::string* error, std::span<const std::string_view> reserved_tables) {
+bool ReadConfigFile(const std::string& path, std::string* text, std::string* error) {
   try {
     std::error_code ec;
     if (std::filesystem::is_directory(path, ec)) {
@@ -464,12 +463,12 @@ bool LoadLocalSlamOptions(const std::string& path, core::LocalSlamOptions2D* opt
       *error = path + ": cannot open: " + std::strerror(errno);
       return false;
     }
-    std::string text;
+    text->clear();
     char buffer[4096];
     std::size_t n = 0;
     while ((n = std::fread(buffer, 1, sizeof(buffer), file.get())) > 0) {
-      text.append(buffer, n);
-      if (text.size() > kMaxConfigBytes) {
+      text->append(buffer, n);
+      if (text->size() > kMaxConfigBytes) {
         *error =
             path + ": larger than " + std::to_string(kMaxConfigBytes) + " bytes; not a config file";
         return false;
@@ -479,13 +478,20 @@ bool LoadLocalSlamOptions(const std::string& path, core::LocalSlamOptions2D* opt
       *error = path + ": read error: " + std::strerror(errno);
       return false;
     }
-    return ParseLocalSlamOptions(text, path, options, error, reserved_tables);
+    return true;
   } catch (const std::exception& e) {
     *error = path + ": " + e.what();
   } catch (...) {
     *error = path + ": unexpected failure while reading the config";
   }
   return false;
+}
+
+bool LoadLocalSlamOptions(const std::string& path, core::LocalSlamOptions2D* options,
+                          std::string* error, std::span<const std::string_view> reserved_tables) {
+  std::string text;
+  return ReadConfigFile(path, &text, error) &&
+         ParseLocalSlamOptions(text, path, options, error, reserved_tables);
 }
 
 }  // namespace app

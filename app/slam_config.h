@@ -49,6 +49,9 @@ inline constexpr std::span<const std::string_view> kDaemonTables{kDaemonTableNam
     const std::string& path, core::LocalSlamOptions2D* options, std::string* error,
     std::span<const std::string_view> reserved_tables = kDaemonTables);
 
+// Reads the config file at `path` (at most kMaxConfigBytes) into *text. False with *error
+// naming the path and the reason (missing, a directory, too large, a read error).
+[[nodiscard]] bool ReadConfigFile(const std::string& path, std::string* text, std::string* error);
 // Larger files are refused (a config is a few kilobytes; this keeps a wrong path to a
 // huge file from being read whole).
 inline constexpr std::size_t kMaxConfigBytes = 1 << 20;
