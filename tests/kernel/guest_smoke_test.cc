@@ -26,12 +26,13 @@ namespace {
 constexpr char kInterface[] = "vcan0";
 
 // Skips the current test outside the guest.
-#define SKIP_OUTSIDE_GUEST()                                                           \
-  do {                                                                                 \
-    if (std::getenv("LIMO_GUEST_ROOT") == nullptr) {                                   \
-      GTEST_SKIP() << "LIMO_GUEST_ROOT is unset: not inside the scripts/kernel-tests " \
-                      "guest";                                                         \
-    }                                                                                  \
+#define SKIP_OUTSIDE_GUEST()                                                               \
+  do {                                                                                     \
+    /* The host kernel has no AF_CAN: these run only in the scripts/kernel-tests guest. */ \
+    if (std::getenv("LIMO_GUEST_ROOT") == nullptr) {                                       \
+      GTEST_SKIP() << "LIMO_GUEST_ROOT is unset: not inside the scripts/kernel-tests "     \
+                      "guest";                                                             \
+    }                                                                                      \
   } while (false)
 
 bool IsRegularFile(const std::string& path) {

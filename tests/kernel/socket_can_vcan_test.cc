@@ -219,6 +219,7 @@ TEST_F(SocketCanVcanTest, ErrorFramesFromTheKernelUpdateTheState) {
     std::printf(
         "error frames: this kernel refuses a user-written CAN_ERR_FLAG frame on vcan (%s)\n",
         std::strerror(refused));
+    // Kernels that refuse user-written error frames on vcan leave nothing to receive here.
     GTEST_SKIP() << "the kernel refuses to send an error frame on vcan (" << std::strerror(refused)
                  << "); the decoding is covered by socket_can_codec_test";
   }

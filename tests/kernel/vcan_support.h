@@ -48,13 +48,14 @@ inline std::string VcanUnavailableReason() {
 }
 
 // Use at the start of every test: skips on a host without the CAN stack, fails in the guest.
-#define LIMO_REQUIRE_VCAN()                                       \
-  do {                                                            \
-    const std::string why_ = ::tests::VcanUnavailableReason();    \
-    if (!why_.empty()) {                                          \
-      if (::tests::InGuest()) FAIL() << "in the guest: " << why_; \
-      GTEST_SKIP() << why_;                                       \
-    }                                                             \
+#define LIMO_REQUIRE_VCAN()                                          \
+  do {                                                               \
+    const std::string why_ = ::tests::VcanUnavailableReason();       \
+    if (!why_.empty()) {                                             \
+      if (::tests::InGuest()) FAIL() << "in the guest: " << why_;    \
+      /* On a host without AF_CAN or vcan0: the guest runs these. */ \
+      GTEST_SKIP() << why_;                                          \
+    }                                                                \
   } while (0)
 
 // `ip link set vcan0 up|down`; true when ip succeeded.
