@@ -1,0 +1,354 @@
+// SparsePoseAdjustment2D: Cartographer's spa_cost_function_2d_test figures (reference
+// cartographer_2d.md section 6.11), the Jacobians against central differences, the solver on
+// synthetic graphs (a noise-free graph reaches its truth; Huber; fixed poses; the reuse of
+// the symbolic analysis gives the same answer as a fresh solver) and the bad-input statuses.
+// The comparison with Ceres is in solvers/ceres/ceres_pose_graph_2d_test.cc.
+
+#include "solvers/pose_graph/sparse_pose_adjustment_2d.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <utility>
+#include <vector>
+
+#include "solvers/pose_graph/internal/synthetic_graph_2d.h"
+
+namespace solvers::pose_graph {
+namespace {
+
+using internal::MakeSyntheticGraph2D;
+using internal::SyntheticGraph2D;
+using internal::SyntheticGraphOptions;
+
+SyntheticGraphOptions SmallOptions() {
+  SyntheticGraphOptions o;
+  o.num_nodes = 400;
+  o.nodes_per_submap = 10;
+  o.step_length = 0.25;
+  o.circle_radius = 4.0;  // a lap of about 100 nodes
+  o.num_loop_constraints = 120;
+  return o;
+}
+
+double MaxPoseDifference(const std::vector<Pose2D>& a, const std::vector<Pose2D>& b) {
+  double m = 0.0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    m = std::max({m, std::abs(a[i].x - b[i].x), std::abs(a[i].y - b[i].y),
+                  std::abs(NormalizeAngleDifference(a[i].theta - b[i].theta))});
+  }
+  return m;
+}
+
+TEST(SpaResidual2DTest, CartographerSpaCostFunctionFigures) {
+  // Rigid3d(t = (1, 1, 1), q = (w 1, x 1, y -1, z -1), unnormalised), Project2D.
+  const Eigen::Vector3d direction =
+      Eigen::Quaterniond(1.0, 1.0, -1.0, -1.0) * Eigen::Vector3d::UnitX();
+  EXPECT_NEAR(direction.x(), -3.0, 1e-12);
+  EXPECT_NEAR(direction.y(), -4.0, 1e-12);
+  Constraint2D c;
+  c.relative = Pose2D{1.0, 1.0, std::atan2(direction.y(), direction.x())};
+  EXPECT_NEAR(c.relative.theta, -2.2143, 1e-4);
+  c.translation_weight = 1.0;
+  c.rotation_weight = 10.0;
+  double r[3];
+  double js[9];
+  double je[9];
+  EvaluateSpaResidual2D(c, Pose2D{1.0, 1.0, 1.0}, Pose2D{10.0, 1.0, 100.0}, r, js, je);
+  const double expected_r[3] = {-3.86272, 8.57324, -6.83333};
+  const double expected_js[9] = {0.540302, 0.841471, 7.57324, -0.841471, 0.540302,
+                                 4.86272,  0.0,      0.0,     10.0};
+  const double expected_je[9] = {-0.540302, -0.841471, 0.0, 0.841471, -0.540302,
+                                 0.0,       0.0,       0.0, -10.0};
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(r[i], expected_r[i], 1e-5) << i;
+  for (int i = 0; i < 9; ++i) {
+    EXPECT_NEAR(js[i], expected_js[i], 1e-5) << i;
+    EXPECT_NEAR(je[i], expected_je[i], 1e-5) << i;
+  }
+}
+
+TEST(SpaResidual2DTest, JacobiansMatchCentralDifferences) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  for (int trial = 0; trial < 50; ++trial) {
+    Constraint2D c;
+    c.relative = Pose2D{u(rng), u(rng), u(rng)};
+    c.translation_weight = 1.0 + std::abs(u(rng));
+    c.rotation_weight = 1.0 + std::abs(u(rng));
+    Pose2D poses[2] = {{u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}};
+    double r[3];
+    double j[2][9];
+    EvaluateSpaResidual2D(c, poses[0], poses[1], r, j[0], j[1]);
+    for (int which = 0; which < 2; ++which) {
+      for (int k = 0; k < 3; ++k) {
+        constexpr double kH = 1e-6;
+        Pose2D plus[2] = {poses[0], poses[1]};
+        Pose2D minus[2] = {poses[0], poses[1]};
+        double* pp = k == 0 ? &plus[which].x : k == 1 ? &plus[which].y : &plus[which].theta;
+        double* pm = k == 0 ? &minus[which].x : k == 1 ? &minus[which].y : &minus[which].theta;
+        *pp += kH;
+        *pm -= kH;
+        double rp[3];
+        double rm[3];
+        EvaluateSpaResidual2D(c, plus[0], plus[1], rp, nullptr, nullptr);
+        EvaluateSpaResidual2D(c, minus[0], minus[1], rm, nullptr, nullptr);
+        for (int i = 0; i < 3; ++i) {
+          double d = rp[i] - rm[i];
+          if (i == 2) d = c.rotation_weight * NormalizeAngleDifference(d / c.rotation_weight);
+          EXPECT_NEAR(j[which][3 * i + k], d / (2 * kH), 1e-6)
+              << "trial " << trial << " pose " << which << " row " << i << " col " << k;
+        }
+      }
+    }
+  }
+}
+
+TEST(SpaResidual2DTest, AngleNormalisation) {
+  constexpr double kPi = std::numbers::pi;
+  EXPECT_DOUBLE_EQ(NormalizeAngleDifference(0.5), 0.5);
+  EXPECT_NEAR(NormalizeAngleDifference(-101.2143), -101.2143 + 32 * kPi, 1e-12);
+  EXPECT_NEAR(NormalizeAngleDifference(3 * kPi / 2), -kPi / 2, 1e-12);
+  for (double d : {1e3, -1e7, 1e15, 1e300, -1e300}) {
+    const double n = NormalizeAngleDifference(d);
+    EXPECT_LE(std::abs(n), kPi) << d;
+  }
+}
+
+TEST(SparsePoseAdjustment2DTest, NoiseFreeGraphReachesTruth) {
+  SyntheticGraphOptions o = SmallOptions();
+  o.sequential_translation_noise = o.sequential_rotation_noise = 0.0;
+  o.intra_translation_noise = o.intra_rotation_noise = 0.0;
+  o.loop_translation_noise = o.loop_rotation_noise = 0.0;
+  SyntheticGraph2D g = MakeSyntheticGraph2D(o);
+  // Perturb the start well away from the truth.
+  std::vector<Pose2D> poses = g.truth;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0.0, 0.05);
+  for (size_t i = 1; i < poses.size(); ++i) {
+    poses[i].x += n(rng);
+    poses[i].y += n(rng);
+    poses[i].theta += n(rng);
+  }
+  SparsePoseAdjustment2D spa(1000, 2000);
+  SpaOptions options;
+  options.max_num_iterations = 100;
+  options.function_tolerance = 1e-14;
+  SpaSummary summary;
+  ASSERT_NE(spa.Solve(poses, g.fixed, g.constraints, options, &summary),
+            SpaStatus::kInvalidProblem);
+  EXPECT_GT(summary.initial_cost, 1e3);
+  EXPECT_LT(summary.final_cost, 1e-10 * summary.initial_cost);
+  EXPECT_LT(MaxPoseDifference(poses, g.truth), 1e-6);
+}
+
+TEST(SparsePoseAdjustment2DTest, NoisyGraphConvergesNearTruth) {
+  SyntheticGraph2D g = MakeSyntheticGraph2D(SmallOptions());
+  std::vector<Pose2D> poses = g.initial;
+  const double drift = MaxPoseDifference(poses, g.truth);
+  SparsePoseAdjustment2D spa(1000, 2000);
+  SpaSummary summary;
+  const SpaStatus status = spa.Solve(poses, g.fixed, g.constraints, SpaOptions(), &summary);
+  EXPECT_EQ(status, SpaStatus::kConverged);
+  EXPECT_EQ(summary.status, status);
+  EXPECT_GT(summary.iterations, 1);
+  EXPECT_LT(summary.final_cost, 0.7 * summary.initial_cost);
+  EXPECT_LT(MaxPoseDifference(poses, g.truth), 0.5 * drift);
+  EXPECT_LT(MaxPoseDifference(poses, g.truth), 0.05);
+}
+
+TEST(SparsePoseAdjustment2DTest, HuberDownWeightsAWrongLoopConstraint) {
+  SyntheticGraph2D g = MakeSyntheticGraph2D(SmallOptions());
+  SparsePoseAdjustment2D spa(1000, 2000);
+  SpaOptions options;
+  options.max_num_iterations = 200;
+  std::vector<Pose2D> reference = g.initial;
+  ASSERT_EQ(spa.Solve(reference, g.fixed, g.constraints, options, nullptr), SpaStatus::kConverged);
+
+  // One constraint 2 m and 1 rad wrong, from the first submap to a node half a lap on.
+  std::vector<Constraint2D> with_bad = g.constraints;
+  Constraint2D bad;
+  bad.start = 0;
+  bad.end = g.node_pose[50];
+  bad.relative = internal::Between(g.truth[bad.start], g.truth[bad.end]);
+  bad.relative.x += 2.0;
+  bad.relative.theta += 1.0;
+  bad.translation_weight = 1.1e4;
+  bad.rotation_weight = 1e5;
+  with_bad.push_back(bad);
+  double moved[2];
+  for (int huber = 0; huber < 2; ++huber) {
+    with_bad.back().use_huber = huber == 1;
+    std::vector<Pose2D> poses = g.initial;
+    ASSERT_NE(spa.Solve(poses, g.fixed, with_bad, options, nullptr), SpaStatus::kInvalidProblem);
+    moved[huber] = MaxPoseDifference(poses, reference);
+  }
+  EXPECT_GT(moved[0], 0.05);
+  EXPECT_LT(moved[1], 0.1 * moved[0]);
+}
+
+TEST(SparsePoseAdjustment2DTest, FixedPosesDoNotMove) {
+  SyntheticGraph2D g = MakeSyntheticGraph2D(SmallOptions());
+  std::vector<uint8_t> fixed = g.fixed;
+  for (size_t i = 0; i < fixed.size(); i += 37) fixed[i] = 1;
+  std::vector<Pose2D> poses = g.initial;
+  SparsePoseAdjustment2D spa(1000, 2000);
+  ASSERT_EQ(spa.Solve(poses, fixed, g.constraints, SpaOptions(), nullptr), SpaStatus::kConverged);
+  int moved = 0;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    if (fixed[i] != 0) {
+      EXPECT_EQ(poses[i].x, g.initial[i].x) << i;
+      EXPECT_EQ(poses[i].y, g.initial[i].y) << i;
+      EXPECT_EQ(poses[i].theta, g.initial[i].theta) << i;
+    } else if (std::abs(poses[i].x - g.initial[i].x) > 1e-6) {
+      ++moved;
+    }
+  }
+  EXPECT_GT(moved, static_cast<int>(poses.size()) / 2);
+}
+
+TEST(SparsePoseAdjustment2DTest, AllFixedCountsTheCostAndConverges) {
+  SyntheticGraph2D g = MakeSyntheticGraph2D(SmallOptions());
+  std::vector<uint8_t> fixed(g.fixed.size(), 1);
+  std::vector<Pose2D> poses = g.initial;
+  SparsePoseAdjustment2D spa(1000, 2000);
+  SpaSummary summary;
+  ASSERT_EQ(spa.Solve(poses, fixed, g.constraints, SpaOptions(), &summary), SpaStatus::kConverged);
+  EXPECT_GT(summary.initial_cost, 0.0);
+  EXPECT_EQ(summary.final_cost, summary.initial_cost);
+  EXPECT_EQ(MaxPoseDifference(poses, g.initial), 0.0);
+}
+
+TEST(SparsePoseAdjustment2DTest, ReusedAnalysisGivesTheFreshAnswer) {
+  const SyntheticGraph2D full = MakeSyntheticGraph2D(SmallOptions());
+  const SyntheticGraph2D part = internal::PrefixGraph2D(full, 300);
+  SparsePoseAdjustment2D reused(1000, 2000);
+  SpaSummary summary;
+  std::vector<Pose2D> first = part.initial;
+  ASSERT_EQ(reused.Solve(first, part.fixed, part.constraints, SpaOptions(), &summary),
+            SpaStatus::kConverged);
+  EXPECT_FALSE(summary.reused_symbolic);
+
+  // The same pattern, other values: the kept analysis serves and gives a fresh solver's result.
+  std::vector<Pose2D> again = part.initial;
+  for (Pose2D& p : again) p.x += 0.01;
+  std::vector<Pose2D> fresh_again = again;
+  ASSERT_EQ(reused.Solve(again, part.fixed, part.constraints, SpaOptions(), &summary),
+            SpaStatus::kConverged);
+  EXPECT_TRUE(summary.reused_symbolic);
+  SparsePoseAdjustment2D fresh(1000, 2000);
+  SpaSummary fresh_summary;
+  ASSERT_EQ(fresh.Solve(fresh_again, part.fixed, part.constraints, SpaOptions(), &fresh_summary),
+            SpaStatus::kConverged);
+  EXPECT_EQ(MaxPoseDifference(again, fresh_again), 0.0);
+  EXPECT_EQ(summary.iterations, fresh_summary.iterations);
+
+  // The grown graph, warm-started: a new analysis, and a fresh solver's answer.
+  std::vector<Pose2D> grown = full.initial;
+  std::copy(first.begin(), first.end(), grown.begin());
+  internal::ChainInitialGuess(full, static_cast<int>(first.size()), grown);
+  std::vector<Pose2D> fresh_grown = grown;
+  ASSERT_EQ(reused.Solve(grown, full.fixed, full.constraints, SpaOptions(), &summary),
+            SpaStatus::kConverged);
+  EXPECT_FALSE(summary.reused_symbolic);
+  SparsePoseAdjustment2D fresh2(1000, 2000);
+  ASSERT_EQ(fresh2.Solve(fresh_grown, full.fixed, full.constraints, SpaOptions(), nullptr),
+            SpaStatus::kConverged);
+  EXPECT_EQ(MaxPoseDifference(grown, fresh_grown), 0.0);
+  // Changing a fixed flag changes the pattern too.
+  std::vector<uint8_t> fixed = full.fixed;
+  fixed[5] = 1;
+  ASSERT_EQ(reused.Solve(grown, fixed, full.constraints, SpaOptions(), &summary),
+            SpaStatus::kConverged);
+  EXPECT_FALSE(summary.reused_symbolic);
+}
+
+TEST(SparsePoseAdjustment2DTest, CapacityExceededLeavesPosesUntouched) {
+  SyntheticGraph2D g = MakeSyntheticGraph2D(SmallOptions());
+  std::vector<Pose2D> poses = g.initial;
+  SpaSummary summary;
+  SparsePoseAdjustment2D too_few_poses(static_cast<int>(poses.size()) - 1, 2000);
+  EXPECT_EQ(too_few_poses.Solve(poses, g.fixed, g.constraints, SpaOptions(), &summary),
+            SpaStatus::kCapacityExceeded);
+  EXPECT_EQ(summary.status, SpaStatus::kCapacityExceeded);
+  SparsePoseAdjustment2D too_few_constraints(1000, static_cast<int>(g.constraints.size()) - 1);
+  EXPECT_EQ(too_few_constraints.Solve(poses, g.fixed, g.constraints, SpaOptions(), &summary),
+            SpaStatus::kCapacityExceeded);
+  EXPECT_EQ(MaxPoseDifference(poses, g.initial), 0.0);
+  // Exactly at capacity is accepted.
+  SparsePoseAdjustment2D exact(static_cast<int>(poses.size()),
+                               static_cast<int>(g.constraints.size()));
+  EXPECT_EQ(exact.Solve(poses, g.fixed, g.constraints, SpaOptions(), &summary),
+            SpaStatus::kConverged);
+}
+
+TEST(SparsePoseAdjustment2DTest, BadInputIsInvalidAndLeavesPosesUntouched) {
+  const SyntheticGraph2D g = MakeSyntheticGraph2D(SmallOptions());
+  SparsePoseAdjustment2D spa(1000, 2000);
+  const auto expect_invalid = [&](std::vector<Pose2D> poses, std::vector<uint8_t> fixed,
+                                  std::vector<Constraint2D> constraints, SpaOptions options,
+                                  const char* what) {
+    const std::vector<Pose2D> before = poses;
+    SpaSummary summary;
+    EXPECT_EQ(spa.Solve(poses, fixed, constraints, options, &summary), SpaStatus::kInvalidProblem)
+        << what;
+    EXPECT_EQ(summary.status, SpaStatus::kInvalidProblem) << what;
+    for (size_t i = 0; i < poses.size(); ++i) {
+      EXPECT_EQ(std::memcmp(&poses[i], &before[i], sizeof(Pose2D)), 0) << what << " pose " << i;
+    }
+  };
+  constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  {
+    auto poses = g.initial;
+    poses[7].theta = kNan;
+    expect_invalid(poses, g.fixed, g.constraints, SpaOptions(), "NaN pose");
+    poses[7].theta = 0.0;
+    poses[9].x = kInf;
+    expect_invalid(poses, g.fixed, g.constraints, SpaOptions(), "infinite pose");
+  }
+  for (const auto& [start, end] :
+       std::vector<std::pair<int, int>>{{-1, 3}, {3, static_cast<int>(g.initial.size())}, {4, 4}}) {
+    auto constraints = g.constraints;
+    constraints[10].start = start;
+    constraints[10].end = end;
+    expect_invalid(g.initial, g.fixed, constraints, SpaOptions(), "bad indices");
+  }
+  {
+    auto constraints = g.constraints;
+    constraints[3].relative.y = kNan;
+    expect_invalid(g.initial, g.fixed, constraints, SpaOptions(), "NaN measurement");
+    constraints[3].relative.y = 0.0;
+    constraints[3].rotation_weight = kNan;
+    expect_invalid(g.initial, g.fixed, constraints, SpaOptions(), "NaN weight");
+    constraints[3].rotation_weight = -1.0;
+    expect_invalid(g.initial, g.fixed, constraints, SpaOptions(), "negative weight");
+  }
+  {
+    auto fixed = g.fixed;
+    fixed.pop_back();
+    expect_invalid(g.initial, fixed, g.constraints, SpaOptions(), "size mismatch");
+  }
+  {
+    SpaOptions options;
+    options.huber_scale = 0.0;
+    expect_invalid(g.initial, g.fixed, g.constraints, options, "huber scale 0");
+    options = SpaOptions();
+    options.max_num_iterations = -1;
+    expect_invalid(g.initial, g.fixed, g.constraints, options, "negative iterations");
+    options = SpaOptions();
+    options.function_tolerance = kNan;
+    expect_invalid(g.initial, g.fixed, g.constraints, options, "NaN tolerance");
+  }
+  // After all that the solver still solves.
+  auto poses = g.initial;
+  EXPECT_EQ(spa.Solve(poses, g.fixed, g.constraints, SpaOptions(), nullptr), SpaStatus::kConverged);
+}
+
+}  // namespace
+}  // namespace solvers::pose_graph
