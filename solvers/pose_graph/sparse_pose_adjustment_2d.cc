@@ -108,10 +108,9 @@ SparsePoseAdjustment2D::SparsePoseAdjustment2D(int max_num_poses, int max_num_co
   }
 }
 
-bool SparsePoseAdjustment2D::Validate(std::span<const Pose2D> poses, std::span<const uint8_t> fixed,
-                                      std::span<const Constraint2D> constraints,
-                                      const SpaOptions& options) const {
-  (void)fixed;
+bool IsValidSpaProblem2D(std::span<const Pose2D> poses, std::span<const uint8_t> fixed,
+                         std::span<const Constraint2D> constraints, const SpaOptions& options) {
+  if (poses.size() != fixed.size()) return false;
   if (options.max_num_iterations < 0 || !(options.huber_scale > 0.0) ||
       !std::isfinite(options.huber_scale) || !(options.function_tolerance >= 0.0) ||
       !(options.gradient_tolerance >= 0.0) || !(options.parameter_tolerance >= 0.0)) {
@@ -398,12 +397,13 @@ SpaStatus SparsePoseAdjustment2D::Solve(std::span<Pose2D> poses, std::span<const
     out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return status;
   };
-  if (poses.size() != fixed.size()) return finish(SpaStatus::kInvalidProblem);
   if (poses.size() > static_cast<size_t>(max_num_poses_) ||
       constraints.size() > static_cast<size_t>(max_num_constraints_)) {
     return finish(SpaStatus::kCapacityExceeded);
   }
-  if (!Validate(poses, fixed, constraints, options)) return finish(SpaStatus::kInvalidProblem);
+  if (!IsValidSpaProblem2D(poses, fixed, constraints, options)) {
+    return finish(SpaStatus::kInvalidProblem);
+  }
 
   huber_scale_ = options.huber_scale;
   constraints_ = constraints;

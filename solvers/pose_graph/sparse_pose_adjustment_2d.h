@@ -112,8 +112,6 @@ class SparsePoseAdjustment2D {
     int offdiagonal = -1;  // value index of entry (0, 0) of the off-diagonal block
   };
 
-  bool Validate(std::span<const solvers::Pose2D> poses, std::span<const uint8_t> fixed,
-                std::span<const Constraint2D> constraints, const SpaOptions& options) const;
   bool SamePattern(std::span<const uint8_t> fixed, std::span<const Constraint2D> constraints) const;
   void Analyze(std::span<const uint8_t> fixed, std::span<const Constraint2D> constraints);
   // 1/2 sum rho over the minimiser's constraints at x (permuted variables); false if not finite.
@@ -158,6 +156,13 @@ class SparsePoseAdjustment2D {
   Eigen::VectorXd delta_;
   Eigen::VectorXd product_;
 };
+
+// The input checks of Solve (besides capacities): equal sizes, finite poses, measurements
+// and weights, weights >= 0, indices in range, start != end, options in range.
+[[nodiscard]] bool IsValidSpaProblem2D(std::span<const solvers::Pose2D> poses,
+                                       std::span<const uint8_t> fixed,
+                                       std::span<const Constraint2D> constraints,
+                                       const SpaOptions& options);
 
 // Residual (3) and Jacobians (3x3 row-major each) of one constraint, for tests and Ceres checks.
 void EvaluateSpaResidual2D(const Constraint2D& c, const solvers::Pose2D& start,
