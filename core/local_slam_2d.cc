@@ -222,11 +222,25 @@ LocalSlam2D::ScanResult LocalSlam2D::AddRangeScan(const LaserScan& scan) {
     w.in_local.misses.clear();
     for (const Eigen::Vector2f& p : w.filtered.returns) w.in_local.returns.push_back(to_local * p);
     for (const Eigen::Vector2f& p : w.filtered.misses) w.in_local.misses.push_back(to_local * p);
+    const int finished_before =
+        submaps_->num_finished_kept() + static_cast<int>(submaps_->finished_submaps_dropped());
     submaps_->InsertRangeData(w.in_local);
     result.inserted = true;
+    result.num_insertion_submaps = submaps_->num_active();
+    for (int i = 0; i < result.num_insertion_submaps && i < 2; ++i) {
+      result.insertion_submaps[i] = submaps_->active_index(i);
+    }
+    if (submaps_->num_finished_kept() + static_cast<int>(submaps_->finished_submaps_dropped()) !=
+        finished_before) {
+      result.finished_submap = result.insertion_submaps[0];
+    }
     ++counters_.inserted;
   }
   return result;
+}
+
+std::span<const Eigen::Vector2f> LocalSlam2D::last_matched_points() const {
+  return AsSpan(work_->matched_points);
 }
 
 }  // namespace core

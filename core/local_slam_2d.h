@@ -26,6 +26,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string_view>
 
 #include "core/laser_scan.h"
@@ -93,6 +94,11 @@ class LocalSlam2D {
     int num_filtered_points = 0;
     int solver_iterations = 0;
     double correlative_score = 0.0;  // 0 unless the correlative matcher ran
+    // When inserted: the submaps the range data went into (indices, older first), and the
+    // submap this insertion finished (-1 if none; it is then the newest in the pool).
+    int num_insertion_submaps = 0;
+    int insertion_submaps[2] = {-1, -1};
+    int finished_submap = -1;
   };
 
   struct Counters {
@@ -125,6 +131,10 @@ class LocalSlam2D {
   const ActiveSubmaps2D& submaps() const { return *submaps_; }
   const Counters& counters() const { return counters_; }
   const PoseExtrapolator2D& extrapolator() const { return extrapolator_; }
+  // The returns the last scan was matched with (adaptive voxel filtered, tracking frame, at
+  // the scan's time): the cloud global SLAM matches against finished submaps. Valid until the
+  // next AddRangeScan.
+  std::span<const Eigen::Vector2f> last_matched_points() const;
 
  private:
   struct Work;  // range data and filter buffers (large; kept off the stack)

@@ -30,6 +30,9 @@ struct SimRun {
   std::vector<sim::Pose2D> odometry;  // odometry's view of the same, in the local frame
   core::LocalSlam2D::Counters counters;
   int submaps = 0;
+  int finished_events = 0;     // inserted scans that finished a submap
+  int bad_insertion_info = 0;  // inserted scans whose insertion submaps broke a rule
+  int finished_kept = 0;
 };
 
 sim::Pose2D Between(const sim::Pose2D& a, const sim::Pose2D& b) {
@@ -79,6 +82,21 @@ SimRun Simulate(const core::LocalSlamOptions2D& options, const Scenario& scenari
       odom_origin = sim::Pose2D{o.x_m, o.y_m, o.heading_rad};
     }
     const core::LocalSlam2D::ScanResult result = slam.AddRangeScan(*scan);
+    if (result.inserted) {
+      // One or two consecutive active submaps, the newest the newest created; a finished
+      // submap is the older one, now the newest in the pool; the points are the matched ones.
+      const int n = result.num_insertion_submaps;
+      const bool ok =
+          (n == 1 || (n == 2 && result.insertion_submaps[1] == result.insertion_submaps[0] + 1)) &&
+          result.insertion_submaps[n - 1] == slam.submaps().num_submaps_created() - 1 &&
+          static_cast<int>(slam.last_matched_points().size()) == result.num_filtered_points &&
+          (result.finished_submap < 0 ||
+           (result.finished_submap == result.insertion_submaps[0] &&
+            slam.submaps().view(slam.submaps().num_finished_kept() - 1).index ==
+                result.finished_submap));
+      if (!ok) ++run.bad_insertion_info;
+      if (result.finished_submap >= 0) ++run.finished_events;
+    }
     if (result.status != core::LocalSlam2D::ScanStatus::kMatched &&
         result.status != core::LocalSlam2D::ScanStatus::kFirstScan) {
       continue;
@@ -91,6 +109,7 @@ SimRun Simulate(const core::LocalSlamOptions2D& options, const Scenario& scenari
   }
   run.counters = slam.counters();
   run.submaps = slam.submaps().num_submaps_created();
+  run.finished_kept = slam.submaps().num_finished_kept();
   return run;
 }
 
@@ -144,6 +163,10 @@ TEST(LocalSlam2DTest, TracksTheRobotFarBetterThanItsOdometry) {
   EXPECT_GE(run.submaps, 8);
   EXPECT_EQ(run.counters.match_failures, 0u);
   EXPECT_GT(run.counters.inserted, 250u);
+  // What global SLAM is told about each insertion.
+  EXPECT_EQ(run.bad_insertion_info, 0);
+  EXPECT_GT(run.finished_events, 2);
+  EXPECT_EQ(run.finished_events, run.finished_kept);
 }
 
 // Turning on the spot at 3 rad/s, a 0.1 s revolution is 17 degrees of rotation: without the
