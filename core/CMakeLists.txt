@@ -10,6 +10,7 @@ limo_library(NAME limo_core FOLDER core
     scan_matcher_2d.cc
     internal/correlative_scan_matcher_2d.cc
     real_time_correlative_scan_matcher_2d.cc
+    fast_correlative_scan_matcher_2d.cc
     pose_extrapolator_2d.cc
     submaps_2d.cc
     local_slam_2d.cc
@@ -29,5 +30,15 @@ limo_test(NAME map_renderer_2d_test SOURCES map_renderer_2d_test.cc LIBS limo_co
 limo_test(NAME real_time_correlative_scan_matcher_2d_test
           SOURCES real_time_correlative_scan_matcher_2d_test.cc LIBS limo_core)
 limo_benchmark(NAME grid_benchmark SOURCES grid_benchmark.cc LIBS limo_core)
+limo_test(NAME fast_correlative_scan_matcher_2d_test
+          SOURCES fast_correlative_scan_matcher_2d_test.cc LIBS limo_core)
+limo_benchmark(NAME fast_correlative_scan_matcher_2d_benchmark
+               SOURCES fast_correlative_scan_matcher_2d_benchmark.cc LIBS limo_core)
 limo_test(NAME pose_extrapolator_2d_test SOURCES pose_extrapolator_2d_test.cc LIBS limo_core)
 limo_test(NAME submaps_2d_test SOURCES submaps_2d_test.cc LIBS limo_core)
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/pose_graph_2d.cc")
+  # Global SLAM: the pose graph behind local SLAM (its optimizer is solvers/pose_graph).
+  target_sources(limo_core PRIVATE pose_graph_2d.cc)
+  target_link_libraries(limo_core PUBLIC limo_pose_graph)
+  limo_test(NAME pose_graph_2d_test SOURCES pose_graph_2d_test.cc LIBS limo_core LABELS slam)
+endif()

@@ -61,6 +61,20 @@ SearchParameters2D::SearchParameters2D(int num_linear_perturbations, int num_ang
              num_angular_perturbations <= kMaxNumAngularPerturbations);
 }
 
+LinearBounds2D ShrinkToFit(const LinearBounds2D& bounds, std::span<const Eigen::Array2i> scan,
+                           const CellLimits2D& cell_limits) {
+  Eigen::Array2i min_bound = Eigen::Array2i::Zero();
+  Eigen::Array2i max_bound = Eigen::Array2i::Zero();
+  const Eigen::Array2i last(cell_limits.num_x_cells - 1, cell_limits.num_y_cells - 1);
+  for (const Eigen::Array2i& xy_index : scan) {
+    min_bound = min_bound.min(-xy_index);
+    max_bound = max_bound.max(last - xy_index);
+  }
+  return LinearBounds2D{
+      std::max(bounds.min_x, min_bound.x()), std::min(bounds.max_x, max_bound.x()),
+      std::max(bounds.min_y, min_bound.y()), std::min(bounds.max_y, max_bound.y())};
+}
+
 namespace {
 
 // std::lround for |value| < 2^30 (as MapLimits2D::GetCellIndex), kFarIndex otherwise. The

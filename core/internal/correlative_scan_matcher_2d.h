@@ -67,6 +67,12 @@ struct SearchParameters2D {
   bool within_limits = true;
 };
 
+// Cartographer's SearchParameters::ShrinkToFit for one scan: `bounds` clamped to
+// min >= min(0, -max index) and max <= max(0, (num cells - 1) - min index), per axis, which
+// removes offsets that would push every point off the grid on one side. Allocates: never.
+LinearBounds2D ShrinkToFit(const LinearBounds2D& bounds, std::span<const Eigen::Array2i> scan,
+                           const CellLimits2D& cell_limits);
+
 // Cartographer's Candidate2D: scan `scan_index`, index offsets, and the world offsets they
 // stand for (note the axis swap: x = -y_index_offset res, y = -x_index_offset res).
 struct Candidate2D {
