@@ -7,3 +7,7 @@ limo_test(NAME sparse_pose_adjustment_2d_test
           SOURCES sparse_pose_adjustment_2d_test.cc
           LIBS limo_pose_graph
           LABELS solvers)
+
+limo_benchmark(NAME sparse_pose_adjustment_2d_benchmark
+               SOURCES sparse_pose_adjustment_2d_benchmark.cc
+               LIBS limo_pose_graph limo_ceres_pose_graph)
