@@ -6,8 +6,11 @@
 #include <cstddef>
 #include <cstdint>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include "core/check.h"
-#include "core/internal/correlative_scan_matcher_2d.h"
 
 namespace core {
 namespace {
@@ -126,12 +129,62 @@ inline int SumValues(const internal::PrecomputationGrid2D& grid, const ScanInfo&
   return sum;
 }
 
+#if defined(__x86_64__)
+// SumValues eight points at a time: both cell indices offset and clamped to the bordered
+// grid (always: in vector form the clamp costs little), turned into byte offsets and
+// gathered four bytes at a time (the grid keeps 3 spare bytes at its end), of which the low
+// byte is the cell. The sum is of integers, so its order does not matter: the result is
+// SumValues', exactly.
+__attribute__((target("avx2"))) int SumValuesAvx2(const internal::PrecomputationGrid2D& grid,
+                                                  const Eigen::Array2i* cells, int num_points,
+                                                  int x_offset, int y_offset) {
+  static_assert(sizeof(Eigen::Array2i) == 2 * sizeof(int));
+  const uint8_t* const origin = grid.origin();
+  const int stride = grid.stride();
+  const int low = -grid.width();
+  const int high_x = grid.num_x_cells();
+  const int high_y = grid.num_y_cells();
+  const __m256i offset = _mm256_setr_epi32(x_offset, y_offset, x_offset, y_offset, x_offset,
+                                           y_offset, x_offset, y_offset);
+  const __m256i lower = _mm256_set1_epi32(low);
+  const __m256i upper =
+      _mm256_setr_epi32(high_x, high_y, high_x, high_y, high_x, high_y, high_x, high_y);
+  const __m256i scale = _mm256_setr_epi32(1, stride, 1, stride, 1, stride, 1, stride);
+  const __m256i byte_mask = _mm256_set1_epi32(0xFF);
+  __m256i acc = _mm256_setzero_si256();
+  int k = 0;
+  for (; k + 8 <= num_points; k += 8) {
+    __m256i a = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cells + k));
+    __m256i b = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cells + k + 4));
+    a = _mm256_min_epi32(_mm256_max_epi32(_mm256_add_epi32(a, offset), lower), upper);
+    b = _mm256_min_epi32(_mm256_max_epi32(_mm256_add_epi32(b, offset), lower), upper);
+    // (x, y) -> x + y stride, for the eight points (in a shuffled order).
+    const __m256i index =
+        _mm256_hadd_epi32(_mm256_mullo_epi32(a, scale), _mm256_mullo_epi32(b, scale));
+    const __m256i values = _mm256_i32gather_epi32(reinterpret_cast<const int*>(origin), index, 1);
+    acc = _mm256_add_epi32(acc, _mm256_and_si256(values, byte_mask));
+  }
+  __m128i sum128 = _mm_add_epi32(_mm256_castsi256_si128(acc), _mm256_extracti128_si256(acc, 1));
+  sum128 = _mm_add_epi32(sum128, _mm_shuffle_epi32(sum128, _MM_SHUFFLE(1, 0, 3, 2)));
+  sum128 = _mm_add_epi32(sum128, _mm_shuffle_epi32(sum128, _MM_SHUFFLE(2, 3, 0, 1)));
+  int sum = _mm_cvtsi128_si32(sum128);
+  for (; k < num_points; ++k) {
+    const int x = std::clamp(cells[k].x() + x_offset, low, high_x);
+    const int y = std::clamp(cells[k].y() + y_offset, low, high_y);
+    sum += origin[static_cast<std::ptrdiff_t>(y) * stride + x];
+  }
+  return sum;
+}
+#endif
+
 // The state of one search: the grids, the discretised scans and their bounds.
 class BranchAndBoundSearch {
  public:
   BranchAndBoundSearch(std::span<const internal::PrecomputationGrid2D> grids,
-                       const Eigen::Array2i* cells, const ScanInfo* scans, int num_points)
-      : grids_(grids),
+                       const Eigen::Array2i* cells, const ScanInfo* scans, int num_points,
+                       internal::SimdLevel simd)
+      : avx2_(simd == internal::SimdLevel::kAvx2),
+        grids_(grids),
         cells_(cells),
         scans_(scans),
         num_points_(num_points),
@@ -139,9 +192,16 @@ class BranchAndBoundSearch {
 
   // Cartographer's ScoreCandidates for one candidate with grid `level`.
   float Score(int level, int scan_index, int x_offset, int y_offset) const {
-    const int sum = SumValues(grids_[static_cast<std::size_t>(level)], scans_[scan_index],
-                              cells_ + static_cast<std::ptrdiff_t>(scan_index) * num_points_,
-                              num_points_, x_offset, y_offset);
+    const internal::PrecomputationGrid2D& grid = grids_[static_cast<std::size_t>(level)];
+    const Eigen::Array2i* const cells =
+        cells_ + static_cast<std::ptrdiff_t>(scan_index) * num_points_;
+#if defined(__x86_64__)
+    const int sum =
+        avx2_ ? SumValuesAvx2(grid, cells, num_points_, x_offset, y_offset)
+              : SumValues(grid, scans_[scan_index], cells, num_points_, x_offset, y_offset);
+#else
+    const int sum = SumValues(grid, scans_[scan_index], cells, num_points_, x_offset, y_offset);
+#endif
     return internal::PrecomputationGrid2D::ToScore(static_cast<float>(sum) / num_points_float_);
   }
 
@@ -185,6 +245,7 @@ class BranchAndBoundSearch {
   }
 
  private:
+  bool avx2_;
   std::span<const internal::PrecomputationGrid2D> grids_;
   const Eigen::Array2i* cells_;
   const ScanInfo* scans_;
@@ -228,7 +289,10 @@ PrecomputationGrid2D::PrecomputationGrid2D(const ProbabilityGrid2D& grid, int wi
   const int ny = num_y_cells_;
   const int wide_x = nx + width - 1;
   const int wide_y = ny + width - 1;
-  cells_.assign(static_cast<std::size_t>(ny + width + 1) * static_cast<std::size_t>(stride_), 0);
+  // Three spare bytes at the end for the matcher's four-byte gathers.
+  cells_.assign(
+      static_cast<std::size_t>(ny + width + 1) * static_cast<std::size_t>(stride_) + kSpareBytes,
+      0);
 
   const solvers::GridView2D view = grid.view();
   std::vector<float> intermediate(static_cast<std::size_t>(wide_x) * static_cast<std::size_t>(ny));
@@ -261,6 +325,30 @@ PrecomputationGrid2D::PrecomputationGrid2D(const ProbabilityGrid2D& grid, int wi
              static_cast<std::size_t>(k + 1)] = ComputeCellValue(out[static_cast<std::size_t>(m)]);
     }
   }
+}
+
+int SumPrecomputedValues(SimdLevel level, const PrecomputationGrid2D& grid,
+                         std::span<const Eigen::Array2i> cells, int x_offset, int y_offset) {
+  LIMO_CHECK(SimdLevelAvailable(level));
+  const int num_points = static_cast<int>(cells.size());
+  if (num_points == 0) return 0;
+#if defined(__x86_64__)
+  if (level == SimdLevel::kAvx2) {
+    return SumValuesAvx2(grid, cells.data(), num_points, x_offset, y_offset);
+  }
+#endif
+  ScanInfo scan;
+  Eigen::Array2i low = cells[0];
+  Eigen::Array2i high = cells[0];
+  for (const Eigen::Array2i& cell : cells) {
+    low = low.min(cell);
+    high = high.max(cell);
+  }
+  scan.min_x = low.x();
+  scan.max_x = high.x();
+  scan.min_y = low.y();
+  scan.max_y = high.y();
+  return SumValues(grid, scan, cells.data(), num_points, x_offset, y_offset);
 }
 
 }  // namespace internal
@@ -380,7 +468,7 @@ bool FastCorrelativeScanMatcher2D::MatchWithSearchParameters(
   // sorted by descending score.
   EnsureSize(scratch.candidates, num_candidates);
   const BranchAndBoundSearch bnb(grids_, scratch.cells.data(), scratch.scans.data(),
-                                 static_cast<int>(num_points));
+                                 static_cast<int>(num_points), simd);
   std::size_t count = 0;
   for (int scan_index = 0; scan_index < search.num_scans; ++scan_index) {
     const internal::LinearBounds2D& bounds = bnb.scan(scan_index).bounds;

@@ -25,6 +25,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/internal/correlative_scan_matcher_2d.h"
 #include "core/map_limits_2d.h"
 #include "core/probability_grid_2d.h"
 #include "solvers/scan_match_problem.h"
@@ -97,6 +98,8 @@ class PrecomputationGrid2D {
   int stride() const { return stride_; }
   std::size_t memory_bytes() const { return cells_.size(); }
 
+  // Zero bytes after the last cell (the matcher reads cells four bytes at a time).
+  static constexpr int kSpareBytes = 3;
   static constexpr float kMinScore = 1.f - kMaxCorrespondenceCost;  // 0.1 as Cartographer's
   static constexpr float kMaxScore = 1.f - kMinCorrespondenceCost;  // 0.9 as Cartographer's
 
@@ -107,6 +110,12 @@ class PrecomputationGrid2D {
   int stride_;  // num_x + w + 1
   std::vector<uint8_t> cells_;
 };
+
+// The matcher's scoring kernel, for tests: the sum of grid.GetValue(cell + (x_offset,
+// y_offset)) over `cells` (indices within +-2^30, offsets within +-2^24), computed by the
+// code path `level` (which must be available). Allocates: never.
+int SumPrecomputedValues(SimdLevel level, const PrecomputationGrid2D& grid,
+                         std::span<const Eigen::Array2i> cells, int x_offset, int y_offset);
 
 }  // namespace internal
 

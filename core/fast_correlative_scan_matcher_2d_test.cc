@@ -155,6 +155,54 @@ TEST(PrecomputationGridTest, CellValueRounding) {
   EXPECT_NEAR(PrecomputationGrid2D::ToScore(0.f), 0.1f, 1e-6f);
 }
 
+// The scoring kernel of every code path sums GetValue exactly, for cells inside, near and
+// far outside the grid (where the clamping into the zero border must give 0).
+TEST(PrecomputationGridTest, SumPrecomputedValuesEqualsGetValueSums) {
+  std::mt19937 prng(5);
+  ProbabilityGrid2D grid(MapLimits2D(0.05, Eigen::Vector2d(1.0, 1.0), CellLimits2D{37, 23}));
+  std::uniform_real_distribution<float> probability(0.1f, 0.9f);
+  for (int y = 0; y < 23; ++y) {
+    for (int x = 0; x < 37; ++x) {
+      if ((x + 2 * y) % 3 != 0) (void)grid.SetProbability(Eigen::Array2i(x, y), probability(prng));
+    }
+  }
+  std::uniform_int_distribution<int> near(-20, 60);
+  std::uniform_int_distribution<int> far(-(1 << 30) + 1, (1 << 30) - 1);
+  std::uniform_int_distribution<int> offset(-40, 40);
+  for (const int width : {1, 4, 16}) {
+    const PrecomputationGrid2D precomputation(grid, width);
+    for (int trial = 0; trial < 200; ++trial) {
+      std::vector<Eigen::Array2i> cells;
+      const int num_points = 1 + trial % 29;
+      // Every fifth trial keeps all cells well inside (the portable path's untested case).
+      const bool inside = trial % 5 == 1;
+      for (int k = 0; k < num_points; ++k) {
+        if (inside) {
+          cells.emplace_back(near(prng) / 4 + 5, near(prng) / 8 + 5);
+        } else {
+          cells.emplace_back(k % 11 == 5 ? far(prng) : near(prng),
+                             k % 13 == 7 ? far(prng) : near(prng));
+        }
+      }
+      if (trial % 4 == 0 && !inside)
+        cells.emplace_back(MapLimits2D::kFarIndex, MapLimits2D::kFarIndex);
+      const int x_offset = inside ? offset(prng) / 8 : offset(prng);
+      const int y_offset = inside ? offset(prng) / 8 : offset(prng);
+      int expected = 0;
+      for (const Eigen::Array2i& cell : cells) {
+        expected += precomputation.GetValue(cell + Eigen::Array2i(x_offset, y_offset));
+      }
+      for (const internal::SimdLevel level :
+           {internal::SimdLevel::kPortable, internal::SimdLevel::kAvx2}) {
+        if (!internal::SimdLevelAvailable(level)) continue;
+        EXPECT_EQ(internal::SumPrecomputedValues(level, precomputation, cells, x_offset, y_offset),
+                  expected)
+            << "width " << width << " trial " << trial << " level " << static_cast<int>(level);
+      }
+    }
+  }
+}
+
 FastCorrelativeScanMatcherOptions2D TestOptions(int depth) {
   FastCorrelativeScanMatcherOptions2D options;
   options.linear_search_window = 3.0;
@@ -518,7 +566,8 @@ TEST(FastCorrelativeScanMatcherTest, MemoryIsTheGridsSize) {
   std::size_t expected = 0;
   for (int level = 0; level < 7; ++level) {
     const int w = 1 << level;
-    expected += static_cast<std::size_t>(160 + w + 1) * static_cast<std::size_t>(200 + w + 1);
+    expected += static_cast<std::size_t>(160 + w + 1) * static_cast<std::size_t>(200 + w + 1) +
+                PrecomputationGrid2D::kSpareBytes;
   }
   EXPECT_EQ(matcher.memory_bytes(), expected);
 }
