@@ -274,11 +274,17 @@ std::string_view ValidateFastCorrelativeScanMatcherOptions2D(
 namespace internal {
 
 uint8_t PrecomputationGrid2D::ComputeCellValue(float probability) {
-  const long value = std::lround((probability - kMinScore) * (255.f / (kMaxScore - kMinScore)));
-  return static_cast<uint8_t>(std::clamp(value, 0L, 255L));
+  const float value = (probability - kMinScore) * (255.f / (kMaxScore - kMinScore));
+  // lround without the library call: for 0 < value < 255.5, floor(value + 0.5) in double
+  // (exact for a float) is lround's halves-away-from-zero result; below 0 lround gives 0 or
+  // less, and NaN fails the first test, both clamped to 0 as are values above 255.
+  if (!(value > 0.f)) return 0;
+  if (value >= 255.f) return 255;
+  return static_cast<uint8_t>(static_cast<int>(static_cast<double>(value) + 0.5));
 }
 
-PrecomputationGrid2D::PrecomputationGrid2D(const ProbabilityGrid2D& grid, int width)
+PrecomputationGrid2D::PrecomputationGrid2D(const ProbabilityGrid2D& grid, int width,
+                                           std::vector<float>* reusable)
     : width_(width),
       num_x_cells_(grid.limits().cell_limits().num_x_cells),
       num_y_cells_(grid.limits().cell_limits().num_y_cells),
@@ -295,7 +301,9 @@ PrecomputationGrid2D::PrecomputationGrid2D(const ProbabilityGrid2D& grid, int wi
       0);
 
   const solvers::GridView2D view = grid.view();
-  std::vector<float> intermediate(static_cast<std::size_t>(wide_x) * static_cast<std::size_t>(ny));
+  std::vector<float> own_intermediate;
+  std::vector<float>& intermediate = reusable != nullptr ? *reusable : own_intermediate;
+  EnsureSize(intermediate, static_cast<std::size_t>(wide_x) * static_cast<std::size_t>(ny));
   std::vector<int> deque(static_cast<std::size_t>(std::max(nx, ny)));
   std::vector<float> in(static_cast<std::size_t>(std::max(nx, ny)));
   std::vector<float> out(static_cast<std::size_t>(std::max(wide_x, wide_y)));
@@ -358,9 +366,12 @@ FastCorrelativeScanMatcher2D::FastCorrelativeScanMatcher2D(
     : options_(options), limits_(grid.limits()) {
   LIMO_CHECK(ValidateFastCorrelativeScanMatcherOptions2D(options).empty());
   grids_.reserve(static_cast<std::size_t>(options.branch_and_bound_depth));
-  for (int level = 0; level < options.branch_and_bound_depth; ++level) {
-    grids_.emplace_back(grid, 1 << level);
+  // Widest first, so that the shared working storage is sized once.
+  std::vector<float> intermediate;
+  for (int level = options.branch_and_bound_depth - 1; level >= 0; --level) {
+    grids_.emplace_back(grid, 1 << level, &intermediate);
   }
+  std::reverse(grids_.begin(), grids_.end());
 }
 
 std::size_t FastCorrelativeScanMatcher2D::memory_bytes() const {

@@ -151,6 +151,28 @@ TEST(PrecomputationGridTest, CellValueRounding) {
                   PrecomputationGrid2D::ToScore(static_cast<float>(v))),
               v);
   }
+  // Against std::lround itself, clamped, over the whole float range that matters.
+  std::mt19937 prng(11);
+  std::uniform_real_distribution<float> probability(0.05f, 0.95f);
+  for (int k = 0; k < 100000; ++k) {
+    const float p = probability(prng);
+    const long expected = std::clamp(
+        std::lround((p - PrecomputationGrid2D::kMinScore) *
+                    (255.f / (PrecomputationGrid2D::kMaxScore - PrecomputationGrid2D::kMinScore))),
+        0L, 255L);
+    ASSERT_EQ(PrecomputationGrid2D::ComputeCellValue(p), expected) << p;
+  }
+  // Exact halves round away from zero: value 0.5 (p = 0.1 + 0.4 / 255 nearly) and so on.
+  for (int v = 0; v < 255; ++v) {
+    const float half = static_cast<float>(v) + 0.5f;
+    const float p =
+        PrecomputationGrid2D::kMinScore +
+        half / (255.f / (PrecomputationGrid2D::kMaxScore - PrecomputationGrid2D::kMinScore));
+    const float value =
+        (p - PrecomputationGrid2D::kMinScore) *
+        (255.f / (PrecomputationGrid2D::kMaxScore - PrecomputationGrid2D::kMinScore));
+    EXPECT_EQ(PrecomputationGrid2D::ComputeCellValue(p), std::clamp(std::lround(value), 0L, 255L));
+  }
   EXPECT_NEAR(PrecomputationGrid2D::ToScore(255.f), 0.9f, 1e-6f);
   EXPECT_NEAR(PrecomputationGrid2D::ToScore(0.f), 0.1f, 1e-6f);
 }
