@@ -15,7 +15,9 @@
 
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -88,6 +90,7 @@ const Fixture& GetFixture() {
 
 struct Totals {
   double seconds = 0.0;
+  double cpu_seconds = 0.0;
   long solves = 0;
   long iterations = 0;
   double final_cost = 0.0;
@@ -107,12 +110,13 @@ void BM_Solve(benchmark::State& state) {
   const Kind kind = static_cast<Kind>(state.range(1));
   SpaOptions options;
   options.max_num_iterations = kind == kFinal ? 200 : 50;
-  SparsePoseAdjustment2D spa(f.max_poses, f.max_constraints);
+  std::unique_ptr<SparsePoseAdjustment2D> spa =
+      std::make_unique<SparsePoseAdjustment2D>(f.max_poses, f.max_constraints);
   Totals& totals =
       Results()[std::string(kKindNames[kind]) + (solver == kOurs ? "/ours" : "/ceres")];
   if (kind == kWarmSamePattern && solver == kOurs) {
     std::vector<Pose2D> poses = f.warm[0].initial;  // leaves the analysis in place
-    (void)spa.Solve(poses, f.warm[0].fixed, f.warm[0].constraints, options, nullptr);
+    (void)spa->Solve(poses, f.warm[0].fixed, f.warm[0].constraints, options, nullptr);
   }
   long call = 0;
   SpaSummary summary;
@@ -122,12 +126,18 @@ void BM_Solve(benchmark::State& state) {
                     : kind == kWarmNewPattern       ? f.warm[call % 2]
                                                     : f.warm[0];
     std::vector<Pose2D> poses = c.initial;
+    if (solver == kOurs && (kind == kCold || kind == kFinal)) {
+      // A first solve of this graph: no analysis to reuse (the constructor is not timed).
+      spa = std::make_unique<SparsePoseAdjustment2D>(f.max_poses, f.max_constraints);
+    }
     state.ResumeTiming();
     const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t c0 = std::clock();
     const SpaStatus status =
-        solver == kOurs ? spa.Solve(poses, c.fixed, c.constraints, options, &summary)
+        solver == kOurs ? spa->Solve(poses, c.fixed, c.constraints, options, &summary)
                         : solvers::SolveWithCeres(poses, c.fixed, c.constraints, options, &summary);
     totals.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    totals.cpu_seconds += static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
     ++totals.solves;
     totals.iterations += summary.iterations;
     totals.final_cost = summary.final_cost;
@@ -170,8 +180,10 @@ int main(int argc, char** argv) {
   GetFixture();
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
-  std::printf("\n%-20s %12s %8s %12s %8s %8s\n", "case", "ours ms", "iters", "ceres ms", "iters",
-              "ratio");
+  std::printf(
+      "\nmean per solve (wall ms; process CPU ms, which other load on the machine "
+      "disturbs less)\n%-18s %9s %9s %6s %9s %9s %6s %6s %6s\n",
+      "case", "ours", "ours_cpu", "iters", "ceres", "ceres_cpu", "iters", "ratio", "r_cpu");
   for (const char* kind : kKindNames) {
     const auto ours = Results().find(std::string(kind) + "/ours");
     const auto ceres = Results().find(std::string(kind) + "/ceres");
@@ -179,12 +191,16 @@ int main(int argc, char** argv) {
         ceres->second.solves == 0) {
       continue;
     }
-    const double ours_ms = 1e3 * ours->second.seconds / ours->second.solves;
-    const double ceres_ms = 1e3 * ceres->second.seconds / ceres->second.solves;
-    std::printf("%-20s %12.2f %8.1f %12.2f %8.1f %8.2f\n", kind, ours_ms,
-                static_cast<double>(ours->second.iterations) / ours->second.solves, ceres_ms,
-                static_cast<double>(ceres->second.iterations) / ceres->second.solves,
-                ceres_ms / ours_ms);
+    const Totals& o = ours->second;
+    const Totals& c = ceres->second;
+    const double ours_ms = 1e3 * o.seconds / o.solves;
+    const double ceres_ms = 1e3 * c.seconds / c.solves;
+    const double ours_cpu = 1e3 * o.cpu_seconds / o.solves;
+    const double ceres_cpu = 1e3 * c.cpu_seconds / c.solves;
+    std::printf("%-18s %9.1f %9.1f %6.1f %9.1f %9.1f %6.1f %6.2f %6.2f\n", kind, ours_ms, ours_cpu,
+                static_cast<double>(o.iterations) / o.solves, ceres_ms, ceres_cpu,
+                static_cast<double>(c.iterations) / c.solves, ceres_ms / ours_ms,
+                ceres_cpu / ours_cpu);
   }
   return 0;
 }
