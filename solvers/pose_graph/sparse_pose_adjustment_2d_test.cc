@@ -350,5 +350,63 @@ TEST(SparsePoseAdjustment2DTest, BadInputIsInvalidAndLeavesPosesUntouched) {
   EXPECT_EQ(spa.Solve(poses, g.fixed, g.constraints, SpaOptions(), nullptr), SpaStatus::kConverged);
 }
 
+TEST(SparsePoseAdjustment2DTest, OverflowingCostIsInvalidAndLeavesPosesUntouched) {
+  SyntheticGraph2D g = MakeSyntheticGraph2D(SmallOptions());
+  g.constraints[20].translation_weight = 1e200;  // |r|^2 overflows to infinity
+  std::vector<Pose2D> poses = g.initial;
+  SparsePoseAdjustment2D spa(1000, 2000);
+  EXPECT_EQ(spa.Solve(poses, g.fixed, g.constraints, SpaOptions(), nullptr),
+            SpaStatus::kInvalidProblem);
+  EXPECT_EQ(MaxPoseDifference(poses, g.initial), 0.0);
+}
+
+TEST(SparsePoseAdjustment2DTest, RandomGarbageNeverCrashesOrHangs) {
+  std::mt19937 rng(99);
+  std::uniform_int_distribution<int> count(0, 12);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const auto value = [&]() {
+    const double r = unit(rng);
+    if (r < 0.05) return std::numeric_limits<double>::quiet_NaN();
+    if (r < 0.1) return 1e300 * (unit(rng) - 0.5);
+    if (r < 0.15) return 1e-300;
+    return 20.0 * (unit(rng) - 0.5);
+  };
+  SparsePoseAdjustment2D spa(10, 20);
+  int solved = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    std::vector<Pose2D> poses(count(rng));
+    std::vector<uint8_t> fixed(poses.size());
+    for (size_t i = 0; i < poses.size(); ++i) {
+      poses[i] = Pose2D{value(), value(), value()};
+      fixed[i] = unit(rng) < 0.2 ? 1 : 0;
+    }
+    std::vector<Constraint2D> constraints(2 * count(rng));
+    for (Constraint2D& c : constraints) {
+      c.start = static_cast<int>(unit(rng) * (poses.size() + 1)) - (unit(rng) < 0.05 ? 1 : 0);
+      c.end = static_cast<int>(unit(rng) * (poses.size() + 1));
+      c.relative = Pose2D{value(), value(), value()};
+      c.translation_weight = std::abs(value());
+      c.rotation_weight = std::abs(value());
+      c.use_huber = unit(rng) < 0.5;
+    }
+    const std::vector<Pose2D> before = poses;
+    SpaSummary summary;
+    const SpaStatus status = spa.Solve(poses, fixed, constraints, SpaOptions(), &summary);
+    EXPECT_EQ(summary.status, status);
+    if (status == SpaStatus::kInvalidProblem || status == SpaStatus::kCapacityExceeded) {
+      for (size_t i = 0; i < poses.size(); ++i) {
+        EXPECT_EQ(std::memcmp(&poses[i], &before[i], sizeof(Pose2D)), 0);
+      }
+    } else {
+      ++solved;
+      for (const Pose2D& p : poses) {
+        EXPECT_TRUE(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.theta));
+      }
+      EXPECT_LE(summary.final_cost, summary.initial_cost);
+    }
+  }
+  EXPECT_GT(solved, 30);  // the garbage reached the minimiser often enough
+}
+
 }  // namespace
 }  // namespace solvers::pose_graph
