@@ -457,16 +457,14 @@ bool FastCorrelativeScanMatcher2D::MatchWithSearchParameters(
     ScanInfo& info = scratch.scans[scan_index];
     info.bounds = internal::ShrinkToFit(internal::LinearBounds2D{-linear, linear, -linear, linear},
                                         cells, cell_limits);
-    Eigen::Array2i low = cells[0];
-    Eigen::Array2i high = cells[0];
+    info.min_x = info.max_x = cells[0].x();
+    info.min_y = info.max_y = cells[0].y();
     for (const Eigen::Array2i& cell : cells) {
-      low = low.min(cell);
-      high = high.max(cell);
+      info.min_x = std::min(info.min_x, cell.x());
+      info.max_x = std::max(info.max_x, cell.x());
+      info.min_y = std::min(info.min_y, cell.y());
+      info.max_y = std::max(info.max_y, cell.y());
     }
-    info.min_x = low.x();
-    info.max_x = high.x();
-    info.min_y = low.y();
-    info.max_y = high.y();
     const std::size_t num_x =
         static_cast<std::size_t>((info.bounds.max_x - info.bounds.min_x + step) / step);
     const std::size_t num_y =
@@ -491,8 +489,7 @@ bool FastCorrelativeScanMatcher2D::MatchWithSearchParameters(
     }
   }
   LIMO_CHECK(count == num_candidates);
-  std::sort(scratch.candidates.begin(),
-            scratch.candidates.begin() + static_cast<std::ptrdiff_t>(count), GreaterScore);
+  std::sort(scratch.candidates.data(), scratch.candidates.data() + count, GreaterScore);
 
   // 5. Branch and bound.
   const Candidate best = bnb.BranchAndBound(
