@@ -29,8 +29,9 @@ constexpr double kMaxLinearCells = 1 << 24;
 // deque (indices of non-ascending values) held in `deque` (room for `n` indices):
 // out[k] = max of values[j] for j in [k - w + 1, k] within [0, n), for k in [0, n + w - 1).
 // The window is never empty. Allocates: never.
-void SlidingWindowMaximum(std::span<const float> values, int width, std::span<int> deque,
-                          std::span<float> out) {
+template <typename T>
+void SlidingWindowMaximum(std::span<const T> values, int width, std::span<int> deque,
+                          std::span<T> out) {
   const int n = static_cast<int>(values.size());
   int head = 0;
   int tail = 0;
@@ -284,7 +285,7 @@ uint8_t PrecomputationGrid2D::ComputeCellValue(float probability) {
 }
 
 PrecomputationGrid2D::PrecomputationGrid2D(const ProbabilityGrid2D& grid, int width,
-                                           std::vector<float>* reusable)
+                                           std::vector<uint8_t>* reusable)
     : width_(width),
       num_x_cells_(grid.limits().cell_limits().num_x_cells),
       num_y_cells_(grid.limits().cell_limits().num_y_cells),
@@ -300,37 +301,41 @@ PrecomputationGrid2D::PrecomputationGrid2D(const ProbabilityGrid2D& grid, int wi
       static_cast<std::size_t>(ny + width + 1) * static_cast<std::size_t>(stride_) + kSpareBytes,
       0);
 
+  // The maxima are taken over the cell values (uint8) rather than the probabilities:
+  // ComputeCellValue never decreases as the probability grows, so the value of the maximum
+  // probability is the maximum of the values, exactly, and bytes are cheaper to slide over.
   const solvers::GridView2D view = grid.view();
-  std::vector<float> own_intermediate;
-  std::vector<float>& intermediate = reusable != nullptr ? *reusable : own_intermediate;
+  std::vector<uint8_t> own_intermediate;
+  std::vector<uint8_t>& intermediate = reusable != nullptr ? *reusable : own_intermediate;
   EnsureSize(intermediate, static_cast<std::size_t>(wide_x) * static_cast<std::size_t>(ny));
   std::vector<int> deque(static_cast<std::size_t>(std::max(nx, ny)));
-  std::vector<float> in(static_cast<std::size_t>(std::max(nx, ny)));
-  std::vector<float> out(static_cast<std::size_t>(std::max(wide_x, wide_y)));
+  std::vector<uint8_t> in(static_cast<std::size_t>(nx));
+  std::vector<uint8_t> out(static_cast<std::size_t>(std::max(wide_x, wide_y)));
 
-  // Along x: intermediate(k, y) = max over x in [k - w + 1, k] of 1 - |cost(x, y)| (the
-  // probability; 0.1 where unknown).
+  // Along x: intermediate(k, y) = max over x in [k - w + 1, k] of the value of 1 - |cost(x, y)|
+  // (the probability; 0.1 where unknown), stored column after column (index k ny + y).
   for (int y = 0; y < ny; ++y) {
     const float* const cost = view.correspondence_cost + static_cast<std::ptrdiff_t>(y) * nx;
-    for (int x = 0; x < nx; ++x) in[static_cast<std::size_t>(x)] = 1.f - std::abs(cost[x]);
-    SlidingWindowMaximum(
-        std::span<const float>(in.data(), static_cast<std::size_t>(nx)), width, deque,
-        std::span<float>(intermediate.data() + static_cast<std::ptrdiff_t>(y) * wide_x,
-                         static_cast<std::size_t>(wide_x)));
+    for (int x = 0; x < nx; ++x) {
+      in[static_cast<std::size_t>(x)] = ComputeCellValue(1.f - std::abs(cost[x]));
+    }
+    SlidingWindowMaximum<uint8_t>(in, width, deque,
+                                  std::span<uint8_t>(out.data(), static_cast<std::size_t>(wide_x)));
+    for (int k = 0; k < wide_x; ++k) {
+      intermediate[static_cast<std::size_t>(k) * static_cast<std::size_t>(ny) +
+                   static_cast<std::size_t>(y)] = out[static_cast<std::size_t>(k)];
+    }
   }
   // Along y, one wide column at a time; wide cell (k - w + 1, m - w + 1) lands in row m + 1,
   // column k + 1 (row and column 0 and the last ones are the zero border).
   for (int k = 0; k < wide_x; ++k) {
-    for (int y = 0; y < ny; ++y) {
-      in[static_cast<std::size_t>(y)] =
-          intermediate[static_cast<std::size_t>(y) * static_cast<std::size_t>(wide_x) +
-                       static_cast<std::size_t>(k)];
-    }
-    SlidingWindowMaximum(std::span<const float>(in.data(), static_cast<std::size_t>(ny)), width,
-                         deque, std::span<float>(out.data(), static_cast<std::size_t>(wide_y)));
+    SlidingWindowMaximum<uint8_t>(
+        std::span<const uint8_t>(intermediate.data() + static_cast<std::ptrdiff_t>(k) * ny,
+                                 static_cast<std::size_t>(ny)),
+        width, deque, std::span<uint8_t>(out.data(), static_cast<std::size_t>(wide_y)));
+    uint8_t* const column = cells_.data() + stride_ + k + 1;
     for (int m = 0; m < wide_y; ++m) {
-      cells_[static_cast<std::size_t>(m + 1) * static_cast<std::size_t>(stride_) +
-             static_cast<std::size_t>(k + 1)] = ComputeCellValue(out[static_cast<std::size_t>(m)]);
+      column[static_cast<std::ptrdiff_t>(m) * stride_] = out[static_cast<std::size_t>(m)];
     }
   }
 }
@@ -367,7 +372,7 @@ FastCorrelativeScanMatcher2D::FastCorrelativeScanMatcher2D(
   LIMO_CHECK(ValidateFastCorrelativeScanMatcherOptions2D(options).empty());
   grids_.reserve(static_cast<std::size_t>(options.branch_and_bound_depth));
   // Widest first, so that the shared working storage is sized once.
-  std::vector<float> intermediate;
+  std::vector<uint8_t> intermediate;
   for (int level = options.branch_and_bound_depth - 1; level >= 0; --level) {
     grids_.emplace_back(grid, 1 << level, &intermediate);
   }

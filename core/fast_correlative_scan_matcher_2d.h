@@ -70,7 +70,7 @@ class PrecomputationGrid2D {
   // `width` must be >= 1. The grid's cell counts come from its limits. `reusable` (optional)
   // is working storage kept between the levels of one stack, as in Cartographer.
   PrecomputationGrid2D(const ProbabilityGrid2D& grid, int width,
-                       std::vector<float>* reusable = nullptr);
+                       std::vector<uint8_t>* reusable = nullptr);
 
   // Cartographer's GetValue: 0 outside the wide grid.
   int GetValue(const Eigen::Array2i& xy_index) const {
