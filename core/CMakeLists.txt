@@ -36,9 +36,7 @@ limo_benchmark(NAME fast_correlative_scan_matcher_2d_benchmark
                SOURCES fast_correlative_scan_matcher_2d_benchmark.cc LIBS limo_core)
 limo_test(NAME pose_extrapolator_2d_test SOURCES pose_extrapolator_2d_test.cc LIBS limo_core)
 limo_test(NAME submaps_2d_test SOURCES submaps_2d_test.cc LIBS limo_core)
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/pose_graph_2d.cc")
-  # Global SLAM: the pose graph behind local SLAM (its optimizer is solvers/pose_graph).
-  target_sources(limo_core PRIVATE pose_graph_2d.cc)
-  target_link_libraries(limo_core PUBLIC limo_pose_graph)
-  limo_test(NAME pose_graph_2d_test SOURCES pose_graph_2d_test.cc LIBS limo_core LABELS slam)
-endif()
+# Global SLAM: the pose graph behind local SLAM (its optimizer is solvers/pose_graph).
+target_sources(limo_core PRIVATE pose_graph_2d.cc)
+target_link_libraries(limo_core PUBLIC limo_pose_graph)
+limo_test(NAME pose_graph_2d_test SOURCES pose_graph_2d_test.cc LIBS limo_core LABELS slam)

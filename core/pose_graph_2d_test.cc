@@ -1,0 +1,285 @@
+#include "core/pose_graph_2d.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "core/rigid_2d.h"
+#include "core/submaps_2d.h"
+
+namespace core {
+namespace {
+
+// A room of 16 m x 10 m with four pillars, so that places differ.
+struct Segment {
+  double x0, y0, x1, y1;
+};
+std::vector<Segment> World() {
+  std::vector<Segment> w = {{-8, -5, 8, -5}, {8, -5, 8, 5}, {8, 5, -8, 5}, {-8, 5, -8, -5}};
+  const std::array<std::array<double, 4>, 4> boxes = {{{-4.5, -1.0, 0.6, 0.6},
+                                                       {0.5, 1.2, 1.0, 0.4},
+                                                       {4.0, -1.5, 0.4, 1.2},
+                                                       {-1.0, -2.8, 0.8, 0.3}}};
+  for (const auto& b : boxes) {
+    const double x = b[0], y = b[1], hx = b[2], hy = b[3];
+    w.push_back({x - hx, y - hy, x + hx, y - hy});
+    w.push_back({x + hx, y - hy, x + hx, y + hy});
+    w.push_back({x + hx, y + hy, x - hx, y + hy});
+    w.push_back({x - hx, y + hy, x - hx, y - hy});
+  }
+  return w;
+}
+
+// Returns in the sensor frame, one per degree, at the true pose.
+std::vector<Eigen::Vector2f> Scan(const std::vector<Segment>& world, const solvers::Pose2D& pose) {
+  std::vector<Eigen::Vector2f> points;
+  for (int k = 0; k < 360; ++k) {
+    const double a = pose.theta + k * M_PI / 180.0;
+    const double dx = std::cos(a), dy = std::sin(a);
+    double best = 15.0;
+    for (const Segment& s : world) {
+      const double ex = s.x1 - s.x0, ey = s.y1 - s.y0;
+      const double den = dx * ey - dy * ex;
+      if (std::abs(den) < 1e-12) continue;
+      const double t = ((s.x0 - pose.x) * ey - (s.y0 - pose.y) * ex) / den;
+      const double u = ((s.x0 - pose.x) * dy - (s.y0 - pose.y) * dx) / den;
+      if (t > 0.05 && u >= 0.0 && u <= 1.0) best = std::min(best, t);
+    }
+    if (best < 15.0) {
+      const double r = best;
+      const double lx = r * std::cos(k * M_PI / 180.0), ly = r * std::sin(k * M_PI / 180.0);
+      points.emplace_back(static_cast<float>(lx), static_cast<float>(ly));
+    }
+  }
+  return points;
+}
+
+// The true path: 1.3 laps of a 10 m x 5 m rectangle, 0.1 m steps, turning in place at corners.
+std::vector<solvers::Pose2D> TruePath() {
+  std::vector<solvers::Pose2D> path;
+  const std::array<std::array<double, 2>, 4> corners = {
+      {{-5, -2.5}, {5, -2.5}, {5, 2.5}, {-5, 2.5}}};
+  for (int leg = 0; leg < 6; ++leg) {
+    const auto& a = corners[static_cast<std::size_t>(leg % 4)];
+    const auto& b = corners[static_cast<std::size_t>((leg + 1) % 4)];
+    const double heading = std::atan2(b[1] - a[1], b[0] - a[0]);
+    const double length = std::hypot(b[0] - a[0], b[1] - a[1]);
+    const int steps = static_cast<int>(length / 0.1);
+    for (int i = 0; i < steps; ++i) {
+      const double f = static_cast<double>(i) / steps;
+      path.push_back({a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), heading});
+    }
+  }
+  return path;
+}
+
+// Local SLAM's view: the true motion with a heading drift of 0.15 degrees per metre.
+std::vector<solvers::Pose2D> DriftedPath(const std::vector<solvers::Pose2D>& truth) {
+  std::vector<solvers::Pose2D> local = {truth[0]};
+  for (std::size_t i = 1; i < truth.size(); ++i) {
+    solvers::Pose2D step = Between2D(truth[i - 1], truth[i]);
+    step.theta += 0.15 * M_PI / 180.0 * std::hypot(step.x, step.y);
+    local.push_back(Compose2D(local.back(), step));
+  }
+  return local;
+}
+
+PoseGraphOptions2D TestOptions() {
+  PoseGraphOptions2D o;
+  o.optimize_every_n_nodes = 30;
+  o.constraint_builder.sampling_ratio = 0.1;
+  // The room is a rectangle: scores below this alias along its walls.
+  o.constraint_builder.min_score = 0.65;
+  o.constraint_builder.fast_correlative_scan_matcher.linear_search_window = 3.0;
+  o.constraint_builder.fast_correlative_scan_matcher.angular_search_window = 10.0 * M_PI / 180.0;
+  o.max_num_nodes = 2000;
+  o.max_num_submaps = 64;
+  o.max_points_per_node = 120;
+  o.max_pending_finished_submaps = 4;
+  return o;
+}
+
+SubmapsOptions2D TestSubmaps() {
+  SubmapsOptions2D s;
+  s.num_range_data = 20;
+  s.grid_options_2d.num_x_cells = 480;
+  s.grid_options_2d.num_y_cells = 480;
+  s.max_num_finished_submaps = 64;
+  return s;
+}
+
+struct RunResult {
+  std::vector<solvers::Pose2D> truth;
+  std::vector<solvers::Pose2D> local;
+  std::vector<solvers::Pose2D> global;
+  std::vector<AddNodeStatus> statuses;
+  PoseGraph2D::Counters counters;
+  int satisfied = 0;
+  std::string warnings;
+};
+
+// Drives the path: submaps from the drifted poses, nodes to a pose graph.
+RunResult Drive(const PoseGraphOptions2D& options, int limit_nodes = -1) {
+  RunResult out;
+  const std::vector<Segment> world = World();
+  out.truth = TruePath();
+  out.local = DriftedPath(out.truth);
+  const SubmapsOptions2D submap_options = TestSubmaps();
+  ActiveSubmaps2D submaps(submap_options);
+  PoseGraph2D graph(options, submap_options);
+  const int n = limit_nodes < 0 ? static_cast<int>(out.truth.size()) : limit_nodes;
+  for (int i = 0; i < n; ++i) {
+    const std::vector<Eigen::Vector2f> points = Scan(world, out.truth[static_cast<std::size_t>(i)]);
+    const solvers::Pose2D& pose = out.local[static_cast<std::size_t>(i)];
+    RangeData2D range;
+    range.origin = Eigen::Vector2f(static_cast<float>(pose.x), static_cast<float>(pose.y));
+    for (const Eigen::Vector2f& p : points) {
+      double x, y;
+      TransformPoint2D(pose, p.x(), p.y(), &x, &y);
+      range.returns.emplace_back(static_cast<float>(x), static_cast<float>(y));
+    }
+    const int finished_before =
+        submaps.num_finished_kept() + static_cast<int>(submaps.finished_submaps_dropped());
+    submaps.InsertRangeData(range);
+    NodeInput2D node;
+    node.time_ns = (i + 1) * 100'000'000LL;
+    node.local_pose = pose;
+    node.points = points;
+    node.num_insertion_submaps = submaps.num_active();
+    for (int k = 0; k < submaps.num_active(); ++k)
+      node.insertion_submaps[k] = submaps.active_index(k);
+    for (int v = 0; v < submaps.num_views(); ++v) {
+      const SubmapView2D view = submaps.view(v);
+      for (int k = 0; k < node.num_insertion_submaps; ++k) {
+        if (view.index == node.insertion_submaps[k]) node.insertion_origins[k] = view.origin;
+      }
+    }
+    if (submaps.num_finished_kept() + static_cast<int>(submaps.finished_submaps_dropped()) !=
+        finished_before) {
+      const SubmapView2D view = submaps.view(submaps.num_finished_kept() - 1);
+      node.finished_submap = view.index;
+      node.finished_limits = view.limits;
+      node.finished_cells = view.cells;
+    }
+    PoseGraph2D::AddNodeOptions add;
+    add.wait_for_room = true;
+    out.statuses.push_back(graph.AddNode(node, add));
+  }
+  graph.Finish();
+  out.counters = graph.counters();
+  for (int i = 0; i < graph.num_nodes(); ++i) out.global.push_back(graph.node_global_pose(i));
+  out.satisfied = graph.CountSatisfiedLoopConstraints(0.2, M_PI / 180.0);
+  out.warnings = graph.warnings();
+  return out;
+}
+
+double MaxError(const std::vector<solvers::Pose2D>& a, const std::vector<solvers::Pose2D>& b) {
+  double worst = 0.0;
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
+    worst = std::max(worst, std::hypot(a[i].x - b[i].x, a[i].y - b[i].y));
+  }
+  return worst;
+}
+
+TEST(PoseGraph2DTest, LoopClosureRemovesDrift) {
+  const RunResult r = Drive(TestOptions());
+  ASSERT_EQ(r.global.size(), r.truth.size());
+  const double local_error = MaxError(r.local, r.truth);
+  const double global_error = MaxError(r.global, r.truth);
+  std::printf(
+      "max position error: local %.3f m, global %.3f m; %llu searches, %llu loops, "
+      "%d satisfied\n",
+      local_error, global_error, static_cast<unsigned long long>(r.counters.loop_searches),
+      static_cast<unsigned long long>(r.counters.loop_constraints), r.satisfied);
+  EXPECT_GT(local_error, 0.5);  // the drift is there
+  EXPECT_LT(global_error, 0.10);
+  EXPECT_GT(r.counters.loop_constraints, 10u);
+  EXPECT_GT(r.counters.optimizations, 5u);
+  // Loop closures are right: nearly all agree with the optimized graph.
+  EXPECT_GE(r.satisfied, static_cast<int>(r.counters.loop_constraints * 9 / 10));
+  EXPECT_TRUE(r.warnings.empty()) << r.warnings;
+}
+
+TEST(PoseGraph2DTest, SameInputGivesTheSameGraph) {
+  const RunResult a = Drive(TestOptions());
+  const RunResult b = Drive(TestOptions());
+  ASSERT_EQ(a.global.size(), b.global.size());
+  for (std::size_t i = 0; i < a.global.size(); ++i) {
+    ASSERT_EQ(std::bit_cast<uint64_t>(a.global[i].x), std::bit_cast<uint64_t>(b.global[i].x)) << i;
+    ASSERT_EQ(std::bit_cast<uint64_t>(a.global[i].theta),
+              std::bit_cast<uint64_t>(b.global[i].theta))
+        << i;
+  }
+  EXPECT_EQ(a.counters.loop_constraints, b.counters.loop_constraints);
+}
+
+TEST(PoseGraph2DTest, NodeCapacityStopsTheGraphWithAWarning) {
+  PoseGraphOptions2D o = TestOptions();
+  o.max_num_nodes = 50;
+  const RunResult r = Drive(o, 80);
+  EXPECT_EQ(r.global.size(), 50u);
+  EXPECT_EQ(r.counters.nodes, 50u);
+  EXPECT_EQ(r.counters.nodes_dropped, 30u);
+  EXPECT_EQ(r.statuses[49], AddNodeStatus::kAdded);
+  EXPECT_EQ(r.statuses[50], AddNodeStatus::kNodeCapacity);
+  EXPECT_NE(r.warnings.find("node capacity"), std::string::npos) << r.warnings;
+}
+
+TEST(PoseGraph2DTest, ConstraintCapacityStopsLoopClosures) {
+  PoseGraphOptions2D o = TestOptions();
+  o.max_num_constraints = 3;
+  const RunResult r = Drive(o);
+  EXPECT_EQ(r.counters.loop_constraints, 3u);
+  EXPECT_GT(r.counters.loop_constraints_dropped, 0u);
+  EXPECT_NE(r.warnings.find("loop constraint capacity"), std::string::npos) << r.warnings;
+}
+
+TEST(PoseGraph2DTest, BadNodesAreRefused) {
+  const SubmapsOptions2D submap_options = TestSubmaps();
+  PoseGraph2D graph(TestOptions(), submap_options);
+  const std::vector<Eigen::Vector2f> points = {{1.f, 0.f}, {0.f, 1.f}};
+  NodeInput2D node;
+  node.time_ns = 1;
+  node.points = points;
+  node.num_insertion_submaps = 1;
+  node.insertion_submaps[0] = 0;
+  node.local_pose.x = std::nan("");
+  EXPECT_EQ(graph.AddNode(node), AddNodeStatus::kInvalid);  // not finite
+  node.local_pose.x = 0.0;
+  node.insertion_submaps[0] = 5;
+  EXPECT_EQ(graph.AddNode(node), AddNodeStatus::kInvalid);  // a submap out of order
+  node.insertion_submaps[0] = 0;
+  node.points = {};
+  EXPECT_EQ(graph.AddNode(node), AddNodeStatus::kInvalid);  // no points
+  node.points = points;
+  EXPECT_EQ(graph.AddNode(node), AddNodeStatus::kAdded);
+  EXPECT_EQ(graph.AddNode(node), AddNodeStatus::kInvalid);  // time did not advance
+  node.time_ns = 2;
+  node.insertion_submaps[0] = 100;  // beyond max_num_submaps = 64, but in order? no: refused
+  EXPECT_NE(graph.AddNode(node), AddNodeStatus::kAdded);
+  graph.Finish();
+  EXPECT_EQ(graph.num_nodes(), 1);
+  EXPECT_EQ(graph.AddNode(node), AddNodeStatus::kStopped);
+  EXPECT_EQ(graph.counters().nodes_dropped, 5u);
+}
+
+TEST(PoseGraph2DTest, OptionsAreValidated) {
+  EXPECT_TRUE(ValidatePoseGraphOptions2D(PoseGraphOptions2D{}).empty());
+  PoseGraphOptions2D o;
+  o.constraint_builder.sampling_ratio = 1.5;
+  EXPECT_NE(ValidatePoseGraphOptions2D(o).find("sampling_ratio"), std::string_view::npos);
+  o = PoseGraphOptions2D{};
+  o.max_num_nodes = 0;
+  EXPECT_NE(ValidatePoseGraphOptions2D(o).find("max_num_nodes"), std::string_view::npos);
+  o = PoseGraphOptions2D{};
+  o.optimization_problem.huber_scale = std::nan("");
+  EXPECT_NE(ValidatePoseGraphOptions2D(o).find("huber_scale"), std::string_view::npos);
+}
+
+}  // namespace
+}  // namespace core
