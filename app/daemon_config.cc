@@ -29,6 +29,7 @@ namespace app {
 namespace {
 
 constexpr std::string_view kSlamTable = "trajectory_builder_2d";
+constexpr std::string_view kPoseGraphTable = "pose_graph";
 
 // A key's target: a field of DaemonConfig.
 template <typename T>
@@ -201,6 +202,8 @@ std::string TablesList() {
   }
   out += '[';
   out += kSlamTable;
+  out += "], [";
+  out += kPoseGraphTable;
   return out += ']';
 }
 
@@ -305,7 +308,7 @@ class Reader {
   void ReadRoot(const toml::table& root, std::vector<std::string>* others) {
     for (auto&& [key, node] : root) {
       const std::string_view name = key.str();
-      if (name == kSlamTable) continue;  // ParseLocalSlamOptions reads it
+      if (name == kSlamTable || name == kPoseGraphTable) continue;  // ParseSlamOptions reads them
       others->emplace_back(name);
       if (!IsDaemonTable(name)) {
         if (node.is_table()) {
@@ -583,11 +586,15 @@ bool ParseImpl(std::string_view toml_text, std::string_view source_name,
   reader.ReadRoot(root, &others);
   reader.CrossChecks(base_dir);
 
-  // [trajectory_builder_2d]: every other top-level name is skipped there (the daemon's
-  // tables, and the unknown ones this reader reported).
+  // [trajectory_builder_2d] and [pose_graph]: every other top-level name is skipped there
+  // (the daemon's tables, and the unknown ones this reader reported).
   const std::vector<std::string_view> skipped(others.begin(), others.end());
   std::string slam_error;
-  if (!ParseLocalSlamOptions(toml_text, source_name, &parsed.slam, &slam_error, skipped)) {
+  SlamOptions slam;
+  if (ParseSlamOptions(toml_text, source_name, &slam, &slam_error, skipped)) {
+    parsed.slam = slam.local;
+    parsed.pose_graph = slam.pose_graph;
+  } else {
     AddSlamErrors(source_name, slam_error, &reader.errors());
   }
 
@@ -690,6 +697,54 @@ void FormatSlam(const core::LocalSlamOptions2D& o, Writer* w) {
   w->Bool("use_odometry", o.use_odometry);
 }
 
+void FormatPoseGraph(const core::PoseGraphOptions2D& o, Writer* w) {
+  w->Table(kPoseGraphTable);
+  w->Bool("enabled", o.enabled);
+  w->Int("optimize_every_n_nodes", o.optimize_every_n_nodes);
+  const auto& cb = o.constraint_builder;
+  w->Double("constraint_builder.sampling_ratio", cb.sampling_ratio);
+  w->Double("constraint_builder.max_constraint_distance", cb.max_constraint_distance);
+  w->Double("constraint_builder.min_score", cb.min_score);
+  w->Double("constraint_builder.loop_closure_translation_weight",
+            cb.loop_closure_translation_weight);
+  w->Double("constraint_builder.loop_closure_rotation_weight", cb.loop_closure_rotation_weight);
+  const auto& fc = cb.fast_correlative_scan_matcher;
+  w->Double("constraint_builder.fast_correlative_scan_matcher.linear_search_window",
+            fc.linear_search_window);
+  w->Double("constraint_builder.fast_correlative_scan_matcher.angular_search_window",
+            fc.angular_search_window);
+  w->Int("constraint_builder.fast_correlative_scan_matcher.branch_and_bound_depth",
+         fc.branch_and_bound_depth);
+  const auto& cs = cb.ceres_scan_matcher;
+  w->Double("constraint_builder.ceres_scan_matcher.occupied_space_weight",
+            cs.occupied_space_weight);
+  w->Double("constraint_builder.ceres_scan_matcher.translation_weight", cs.translation_weight);
+  w->Double("constraint_builder.ceres_scan_matcher.rotation_weight", cs.rotation_weight);
+  w->Bool("constraint_builder.ceres_scan_matcher.ceres_solver_options.use_nonmonotonic_steps",
+          cs.ceres_solver_options.use_nonmonotonic_steps);
+  w->Int("constraint_builder.ceres_scan_matcher.ceres_solver_options.max_num_iterations",
+         cs.ceres_solver_options.max_num_iterations);
+  w->Int("constraint_builder.ceres_scan_matcher.ceres_solver_options.num_threads",
+         cs.ceres_solver_options.num_threads);
+  w->Line("constraint_builder.ceres_scan_matcher.solver",
+          Quote(core::ScanMatchSolverName(cs.solver)));
+  w->Double("matcher_translation_weight", o.matcher_translation_weight);
+  w->Double("matcher_rotation_weight", o.matcher_rotation_weight);
+  const auto& op = o.optimization_problem;
+  w->Double("optimization_problem.huber_scale", op.huber_scale);
+  w->Double("optimization_problem.local_slam_pose_translation_weight",
+            op.local_slam_pose_translation_weight);
+  w->Double("optimization_problem.local_slam_pose_rotation_weight",
+            op.local_slam_pose_rotation_weight);
+  w->Int("optimization_problem.ceres_solver_options.max_num_iterations", op.max_num_iterations);
+  w->Int("max_num_final_iterations", o.max_num_final_iterations);
+  w->Int("max_num_nodes", o.max_num_nodes);
+  w->Int("max_num_submaps", o.max_num_submaps);
+  w->Int("max_points_per_node", o.max_points_per_node);
+  w->Int("max_num_constraints", o.max_num_constraints);
+  w->Int("max_pending_finished_submaps", o.max_pending_finished_submaps);
+}
+
 }  // namespace
 
 std::string_view ToString(DeviceSource source) {
@@ -760,6 +815,7 @@ std::string FormatDaemonConfig(const DaemonConfig& config) {
     w.Line(e.key, value, e.accepted);
   }
   FormatSlam(config.slam, &w);
+  FormatPoseGraph(config.pose_graph, &w);
   return std::move(w.text());
 }
 

@@ -5,8 +5,8 @@
 // its loader. config/limo-mapper.toml lists every key with its default and a comment;
 // config/sim-robot.toml is the simulated robot.
 //
-// Tables: [lidar], [chassis], [gpio], [output], [control], [realtime], [sim] (this file) and
-// [trajectory_builder_2d] (app/slam_config.h, read through ParseLocalSlamOptions).
+// Tables: [lidar], [chassis], [gpio], [output], [control], [realtime], [sim] (this file),
+// [trajectory_builder_2d] and [pose_graph] (app/slam_config.h, read through ParseSlamOptions).
 //
 // Rules (as app/slam_config.h):
 //   * every key is optional: a missing key keeps the default written in the structs below;
@@ -17,9 +17,9 @@
 //     sim.world that is set must name an existing file; control.socket_path fits
 //     sockaddr_un's sun_path (kMaxSocketPathBytes);
 //   * every error reads "<source>:<line>:<column>: <dotted.key>: <what> (got <value>;
-//     expected <accepted>)"; the [trajectory_builder_2d] errors are slam_config's; malformed
-//     TOML gives toml++'s message with its line and column; several errors go on separate
-//     lines, in file order. No exception escapes.
+//     expected <accepted>)"; the [trajectory_builder_2d] and [pose_graph] errors are
+//     slam_config's; malformed TOML gives toml++'s message with its line and column; several
+//     errors go on separate lines, in file order. No exception escapes.
 //
 // Paths: sim.world, when relative, is resolved against `base_dir` (LoadDaemonConfig: the
 // config file's folder) and stored resolved, made absolute and lexically normal, so
@@ -42,6 +42,7 @@
 #include <string_view>
 
 #include "core/local_slam_2d.h"
+#include "core/pose_graph_2d.h"
 
 namespace app {
 
@@ -125,9 +126,10 @@ struct DaemonConfig {
   ControlConfig control;
   RealtimeConfig realtime;
   SimConfig sim;
-  core::LocalSlamOptions2D slam;  // [trajectory_builder_2d] through ParseLocalSlamOptions
-  std::string source_text;        // the whole file as read
-  std::string source_path;        // as given
+  core::LocalSlamOptions2D slam;        // [trajectory_builder_2d] through ParseSlamOptions
+  core::PoseGraphOptions2D pose_graph;  // [pose_graph] through ParseSlamOptions
+  std::string source_text;              // the whole file as read
+  std::string source_path;              // as given
 };
 
 // sockaddr_un::sun_path holds 108 bytes with the terminating NUL.
@@ -145,9 +147,10 @@ inline constexpr std::size_t kMaxSocketPathBytes = 107;
 [[nodiscard]] bool LoadDaemonConfig(const std::string& path, DaemonConfig* config,
                                     std::string* error);
 
-// The config as TOML text with every value, daemon tables and [trajectory_builder_2d] (for
-// `limo-mapper run --print-config`). Parsing it gives back the same config (numbers are
-// written in their shortest exact form); source_text and source_path are not part of it.
+// The config as TOML text with every value, daemon tables, [trajectory_builder_2d] and
+// [pose_graph] (for `limo-mapper run --print-config`). Parsing it gives back the same config
+// (numbers are written in their shortest exact form); source_text and source_path are not
+// part of it.
 std::string FormatDaemonConfig(const DaemonConfig& config);
 
 }  // namespace app

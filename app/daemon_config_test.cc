@@ -123,6 +123,37 @@ std::vector<std::string> Differences(const DaemonConfig& a, const DaemonConfig& 
   LIMO_SLAM(laser_mounting.yaw);
   LIMO_SLAM(use_odometry);
 #undef LIMO_SLAM
+#define LIMO_GRAPH(field) LIMO_DIFF(pose_graph.field, "pose_graph." #field)
+  LIMO_GRAPH(enabled);
+  LIMO_GRAPH(optimize_every_n_nodes);
+  LIMO_GRAPH(constraint_builder.sampling_ratio);
+  LIMO_GRAPH(constraint_builder.max_constraint_distance);
+  LIMO_GRAPH(constraint_builder.min_score);
+  LIMO_GRAPH(constraint_builder.loop_closure_translation_weight);
+  LIMO_GRAPH(constraint_builder.loop_closure_rotation_weight);
+  LIMO_GRAPH(constraint_builder.fast_correlative_scan_matcher.linear_search_window);
+  LIMO_GRAPH(constraint_builder.fast_correlative_scan_matcher.angular_search_window);
+  LIMO_GRAPH(constraint_builder.fast_correlative_scan_matcher.branch_and_bound_depth);
+  LIMO_GRAPH(constraint_builder.ceres_scan_matcher.occupied_space_weight);
+  LIMO_GRAPH(constraint_builder.ceres_scan_matcher.translation_weight);
+  LIMO_GRAPH(constraint_builder.ceres_scan_matcher.rotation_weight);
+  LIMO_GRAPH(constraint_builder.ceres_scan_matcher.ceres_solver_options.use_nonmonotonic_steps);
+  LIMO_GRAPH(constraint_builder.ceres_scan_matcher.ceres_solver_options.max_num_iterations);
+  LIMO_GRAPH(constraint_builder.ceres_scan_matcher.ceres_solver_options.num_threads);
+  LIMO_GRAPH(constraint_builder.ceres_scan_matcher.solver);
+  LIMO_GRAPH(matcher_translation_weight);
+  LIMO_GRAPH(matcher_rotation_weight);
+  LIMO_GRAPH(optimization_problem.huber_scale);
+  LIMO_GRAPH(optimization_problem.local_slam_pose_translation_weight);
+  LIMO_GRAPH(optimization_problem.local_slam_pose_rotation_weight);
+  LIMO_GRAPH(optimization_problem.max_num_iterations);
+  LIMO_GRAPH(max_num_final_iterations);
+  LIMO_GRAPH(max_num_nodes);
+  LIMO_GRAPH(max_num_submaps);
+  LIMO_GRAPH(max_points_per_node);
+  LIMO_GRAPH(max_num_constraints);
+  LIMO_GRAPH(max_pending_finished_submaps);
+#undef LIMO_GRAPH
 #undef LIMO_DIFF
   return out;
 }
@@ -273,6 +304,26 @@ DaemonConfig AllChanged() {
   s.submaps.max_num_finished_submaps = 8;
   s.laser_mounting = {0.1, -0.02, 3.0};
   s.use_odometry = false;
+  core::PoseGraphOptions2D& g = c.pose_graph;
+  g.enabled = false;
+  g.optimize_every_n_nodes = 45;
+  g.constraint_builder.sampling_ratio = 1.0 / 3.0;
+  g.constraint_builder.max_constraint_distance = 12.5;
+  g.constraint_builder.min_score = 0.6;
+  g.constraint_builder.loop_closure_translation_weight = 2e4;
+  g.constraint_builder.loop_closure_rotation_weight = 3e5;
+  g.constraint_builder.fast_correlative_scan_matcher = {5.0, 0.3, 6};
+  g.constraint_builder.ceres_scan_matcher = {
+      15.0, 5.0, 2.0, {false, 12, 2}, core::ScanMatchSolver::kCeres};
+  g.matcher_translation_weight = 250.0;
+  g.matcher_rotation_weight = 800.0;
+  g.optimization_problem = {5.0, 2e5, 3e5, 25};
+  g.max_num_final_iterations = 100;
+  g.max_num_nodes = 5000;
+  g.max_num_submaps = 64;
+  g.max_points_per_node = 512;
+  g.max_num_constraints = 1000;
+  g.max_pending_finished_submaps = 4;
   return c;
 }
 
@@ -298,9 +349,10 @@ TEST(DaemonConfigTest, DifferencesSeesEveryField) {
   EXPECT_EQ(sizeof(app::RealtimeConfig), 16u);
   EXPECT_EQ(sizeof(app::SimConfig), 64u);
   EXPECT_EQ(sizeof(core::LocalSlamOptions2D), 264u);
+  EXPECT_EQ(sizeof(core::PoseGraphOptions2D), 184u);
   // And the checker itself sees a change in every field.
   const DaemonConfig all = AllChanged();
-  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 40u + 38u);  // all but lidar.baud
+  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 40u + 38u + 29u);  // all but lidar.baud
 }
 
 TEST(DaemonConfigTest, ShippedConfigEqualsTheDefaults) {
@@ -406,6 +458,37 @@ TEST(DaemonConfigTest, SlamTableIsReadWithTheDaemonTables) {
   EXPECT_THAT(Differences(p.config, expected), IsEmpty());
 }
 
+TEST(DaemonConfigTest, PoseGraphTableIsReadWithTheOthers) {
+  const Parsed p = Parse(
+      "[pose_graph]\noptimize_every_n_nodes = 30\n[lidar]\nwatchdog_s = 2\n"
+      "[pose_graph.constraint_builder]\nmin_score = 0.65\n[trajectory_builder_2d]\n"
+      "max_range = 12\n");
+  ASSERT_TRUE(p.ok) << p.error;
+  DaemonConfig expected;
+  expected.lidar.watchdog_s = 2.0;
+  expected.slam.max_range = 12.0;
+  expected.pose_graph.optimize_every_n_nodes = 30;
+  expected.pose_graph.constraint_builder.min_score = 0.65;
+  EXPECT_THAT(Differences(p.config, expected), IsEmpty());
+  // Its errors are slam_config's, in file order with the daemon's.
+  EXPECT_EQ(ErrorOf("[pose_graph]\nmax_num_node = 1\n[lidar]\nbaud = 1\n"
+                    "[pose_graph.optimization_problem]\nhuber_scale = \"10\"\n"),
+            "test.toml:2:1: pose_graph.max_num_node: unknown key\n"
+            "test.toml:4:8: lidar.baud: unsupported baud rate (got 1; expected 230400, the "
+            "T-mini Pro's only baud rate)\n"
+            "test.toml:6:15: pose_graph.optimization_problem.huber_scale: expected a number, got "
+            "a string");
+  EXPECT_THAT(ErrorOf("[pose_graph]\nmax_num_submaps = 0\n"),
+              StartsWith("test.toml:2:1: pose_graph.max_num_submaps: "));
+  // A failure leaves the config untouched.
+  DaemonConfig config;
+  config.pose_graph.max_num_nodes = 77;
+  std::string error;
+  EXPECT_FALSE(app::ParseDaemonConfig("[pose_graph]\nmax_num_nodes = 0\n", "test.toml", "/",
+                                      &config, &error));
+  EXPECT_EQ(config.pose_graph.max_num_nodes, 77);
+}
+
 TEST(DaemonConfigTest, FormatRoundTrips) {
   std::vector<DaemonConfig> configs = {DaemonConfig{}, AllChanged()};
   DaemonConfig sim_robot;
@@ -427,6 +510,7 @@ TEST(DaemonConfigTest, FormatRoundTrips) {
     EXPECT_THAT(text, HasSubstr("\n" + std::string(row.key) + " = ")) << row.key;
   }
   EXPECT_THAT(text, HasSubstr("[trajectory_builder_2d]\n"));
+  EXPECT_THAT(text, HasSubstr("[pose_graph]\n"));
   // And the SLAM part alone goes through slam_config as it is.
   core::LocalSlamOptions2D slam;
   ASSERT_TRUE(
@@ -436,6 +520,13 @@ TEST(DaemonConfigTest, FormatRoundTrips) {
   with_slam.slam = slam;
   DaemonConfig expected;
   expected.slam = AllChanged().slam;
+  EXPECT_THAT(Differences(with_slam, expected), IsEmpty());
+  // And both SLAM tables through ParseSlamOptions.
+  app::SlamOptions both;
+  ASSERT_TRUE(app::ParseSlamOptions(app::FormatDaemonConfig(AllChanged()), "f.toml", &both, &error))
+      << error;
+  with_slam.pose_graph = both.pose_graph;
+  expected.pose_graph = AllChanged().pose_graph;
   EXPECT_THAT(Differences(with_slam, expected), IsEmpty());
 }
 
@@ -454,7 +545,8 @@ TEST(DaemonConfigTest, UnknownKeyNamesTheKeyAndWhatIsAccepted) {
 TEST(DaemonConfigTest, UnknownTableNamesTheTablesThatExist) {
   EXPECT_EQ(ErrorOf("[lidar]\nwatchdog_s = 2\n\n[lidr]\ndevice = \"/dev/x\"\n"),
             "test.toml:4:2: lidr: unknown table (got [lidr]; expected one of [lidar], [chassis], "
-            "[gpio], [output], [control], [realtime], [sim], [trajectory_builder_2d])");
+            "[gpio], [output], [control], [realtime], [sim], [trajectory_builder_2d], "
+            "[pose_graph])");
   EXPECT_EQ(ErrorOf("[gpio.extra]\nline = 3\n"),
             "test.toml:1:7: gpio.extra: unknown table (got extra; expected one of enabled, chip, "
             "status_led_line, status_led_active_low, save_button_line, save_button_active_low, "

@@ -29,11 +29,14 @@
 namespace app {
 namespace {
 
-constexpr std::string_view kRootTable = "trajectory_builder_2d";
+constexpr std::string_view kLocalTable = "trajectory_builder_2d";
+constexpr std::string_view kPoseGraphTable = "pose_graph";
 
 // Everything a file can set: the options, and the Cartographer keys that have no counterpart
 // here. Those are accepted only with values for which they make no difference (checked in
-// Validate()), so a tuned Cartographer configuration carries over or fails loudly:
+// Validate()), so a tuned Cartographer configuration carries over or fails loudly.
+//
+// [trajectory_builder_2d]:
 //   num_accumulated_range_data  must be 1: one T-mini Pro revolution is one scan, scans are
 //                               not accumulated;
 //   min_z, max_z                need min_z <= 0 <= max_z: our range data is planar (z = 0),
@@ -47,6 +50,34 @@ constexpr std::string_view kRootTable = "trajectory_builder_2d";
 //                               (there is no loop closure here).
 // Cartographer's pose_extrapolator.imu_based and
 // submaps.range_data_inserter.tsdf_range_data_inserter tables are rejected (kUnsupported).
+//
+// [pose_graph] (one 2D trajectory, no IMU, no fixed-frame poses, no logging of matches or
+// solver summaries here):
+//   constraint_builder.global_localization_min_score  range-checked like min_score, [0, 1);
+//                               no effect (it gates matches against other trajectories);
+//   constraint_builder.log_matches, optimization_problem.log_solver_summary,
+//   log_residual_histograms     any boolean; no effect (logging only);
+//   optimization_problem.odometry_translation_weight, odometry_rotation_weight
+//                               must be 0: the pose graph has no odometry constraints (the
+//                               chassis odometry feeds local SLAM's pose extrapolator), which
+//                               is what zero weights give in Cartographer;
+//   optimization_problem.fixed_frame_pose_translation_weight, _rotation_weight (>= 0),
+//   fixed_frame_pose_use_tolerant_loss (any boolean), fixed_frame_pose_tolerant_loss_param_a,
+//   _param_b (finite, b >= 0)   range-checked; no effect (they act only on fixed-frame pose
+//                               data, e.g. GNSS, which nothing here provides);
+//   optimization_problem.acceleration_weight, rotation_weight (>= 0),
+//   use_online_imu_extrinsics_in_3d, fix_z_in_3d (any boolean)
+//                               no effect (3D only);
+//   optimization_problem.ceres_solver_options.use_nonmonotonic_steps  must be false (the
+//                               optimiser takes monotonic Levenberg-Marquardt steps);
+//   optimization_problem.ceres_solver_options.num_threads  any count in [1, 1024]; no effect
+//                               (the optimiser runs on the pose graph's one worker thread and
+//                               Ceres' threads do not change its result);
+//   global_sampling_ratio       range-checked, [0, 1]; no effect (several trajectories only);
+//   global_constraint_search_after_n_seconds  range-checked, >= 0; no effect (the same);
+//   constraint_builder.fast_correlative_scan_matcher_3d, constraint_builder.ceres_scan_matcher_3d
+//                               tables skipped unread, any content (3D only; kSkippedTables).
+// Cartographer's overlapping_submaps_trimmer_2d is rejected (kUnsupported).
 struct Settings {
   core::LocalSlamOptions2D slam;
   int num_accumulated_range_data = 1;
@@ -55,7 +86,70 @@ struct Settings {
   double imu_gravity_time_constant = 10.0;
   bool use_imu_based = false;
   core::AdaptiveVoxelFilterOptions loop_closure_adaptive_voxel_filter{0.9f, 100, 50.f};
+
+  core::PoseGraphOptions2D pose_graph;
+  struct PoseGraphCompatibility {  // Cartographer's defaults, except the odometry weights
+    double global_localization_min_score = 0.6;
+    bool log_matches = true;
+    double odometry_translation_weight = 0.0;
+    double odometry_rotation_weight = 0.0;
+    double fixed_frame_pose_translation_weight = 1e1;
+    double fixed_frame_pose_rotation_weight = 1e2;
+    bool fixed_frame_pose_use_tolerant_loss = false;
+    double fixed_frame_pose_tolerant_loss_param_a = 1.0;
+    double fixed_frame_pose_tolerant_loss_param_b = 1.0;
+    double acceleration_weight = 1.1e2;
+    double rotation_weight = 1.6e4;
+    bool log_solver_summary = false;
+    bool use_online_imu_extrinsics_in_3d = true;
+    bool fix_z_in_3d = false;
+    bool use_nonmonotonic_steps = false;  // optimization_problem.ceres_solver_options
+    int num_threads = 7;                  // optimization_problem.ceres_solver_options
+    double global_sampling_ratio = 0.003;
+    bool log_residual_histograms = true;
+    double global_constraint_search_after_n_seconds = 10.0;
+  } pg;
 };
+
+bool FiniteAtLeastZero(double v) { return std::isfinite(v) && v >= 0.0; }
+
+std::string ValidatePoseGraphCompatibility(const Settings::PoseGraphCompatibility& c) {
+  if (!(c.global_localization_min_score >= 0.0 && c.global_localization_min_score < 1.0)) {
+    return "pose_graph.constraint_builder.global_localization_min_score must be in [0, 1)";
+  }
+  if (c.odometry_translation_weight != 0.0 || c.odometry_rotation_weight != 0.0) {
+    return "pose_graph.optimization_problem.odometry_*_weight must be 0 (the pose graph has no "
+           "odometry constraints here: the odometry feeds local SLAM's pose extrapolator)";
+  }
+  if (!FiniteAtLeastZero(c.fixed_frame_pose_translation_weight) ||
+      !FiniteAtLeastZero(c.fixed_frame_pose_rotation_weight)) {
+    return "pose_graph.optimization_problem.fixed_frame_pose_*_weight must be finite and >= 0";
+  }
+  if (!std::isfinite(c.fixed_frame_pose_tolerant_loss_param_a) ||
+      !FiniteAtLeastZero(c.fixed_frame_pose_tolerant_loss_param_b)) {
+    return "pose_graph.optimization_problem.fixed_frame_pose_tolerant_loss_param_a must be "
+           "finite and _param_b finite and >= 0";
+  }
+  if (!FiniteAtLeastZero(c.acceleration_weight) || !FiniteAtLeastZero(c.rotation_weight)) {
+    return "pose_graph.optimization_problem.acceleration_weight and rotation_weight must be "
+           "finite and >= 0";
+  }
+  if (c.use_nonmonotonic_steps) {
+    return "pose_graph.optimization_problem.ceres_solver_options.use_nonmonotonic_steps must be "
+           "false (the optimiser takes monotonic steps)";
+  }
+  if (c.num_threads < 1 || c.num_threads > 1024) {
+    return "pose_graph.optimization_problem.ceres_solver_options.num_threads must be in [1, "
+           "1024]";
+  }
+  if (!(c.global_sampling_ratio >= 0.0 && c.global_sampling_ratio <= 1.0)) {
+    return "pose_graph.global_sampling_ratio must be in [0, 1]";
+  }
+  if (!FiniteAtLeastZero(c.global_constraint_search_after_n_seconds)) {
+    return "pose_graph.global_constraint_search_after_n_seconds must be finite and >= 0";
+  }
+  return {};
+}
 
 // Empty when valid, otherwise a message naming the bad value.
 std::string Validate(const Settings& s) {
@@ -81,7 +175,10 @@ std::string Validate(const Settings& s) {
       !m.empty()) {
     return "loop_closure_" + std::string(m);
   }
-  return {};
+  if (const std::string_view m = core::ValidatePoseGraphOptions2D(s.pose_graph); !m.empty()) {
+    return std::string(m);
+  }
+  return ValidatePoseGraphCompatibility(s.pg);
 }
 
 // A key's target: a field of Settings, or (FixedString) the one string value accepted.
@@ -93,87 +190,192 @@ using Target =
                  int& (*)(Settings&), core::ScanMatchSolver& (*)(Settings&), FixedString>;
 
 struct Entry {
-  std::string_view path;  // below trajectory_builder_2d
+  std::string_view path;  // full dotted key, from the top-level table
   Target target;
 };
 
 #define LIMO_FIELD(member) [](Settings& s) -> decltype(auto) { return (s.member); }
 
-// The schema, in Cartographer's order (trajectory_builder_2d.lua), then our additions.
+// The schema: trajectory_builder_2d in Cartographer's order (trajectory_builder_2d.lua),
+// then our additions; then pose_graph.
 const std::array kEntries = {
-    Entry{"use_imu_data", LIMO_FIELD(slam.use_imu_data)},
-    Entry{"min_range", LIMO_FIELD(slam.min_range)},
-    Entry{"max_range", LIMO_FIELD(slam.max_range)},
-    Entry{"min_z", LIMO_FIELD(min_z)},
-    Entry{"max_z", LIMO_FIELD(max_z)},
-    Entry{"missing_data_ray_length", LIMO_FIELD(slam.missing_data_ray_length)},
-    Entry{"num_accumulated_range_data", LIMO_FIELD(num_accumulated_range_data)},
-    Entry{"voxel_filter_size", LIMO_FIELD(slam.voxel_filter_size)},
-    Entry{"adaptive_voxel_filter.max_length", LIMO_FIELD(slam.adaptive_voxel_filter.max_length)},
-    Entry{"adaptive_voxel_filter.min_num_points",
+    Entry{"trajectory_builder_2d.use_imu_data", LIMO_FIELD(slam.use_imu_data)},
+    Entry{"trajectory_builder_2d.min_range", LIMO_FIELD(slam.min_range)},
+    Entry{"trajectory_builder_2d.max_range", LIMO_FIELD(slam.max_range)},
+    Entry{"trajectory_builder_2d.min_z", LIMO_FIELD(min_z)},
+    Entry{"trajectory_builder_2d.max_z", LIMO_FIELD(max_z)},
+    Entry{"trajectory_builder_2d.missing_data_ray_length",
+          LIMO_FIELD(slam.missing_data_ray_length)},
+    Entry{"trajectory_builder_2d.num_accumulated_range_data",
+          LIMO_FIELD(num_accumulated_range_data)},
+    Entry{"trajectory_builder_2d.voxel_filter_size", LIMO_FIELD(slam.voxel_filter_size)},
+    Entry{"trajectory_builder_2d.adaptive_voxel_filter.max_length",
+          LIMO_FIELD(slam.adaptive_voxel_filter.max_length)},
+    Entry{"trajectory_builder_2d.adaptive_voxel_filter.min_num_points",
           LIMO_FIELD(slam.adaptive_voxel_filter.min_num_points)},
-    Entry{"adaptive_voxel_filter.max_range", LIMO_FIELD(slam.adaptive_voxel_filter.max_range)},
-    Entry{"loop_closure_adaptive_voxel_filter.max_length",
+    Entry{"trajectory_builder_2d.adaptive_voxel_filter.max_range",
+          LIMO_FIELD(slam.adaptive_voxel_filter.max_range)},
+    Entry{"trajectory_builder_2d.loop_closure_adaptive_voxel_filter.max_length",
           LIMO_FIELD(loop_closure_adaptive_voxel_filter.max_length)},
-    Entry{"loop_closure_adaptive_voxel_filter.min_num_points",
+    Entry{"trajectory_builder_2d.loop_closure_adaptive_voxel_filter.min_num_points",
           LIMO_FIELD(loop_closure_adaptive_voxel_filter.min_num_points)},
-    Entry{"loop_closure_adaptive_voxel_filter.max_range",
+    Entry{"trajectory_builder_2d.loop_closure_adaptive_voxel_filter.max_range",
           LIMO_FIELD(loop_closure_adaptive_voxel_filter.max_range)},
-    Entry{"use_online_correlative_scan_matching",
+    Entry{"trajectory_builder_2d.use_online_correlative_scan_matching",
           LIMO_FIELD(slam.use_online_correlative_scan_matching)},
-    Entry{"real_time_correlative_scan_matcher.linear_search_window",
+    Entry{"trajectory_builder_2d.real_time_correlative_scan_matcher.linear_search_window",
           LIMO_FIELD(slam.real_time_correlative_scan_matcher.linear_search_window)},
-    Entry{"real_time_correlative_scan_matcher.angular_search_window",
+    Entry{"trajectory_builder_2d.real_time_correlative_scan_matcher.angular_search_window",
           LIMO_FIELD(slam.real_time_correlative_scan_matcher.angular_search_window)},
-    Entry{"real_time_correlative_scan_matcher.translation_delta_cost_weight",
+    Entry{"trajectory_builder_2d.real_time_correlative_scan_matcher.translation_delta_cost_weight",
           LIMO_FIELD(slam.real_time_correlative_scan_matcher.translation_delta_cost_weight)},
-    Entry{"real_time_correlative_scan_matcher.rotation_delta_cost_weight",
+    Entry{"trajectory_builder_2d.real_time_correlative_scan_matcher.rotation_delta_cost_weight",
           LIMO_FIELD(slam.real_time_correlative_scan_matcher.rotation_delta_cost_weight)},
-    Entry{"ceres_scan_matcher.occupied_space_weight",
+    Entry{"trajectory_builder_2d.ceres_scan_matcher.occupied_space_weight",
           LIMO_FIELD(slam.ceres_scan_matcher.occupied_space_weight)},
-    Entry{"ceres_scan_matcher.translation_weight",
+    Entry{"trajectory_builder_2d.ceres_scan_matcher.translation_weight",
           LIMO_FIELD(slam.ceres_scan_matcher.translation_weight)},
-    Entry{"ceres_scan_matcher.rotation_weight",
+    Entry{"trajectory_builder_2d.ceres_scan_matcher.rotation_weight",
           LIMO_FIELD(slam.ceres_scan_matcher.rotation_weight)},
-    Entry{"ceres_scan_matcher.ceres_solver_options.use_nonmonotonic_steps",
+    Entry{"trajectory_builder_2d.ceres_scan_matcher.ceres_solver_options.use_nonmonotonic_steps",
           LIMO_FIELD(slam.ceres_scan_matcher.ceres_solver_options.use_nonmonotonic_steps)},
-    Entry{"ceres_scan_matcher.ceres_solver_options.max_num_iterations",
+    Entry{"trajectory_builder_2d.ceres_scan_matcher.ceres_solver_options.max_num_iterations",
           LIMO_FIELD(slam.ceres_scan_matcher.ceres_solver_options.max_num_iterations)},
-    Entry{"ceres_scan_matcher.ceres_solver_options.num_threads",
+    Entry{"trajectory_builder_2d.ceres_scan_matcher.ceres_solver_options.num_threads",
           LIMO_FIELD(slam.ceres_scan_matcher.ceres_solver_options.num_threads)},
-    Entry{"ceres_scan_matcher.solver", LIMO_FIELD(slam.ceres_scan_matcher.solver)},
-    Entry{"motion_filter.max_time_seconds", LIMO_FIELD(slam.motion_filter.max_time_seconds)},
-    Entry{"motion_filter.max_distance_meters", LIMO_FIELD(slam.motion_filter.max_distance_meters)},
-    Entry{"motion_filter.max_angle_radians", LIMO_FIELD(slam.motion_filter.max_angle_radians)},
-    Entry{"imu_gravity_time_constant", LIMO_FIELD(imu_gravity_time_constant)},
-    Entry{"pose_extrapolator.use_imu_based", LIMO_FIELD(use_imu_based)},
-    Entry{"pose_extrapolator.constant_velocity.imu_gravity_time_constant",
+    Entry{"trajectory_builder_2d.ceres_scan_matcher.solver",
+          LIMO_FIELD(slam.ceres_scan_matcher.solver)},
+    Entry{"trajectory_builder_2d.motion_filter.max_time_seconds",
+          LIMO_FIELD(slam.motion_filter.max_time_seconds)},
+    Entry{"trajectory_builder_2d.motion_filter.max_distance_meters",
+          LIMO_FIELD(slam.motion_filter.max_distance_meters)},
+    Entry{"trajectory_builder_2d.motion_filter.max_angle_radians",
+          LIMO_FIELD(slam.motion_filter.max_angle_radians)},
+    Entry{"trajectory_builder_2d.imu_gravity_time_constant", LIMO_FIELD(imu_gravity_time_constant)},
+    Entry{"trajectory_builder_2d.pose_extrapolator.use_imu_based", LIMO_FIELD(use_imu_based)},
+    Entry{"trajectory_builder_2d.pose_extrapolator.constant_velocity.imu_gravity_time_constant",
           LIMO_FIELD(slam.pose_extrapolator.constant_velocity.imu_gravity_time_constant)},
-    Entry{"pose_extrapolator.constant_velocity.pose_queue_duration",
+    Entry{"trajectory_builder_2d.pose_extrapolator.constant_velocity.pose_queue_duration",
           LIMO_FIELD(slam.pose_extrapolator.constant_velocity.pose_queue_duration)},
-    Entry{"pose_extrapolator.integrate_odometry",
+    Entry{"trajectory_builder_2d.pose_extrapolator.integrate_odometry",
           LIMO_FIELD(slam.pose_extrapolator.integrate_odometry)},
-    Entry{"submaps.num_range_data", LIMO_FIELD(slam.submaps.num_range_data)},
-    Entry{"submaps.grid_options_2d.grid_type", FixedString{"PROBABILITY_GRID"}},
-    Entry{"submaps.grid_options_2d.resolution",
+    Entry{"trajectory_builder_2d.submaps.num_range_data", LIMO_FIELD(slam.submaps.num_range_data)},
+    Entry{"trajectory_builder_2d.submaps.grid_options_2d.grid_type",
+          FixedString{"PROBABILITY_GRID"}},
+    Entry{"trajectory_builder_2d.submaps.grid_options_2d.resolution",
           LIMO_FIELD(slam.submaps.grid_options_2d.resolution)},
-    Entry{"submaps.grid_options_2d.num_x_cells",
+    Entry{"trajectory_builder_2d.submaps.grid_options_2d.num_x_cells",
           LIMO_FIELD(slam.submaps.grid_options_2d.num_x_cells)},
-    Entry{"submaps.grid_options_2d.num_y_cells",
+    Entry{"trajectory_builder_2d.submaps.grid_options_2d.num_y_cells",
           LIMO_FIELD(slam.submaps.grid_options_2d.num_y_cells)},
-    Entry{"submaps.range_data_inserter.range_data_inserter_type",
+    Entry{"trajectory_builder_2d.submaps.range_data_inserter.range_data_inserter_type",
           FixedString{"PROBABILITY_GRID_INSERTER_2D"}},
-    Entry{"submaps.range_data_inserter.probability_grid_range_data_inserter.insert_free_space",
+    Entry{"trajectory_builder_2d.submaps.range_data_inserter.probability_grid_range_data_inserter."
+          "insert_free_space",
           LIMO_FIELD(slam.submaps.range_data_inserter.insert_free_space)},
-    Entry{"submaps.range_data_inserter.probability_grid_range_data_inserter.hit_probability",
+    Entry{"trajectory_builder_2d.submaps.range_data_inserter.probability_grid_range_data_inserter."
+          "hit_probability",
           LIMO_FIELD(slam.submaps.range_data_inserter.hit_probability)},
-    Entry{"submaps.range_data_inserter.probability_grid_range_data_inserter.miss_probability",
+    Entry{"trajectory_builder_2d.submaps.range_data_inserter.probability_grid_range_data_inserter."
+          "miss_probability",
           LIMO_FIELD(slam.submaps.range_data_inserter.miss_probability)},
-    Entry{"submaps.max_num_finished_submaps", LIMO_FIELD(slam.submaps.max_num_finished_submaps)},
-    Entry{"laser_mounting.x", LIMO_FIELD(slam.laser_mounting.x)},
-    Entry{"laser_mounting.y", LIMO_FIELD(slam.laser_mounting.y)},
-    Entry{"laser_mounting.yaw", LIMO_FIELD(slam.laser_mounting.yaw)},
-    Entry{"use_odometry", LIMO_FIELD(slam.use_odometry)},
+    Entry{"trajectory_builder_2d.submaps.max_num_finished_submaps",
+          LIMO_FIELD(slam.submaps.max_num_finished_submaps)},
+    Entry{"trajectory_builder_2d.laser_mounting.x", LIMO_FIELD(slam.laser_mounting.x)},
+    Entry{"trajectory_builder_2d.laser_mounting.y", LIMO_FIELD(slam.laser_mounting.y)},
+    Entry{"trajectory_builder_2d.laser_mounting.yaw", LIMO_FIELD(slam.laser_mounting.yaw)},
+    Entry{"trajectory_builder_2d.use_odometry", LIMO_FIELD(slam.use_odometry)},
+    // pose_graph.lua's order, then our additions.
+    Entry{"pose_graph.enabled", LIMO_FIELD(pose_graph.enabled)},
+    Entry{"pose_graph.optimize_every_n_nodes", LIMO_FIELD(pose_graph.optimize_every_n_nodes)},
+    Entry{"pose_graph.constraint_builder.sampling_ratio",
+          LIMO_FIELD(pose_graph.constraint_builder.sampling_ratio)},
+    Entry{"pose_graph.constraint_builder.max_constraint_distance",
+          LIMO_FIELD(pose_graph.constraint_builder.max_constraint_distance)},
+    Entry{"pose_graph.constraint_builder.min_score",
+          LIMO_FIELD(pose_graph.constraint_builder.min_score)},
+    Entry{"pose_graph.constraint_builder.global_localization_min_score",
+          LIMO_FIELD(pg.global_localization_min_score)},
+    Entry{"pose_graph.constraint_builder.loop_closure_translation_weight",
+          LIMO_FIELD(pose_graph.constraint_builder.loop_closure_translation_weight)},
+    Entry{"pose_graph.constraint_builder.loop_closure_rotation_weight",
+          LIMO_FIELD(pose_graph.constraint_builder.loop_closure_rotation_weight)},
+    Entry{"pose_graph.constraint_builder.log_matches", LIMO_FIELD(pg.log_matches)},
+    Entry{"pose_graph.constraint_builder.fast_correlative_scan_matcher.linear_search_window",
+          LIMO_FIELD(
+              pose_graph.constraint_builder.fast_correlative_scan_matcher.linear_search_window)},
+    Entry{"pose_graph.constraint_builder.fast_correlative_scan_matcher.angular_search_window",
+          LIMO_FIELD(
+              pose_graph.constraint_builder.fast_correlative_scan_matcher.angular_search_window)},
+    Entry{"pose_graph.constraint_builder.fast_correlative_scan_matcher.branch_and_bound_depth",
+          LIMO_FIELD(
+              pose_graph.constraint_builder.fast_correlative_scan_matcher.branch_and_bound_depth)},
+    Entry{"pose_graph.constraint_builder.ceres_scan_matcher.occupied_space_weight",
+          LIMO_FIELD(pose_graph.constraint_builder.ceres_scan_matcher.occupied_space_weight)},
+    Entry{"pose_graph.constraint_builder.ceres_scan_matcher.translation_weight",
+          LIMO_FIELD(pose_graph.constraint_builder.ceres_scan_matcher.translation_weight)},
+    Entry{"pose_graph.constraint_builder.ceres_scan_matcher.rotation_weight",
+          LIMO_FIELD(pose_graph.constraint_builder.ceres_scan_matcher.rotation_weight)},
+    Entry{"pose_graph.constraint_builder.ceres_scan_matcher.ceres_solver_options."
+          "use_nonmonotonic_steps",
+          LIMO_FIELD(pose_graph.constraint_builder.ceres_scan_matcher.ceres_solver_options
+                         .use_nonmonotonic_steps)},
+    Entry{"pose_graph.constraint_builder.ceres_scan_matcher.ceres_solver_options."
+          "max_num_iterations",
+          LIMO_FIELD(pose_graph.constraint_builder.ceres_scan_matcher.ceres_solver_options
+                         .max_num_iterations)},
+    Entry{"pose_graph.constraint_builder.ceres_scan_matcher.ceres_solver_options.num_threads",
+          LIMO_FIELD(
+              pose_graph.constraint_builder.ceres_scan_matcher.ceres_solver_options.num_threads)},
+    Entry{"pose_graph.constraint_builder.ceres_scan_matcher.solver",
+          LIMO_FIELD(pose_graph.constraint_builder.ceres_scan_matcher.solver)},
+    Entry{"pose_graph.matcher_translation_weight",
+          LIMO_FIELD(pose_graph.matcher_translation_weight)},
+    Entry{"pose_graph.matcher_rotation_weight", LIMO_FIELD(pose_graph.matcher_rotation_weight)},
+    Entry{"pose_graph.optimization_problem.huber_scale",
+          LIMO_FIELD(pose_graph.optimization_problem.huber_scale)},
+    Entry{"pose_graph.optimization_problem.acceleration_weight",
+          LIMO_FIELD(pg.acceleration_weight)},
+    Entry{"pose_graph.optimization_problem.rotation_weight", LIMO_FIELD(pg.rotation_weight)},
+    Entry{"pose_graph.optimization_problem.local_slam_pose_translation_weight",
+          LIMO_FIELD(pose_graph.optimization_problem.local_slam_pose_translation_weight)},
+    Entry{"pose_graph.optimization_problem.local_slam_pose_rotation_weight",
+          LIMO_FIELD(pose_graph.optimization_problem.local_slam_pose_rotation_weight)},
+    Entry{"pose_graph.optimization_problem.odometry_translation_weight",
+          LIMO_FIELD(pg.odometry_translation_weight)},
+    Entry{"pose_graph.optimization_problem.odometry_rotation_weight",
+          LIMO_FIELD(pg.odometry_rotation_weight)},
+    Entry{"pose_graph.optimization_problem.fixed_frame_pose_translation_weight",
+          LIMO_FIELD(pg.fixed_frame_pose_translation_weight)},
+    Entry{"pose_graph.optimization_problem.fixed_frame_pose_rotation_weight",
+          LIMO_FIELD(pg.fixed_frame_pose_rotation_weight)},
+    Entry{"pose_graph.optimization_problem.fixed_frame_pose_use_tolerant_loss",
+          LIMO_FIELD(pg.fixed_frame_pose_use_tolerant_loss)},
+    Entry{"pose_graph.optimization_problem.fixed_frame_pose_tolerant_loss_param_a",
+          LIMO_FIELD(pg.fixed_frame_pose_tolerant_loss_param_a)},
+    Entry{"pose_graph.optimization_problem.fixed_frame_pose_tolerant_loss_param_b",
+          LIMO_FIELD(pg.fixed_frame_pose_tolerant_loss_param_b)},
+    Entry{"pose_graph.optimization_problem.log_solver_summary", LIMO_FIELD(pg.log_solver_summary)},
+    Entry{"pose_graph.optimization_problem.use_online_imu_extrinsics_in_3d",
+          LIMO_FIELD(pg.use_online_imu_extrinsics_in_3d)},
+    Entry{"pose_graph.optimization_problem.fix_z_in_3d", LIMO_FIELD(pg.fix_z_in_3d)},
+    Entry{"pose_graph.optimization_problem.ceres_solver_options.use_nonmonotonic_steps",
+          LIMO_FIELD(pg.use_nonmonotonic_steps)},
+    Entry{"pose_graph.optimization_problem.ceres_solver_options.max_num_iterations",
+          LIMO_FIELD(pose_graph.optimization_problem.max_num_iterations)},
+    Entry{"pose_graph.optimization_problem.ceres_solver_options.num_threads",
+          LIMO_FIELD(pg.num_threads)},
+    Entry{"pose_graph.max_num_final_iterations", LIMO_FIELD(pose_graph.max_num_final_iterations)},
+    Entry{"pose_graph.global_sampling_ratio", LIMO_FIELD(pg.global_sampling_ratio)},
+    Entry{"pose_graph.log_residual_histograms", LIMO_FIELD(pg.log_residual_histograms)},
+    Entry{"pose_graph.global_constraint_search_after_n_seconds",
+          LIMO_FIELD(pg.global_constraint_search_after_n_seconds)},
+    Entry{"pose_graph.max_num_nodes", LIMO_FIELD(pose_graph.max_num_nodes)},
+    Entry{"pose_graph.max_num_submaps", LIMO_FIELD(pose_graph.max_num_submaps)},
+    Entry{"pose_graph.max_points_per_node", LIMO_FIELD(pose_graph.max_points_per_node)},
+    Entry{"pose_graph.max_num_constraints", LIMO_FIELD(pose_graph.max_num_constraints)},
+    Entry{"pose_graph.max_pending_finished_submaps",
+          LIMO_FIELD(pose_graph.max_pending_finished_submaps)},
 };
 
 #undef LIMO_FIELD
@@ -184,10 +386,18 @@ struct Unsupported {
   std::string_view reason;
 };
 constexpr std::array kUnsupported = {
-    Unsupported{"pose_extrapolator.imu_based",
+    Unsupported{"trajectory_builder_2d.pose_extrapolator.imu_based",
                 "not supported (2D has only the constant_velocity extrapolator)"},
-    Unsupported{"submaps.range_data_inserter.tsdf_range_data_inserter",
+    Unsupported{"trajectory_builder_2d.submaps.range_data_inserter.tsdf_range_data_inserter",
                 "not supported (only PROBABILITY_GRID_INSERTER_2D)"},
+    Unsupported{"pose_graph.overlapping_submaps_trimmer_2d",
+                "not supported (submaps are not trimmed here)"},
+};
+
+// Cartographer tables accepted with any content and not read: they configure 3D only.
+constexpr std::array<std::string_view, 2> kSkippedTables = {
+    "pose_graph.constraint_builder.fast_correlative_scan_matcher_3d",
+    "pose_graph.constraint_builder.ceres_scan_matcher_3d",
 };
 
 const Entry* FindEntry(std::string_view path) {
@@ -230,9 +440,9 @@ class Reader {
   void ReadRoot(const toml::table& root, std::span<const std::string_view> reserved_tables) {
     for (auto&& [key, node] : root) {
       const std::string_view name = key.str();
-      if (name == kRootTable) {
+      if (name == kLocalTable || name == kPoseGraphTable) {
         if (const toml::table* table = node.as_table()) {
-          ReadTable(*table, "");
+          ReadTable(*table, std::string(name));
         } else {
           Error(key.source(), std::string(name),
                 "expected a table, got " + std::string(TomlTypeName(node.type())));
@@ -240,8 +450,9 @@ class Reader {
       } else if (std::find(reserved_tables.begin(), reserved_tables.end(), name) ==
                  reserved_tables.end()) {
         Error(key.source(), Quoted(name),
-              node.is_table() ? "unknown table (only [trajectory_builder_2d] is read here)"
-                              : "unknown key");
+              node.is_table()
+                  ? "unknown table (only [trajectory_builder_2d] and [pose_graph] are read here)"
+                  : "unknown key");
       }
     }
   }
@@ -279,14 +490,16 @@ class Reader {
   void ReadTable(const toml::table& table, const std::string& path) {
     for (auto&& [key, node] : table) {
       const std::string_view name = key.str();
-      const std::string rel = path.empty() ? Quoted(name) : path + "." + Quoted(name);
-      const std::string full = std::string(kRootTable) + "." + rel;
-      const Entry* entry = IsBareTomlKey(name) ? FindEntry(rel) : nullptr;
+      const std::string full = path + "." + Quoted(name);
+      const Entry* entry = IsBareTomlKey(name) ? FindEntry(full) : nullptr;
+      const bool skipped =
+          IsBareTomlKey(name) &&
+          std::find(kSkippedTables.begin(), kSkippedTables.end(), full) != kSkippedTables.end();
       if (entry != nullptr) {
         Apply(*entry, node, full, key.source());
-      } else if (IsBareTomlKey(name) && IsTable(rel)) {
+      } else if (skipped || (IsBareTomlKey(name) && IsTable(full))) {
         if (const toml::table* sub = node.as_table()) {
-          ReadTable(*sub, rel);
+          if (!skipped) ReadTable(*sub, full);
         } else {
           Error(key.source(), full,
                 "expected a table, got " + std::string(TomlTypeName(node.type())));
@@ -294,7 +507,7 @@ class Reader {
       } else {
         std::string_view what = "unknown key";
         for (const Unsupported& u : kUnsupported) {
-          if (u.path == rel) what = u.reason;
+          if (u.path == full) what = u.reason;
         }
         Error(key.source(), full, what);
       }
@@ -391,9 +604,8 @@ void Revert(const Entry& entry, Settings* settings) {
       entry.target);
 }
 
-bool ParseImpl(std::string_view toml_text, std::string_view source_name,
-               core::LocalSlamOptions2D* options, std::string* error,
-               std::span<const std::string_view> reserved_tables) {
+bool ParseImpl(std::string_view toml_text, std::string_view source_name, SlamOptions* options,
+               std::string* error, std::span<const std::string_view> reserved_tables) {
   toml::table root;
   try {
     root = toml::parse(toml_text, source_name);
@@ -431,15 +643,16 @@ bool ParseImpl(std::string_view toml_text, std::string_view source_name,
     *error = std::string(source_name) + ": " + message;
     return false;
   }
-  *options = settings.slam;
+  options->local = settings.slam;
+  options->pose_graph = settings.pose_graph;
   return true;
 }
 
 }  // namespace
 
-bool ParseLocalSlamOptions(std::string_view toml_text, std::string_view source_name,
-                           core::LocalSlamOptions2D* options, std::string* error,
-                           std::span<const std::string_view> reserved_tables) {
+bool ParseSlamOptions(std::string_view toml_text, std::string_view source_name,
+                      SlamOptions* options, std::string* error,
+                      std::span<const std::string_view> reserved_tables) {
   try {
     return ParseImpl(toml_text, source_name, options, error, reserved_tables);
   } catch (const std::exception& e) {
@@ -448,6 +661,15 @@ bool ParseLocalSlamOptions(std::string_view toml_text, std::string_view source_n
     *error = std::string(source_name) + ": unexpected failure while reading the config";
   }
   return false;
+}
+
+bool ParseLocalSlamOptions(std::string_view toml_text, std::string_view source_name,
+                           core::LocalSlamOptions2D* options, std::string* error,
+                           std::span<const std::string_view> reserved_tables) {
+  SlamOptions both;
+  if (!ParseSlamOptions(toml_text, source_name, &both, error, reserved_tables)) return false;
+  *options = both.local;
+  return true;
 }
 
 bool ReadConfigFile(const std::string& path, std::string* text, std::string* error) {
@@ -485,6 +707,13 @@ bool ReadConfigFile(const std::string& path, std::string* text, std::string* err
     *error = path + ": unexpected failure while reading the config";
   }
   return false;
+}
+
+bool LoadSlamOptions(const std::string& path, SlamOptions* options, std::string* error,
+                     std::span<const std::string_view> reserved_tables) {
+  std::string text;
+  return ReadConfigFile(path, &text, error) &&
+         ParseSlamOptions(text, path, options, error, reserved_tables);
 }
 
 bool LoadLocalSlamOptions(const std::string& path, core::LocalSlamOptions2D* options,

@@ -1,5 +1,6 @@
-// app::ParseLocalSlamOptions / LoadLocalSlamOptions: the shipped config against the struct
-// defaults, every key on its own, and every class of error.
+// app::ParseLocalSlamOptions / LoadLocalSlamOptions and ParseSlamOptions / LoadSlamOptions:
+// the shipped config against the struct defaults, every key on its own, and every class of
+// error, for [trajectory_builder_2d] and [pose_graph].
 
 #include "app/slam_config.h"
 
@@ -16,6 +17,7 @@
 #include <vector>
 
 #include "core/local_slam_2d.h"
+#include "core/pose_graph_2d.h"
 #include "core/scan_matcher_2d.h"
 
 namespace {
@@ -366,9 +368,11 @@ TEST(SlamConfigTest, UnknownTablesAndKeysAnywhere) {
        "table"},
       {"use_imu_data = true\n", "test.toml:1:1: use_imu_data: unknown key"},
       {"[laser]\nport = \"/dev/ttyUSB0\"\n",
-       "test.toml:1:2: laser: unknown table (only [trajectory_builder_2d] is read here)"},
+       "test.toml:1:2: laser: unknown table (only [trajectory_builder_2d] and [pose_graph] are "
+       "read here)"},
       {"[map_builder]\nuse_trajectory_builder_2d = true\n",
-       "test.toml:1:2: map_builder: unknown table (only [trajectory_builder_2d] is read here)"},
+       "test.toml:1:2: map_builder: unknown table (only [trajectory_builder_2d] and [pose_graph] "
+       "are read here)"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.text);
@@ -573,6 +577,495 @@ TEST(SlamConfigTest, LoadReportsFilesThatCannotBeRead) {
   std::ofstream(good) << "[trajectory_builder_2d]\nmax_range = 12.0\n";
   ASSERT_TRUE(app::LoadLocalSlamOptions(good, &options, &error)) << error;
   EXPECT_EQ(options.max_range, 12.0);
+}
+
+// ---------------------------------------------------------------------------------------
+// [pose_graph]
+
+using PoseGraphOptions = core::PoseGraphOptions2D;
+
+// The full dotted names of the pose-graph fields that differ, field by field.
+std::vector<std::string> PoseGraphDifferences(const PoseGraphOptions& a,
+                                              const PoseGraphOptions& b) {
+  std::vector<std::string> out;
+  const auto check = [&out](bool differs, const char* name) {
+    if (differs) out.push_back(std::string("pose_graph.") + name);
+  };
+#define LIMO_DIFF(field, name) check(!(a.field == b.field), name)
+  LIMO_DIFF(enabled, "enabled");
+  LIMO_DIFF(optimize_every_n_nodes, "optimize_every_n_nodes");
+  LIMO_DIFF(constraint_builder.sampling_ratio, "constraint_builder.sampling_ratio");
+  LIMO_DIFF(constraint_builder.max_constraint_distance,
+            "constraint_builder.max_constraint_distance");
+  LIMO_DIFF(constraint_builder.min_score, "constraint_builder.min_score");
+  LIMO_DIFF(constraint_builder.loop_closure_translation_weight,
+            "constraint_builder.loop_closure_translation_weight");
+  LIMO_DIFF(constraint_builder.loop_closure_rotation_weight,
+            "constraint_builder.loop_closure_rotation_weight");
+  LIMO_DIFF(constraint_builder.fast_correlative_scan_matcher.linear_search_window,
+            "constraint_builder.fast_correlative_scan_matcher.linear_search_window");
+  LIMO_DIFF(constraint_builder.fast_correlative_scan_matcher.angular_search_window,
+            "constraint_builder.fast_correlative_scan_matcher.angular_search_window");
+  LIMO_DIFF(constraint_builder.fast_correlative_scan_matcher.branch_and_bound_depth,
+            "constraint_builder.fast_correlative_scan_matcher.branch_and_bound_depth");
+  LIMO_DIFF(constraint_builder.ceres_scan_matcher.occupied_space_weight,
+            "constraint_builder.ceres_scan_matcher.occupied_space_weight");
+  LIMO_DIFF(constraint_builder.ceres_scan_matcher.translation_weight,
+            "constraint_builder.ceres_scan_matcher.translation_weight");
+  LIMO_DIFF(constraint_builder.ceres_scan_matcher.rotation_weight,
+            "constraint_builder.ceres_scan_matcher.rotation_weight");
+  LIMO_DIFF(constraint_builder.ceres_scan_matcher.ceres_solver_options.use_nonmonotonic_steps,
+            "constraint_builder.ceres_scan_matcher.ceres_solver_options.use_nonmonotonic_steps");
+  LIMO_DIFF(constraint_builder.ceres_scan_matcher.ceres_solver_options.max_num_iterations,
+            "constraint_builder.ceres_scan_matcher.ceres_solver_options.max_num_iterations");
+  LIMO_DIFF(constraint_builder.ceres_scan_matcher.ceres_solver_options.num_threads,
+            "constraint_builder.ceres_scan_matcher.ceres_solver_options.num_threads");
+  LIMO_DIFF(constraint_builder.ceres_scan_matcher.solver,
+            "constraint_builder.ceres_scan_matcher.solver");
+  LIMO_DIFF(matcher_translation_weight, "matcher_translation_weight");
+  LIMO_DIFF(matcher_rotation_weight, "matcher_rotation_weight");
+  LIMO_DIFF(optimization_problem.huber_scale, "optimization_problem.huber_scale");
+  LIMO_DIFF(optimization_problem.local_slam_pose_translation_weight,
+            "optimization_problem.local_slam_pose_translation_weight");
+  LIMO_DIFF(optimization_problem.local_slam_pose_rotation_weight,
+            "optimization_problem.local_slam_pose_rotation_weight");
+  LIMO_DIFF(optimization_problem.max_num_iterations,
+            "optimization_problem.ceres_solver_options.max_num_iterations");
+  LIMO_DIFF(max_num_final_iterations, "max_num_final_iterations");
+  LIMO_DIFF(max_num_nodes, "max_num_nodes");
+  LIMO_DIFF(max_num_submaps, "max_num_submaps");
+  LIMO_DIFF(max_points_per_node, "max_points_per_node");
+  LIMO_DIFF(max_num_constraints, "max_num_constraints");
+  LIMO_DIFF(max_pending_finished_submaps, "max_pending_finished_submaps");
+#undef LIMO_DIFF
+  return out;
+}
+
+struct PoseGraphFieldRow {
+  const char* key;  // below pose_graph
+  const char* value;
+  std::function<void(PoseGraphOptions&)> expect;
+};
+
+const std::vector<PoseGraphFieldRow>& PoseGraphFieldRows() {
+  using O = PoseGraphOptions;
+  static const std::vector<PoseGraphFieldRow> rows = {
+      {"enabled", "false", [](O& o) { o.enabled = false; }},
+      {"optimize_every_n_nodes", "35", [](O& o) { o.optimize_every_n_nodes = 35; }},
+      {"constraint_builder.sampling_ratio", "0.5",
+       [](O& o) { o.constraint_builder.sampling_ratio = 0.5; }},
+      {"constraint_builder.max_constraint_distance", "20",  // integer for a float
+       [](O& o) { o.constraint_builder.max_constraint_distance = 20.0; }},
+      {"constraint_builder.min_score", "0.65", [](O& o) { o.constraint_builder.min_score = 0.65; }},
+      {"constraint_builder.loop_closure_translation_weight", "2e4",
+       [](O& o) { o.constraint_builder.loop_closure_translation_weight = 2e4; }},
+      {"constraint_builder.loop_closure_rotation_weight", "5e4",
+       [](O& o) { o.constraint_builder.loop_closure_rotation_weight = 5e4; }},
+      {"constraint_builder.fast_correlative_scan_matcher.linear_search_window", "5.5",
+       [](O& o) { o.constraint_builder.fast_correlative_scan_matcher.linear_search_window = 5.5; }},
+      {"constraint_builder.fast_correlative_scan_matcher.angular_search_window",
+       "0.3490658503988659",
+       [](O& o) {
+         o.constraint_builder.fast_correlative_scan_matcher.angular_search_window =
+             0.3490658503988659;
+       }},
+      {"constraint_builder.fast_correlative_scan_matcher.branch_and_bound_depth", "6",
+       [](O& o) { o.constraint_builder.fast_correlative_scan_matcher.branch_and_bound_depth = 6; }},
+      {"constraint_builder.ceres_scan_matcher.occupied_space_weight", "15",
+       [](O& o) { o.constraint_builder.ceres_scan_matcher.occupied_space_weight = 15.0; }},
+      {"constraint_builder.ceres_scan_matcher.translation_weight", "5.5",
+       [](O& o) { o.constraint_builder.ceres_scan_matcher.translation_weight = 5.5; }},
+      {"constraint_builder.ceres_scan_matcher.rotation_weight", "2.5",
+       [](O& o) { o.constraint_builder.ceres_scan_matcher.rotation_weight = 2.5; }},
+      {"constraint_builder.ceres_scan_matcher.ceres_solver_options.use_nonmonotonic_steps", "false",
+       [](O& o) {
+         o.constraint_builder.ceres_scan_matcher.ceres_solver_options.use_nonmonotonic_steps =
+             false;
+       }},
+      {"constraint_builder.ceres_scan_matcher.ceres_solver_options.max_num_iterations", "20",
+       [](O& o) {
+         o.constraint_builder.ceres_scan_matcher.ceres_solver_options.max_num_iterations = 20;
+       }},
+      {"constraint_builder.ceres_scan_matcher.ceres_solver_options.num_threads", "2",
+       [](O& o) { o.constraint_builder.ceres_scan_matcher.ceres_solver_options.num_threads = 2; }},
+      {"constraint_builder.ceres_scan_matcher.solver", "\"ceres\"",
+       [](O& o) {
+         o.constraint_builder.ceres_scan_matcher.solver = core::ScanMatchSolver::kCeres;
+       }},
+      {"matcher_translation_weight", "250", [](O& o) { o.matcher_translation_weight = 250.0; }},
+      {"matcher_rotation_weight", "800.5", [](O& o) { o.matcher_rotation_weight = 800.5; }},
+      {"optimization_problem.huber_scale", "5",
+       [](O& o) { o.optimization_problem.huber_scale = 5; }},
+      {"optimization_problem.local_slam_pose_translation_weight", "2e5",
+       [](O& o) { o.optimization_problem.local_slam_pose_translation_weight = 2e5; }},
+      {"optimization_problem.local_slam_pose_rotation_weight", "3e5",
+       [](O& o) { o.optimization_problem.local_slam_pose_rotation_weight = 3e5; }},
+      {"optimization_problem.ceres_solver_options.max_num_iterations", "25",
+       [](O& o) { o.optimization_problem.max_num_iterations = 25; }},
+      {"max_num_final_iterations", "100", [](O& o) { o.max_num_final_iterations = 100; }},
+      {"max_num_nodes", "5000", [](O& o) { o.max_num_nodes = 5000; }},
+      {"max_num_submaps", "64", [](O& o) { o.max_num_submaps = 64; }},
+      {"max_points_per_node", "512", [](O& o) { o.max_points_per_node = 512; }},
+      {"max_num_constraints", "1000", [](O& o) { o.max_num_constraints = 1000; }},
+      {"max_pending_finished_submaps", "4", [](O& o) { o.max_pending_finished_submaps = 4; }},
+  };
+  return rows;
+}
+
+// Cartographer keys accepted as no-ops (set to a value other than Cartographer's default
+// where several are accepted).
+constexpr NoEffectRow kPoseGraphNoEffectRows[] = {
+    {"constraint_builder.global_localization_min_score", "0.7", false},
+    {"constraint_builder.log_matches", "false", false},
+    {"constraint_builder.fast_correlative_scan_matcher_3d",
+     "{ branch_and_bound_depth = 8, linear_z_search_window = 1.0, anything = \"goes\" }", false},
+    {"constraint_builder.ceres_scan_matcher_3d",
+     "{ occupied_space_weight_0 = 5.0, ceres_solver_options = { max_num_iterations = 10 } }",
+     false},
+    {"optimization_problem.odometry_translation_weight", "0", false},
+    {"optimization_problem.odometry_rotation_weight", "0.0", false},
+    {"optimization_problem.fixed_frame_pose_translation_weight", "20", false},
+    {"optimization_problem.fixed_frame_pose_rotation_weight", "0", false},
+    {"optimization_problem.fixed_frame_pose_use_tolerant_loss", "true", false},
+    {"optimization_problem.fixed_frame_pose_tolerant_loss_param_a", "-2", false},
+    {"optimization_problem.fixed_frame_pose_tolerant_loss_param_b", "3", false},
+    {"optimization_problem.acceleration_weight", "50", false},
+    {"optimization_problem.rotation_weight", "1e3", false},
+    {"optimization_problem.log_solver_summary", "true", false},
+    {"optimization_problem.use_online_imu_extrinsics_in_3d", "false", false},
+    {"optimization_problem.fix_z_in_3d", "true", false},
+    {"optimization_problem.ceres_solver_options.use_nonmonotonic_steps", "false", false},
+    {"optimization_problem.ceres_solver_options.num_threads", "4", false},
+    {"global_sampling_ratio", "0.01", false},
+    {"global_constraint_search_after_n_seconds", "0", false},
+    {"log_residual_histograms", "false", false},
+};
+
+struct BothParsed {
+  bool ok = false;
+  app::SlamOptions options;
+  std::string error;
+};
+
+BothParsed ParseBoth(const std::string& text) {
+  BothParsed p;
+  p.ok = app::ParseSlamOptions(text, "test.toml", &p.options, &p.error);
+  return p;
+}
+
+// One key under [pose_graph], written as a dotted key on line 2.
+BothParsed ParsePoseGraphKey(const std::string& key, const std::string& value) {
+  return ParseBoth("[pose_graph]\n" + key + " = " + value + "\n");
+}
+
+TEST(SlamConfigTest, PoseGraphDifferencesSeesEveryField) {
+  // A field added to core::PoseGraphOptions2D (or a changed type) changes the size: add it to
+  // PoseGraphDifferences(), the rows here, the parser's schema and config/limo-mapper.toml.
+  EXPECT_EQ(sizeof(PoseGraphOptions), 184u) << "core::PoseGraphOptions2D changed; see the comment";
+  PoseGraphOptions all;
+  for (const PoseGraphFieldRow& row : PoseGraphFieldRows()) row.expect(all);
+  EXPECT_EQ(PoseGraphDifferences(all, PoseGraphOptions{}).size(), PoseGraphFieldRows().size());
+  EXPECT_EQ(PoseGraphFieldRows().size(), 29u);
+}
+
+TEST(SlamConfigTest, ShippedConfigEqualsThePoseGraphDefaults) {
+  app::SlamOptions options;
+  options.pose_graph.max_num_nodes = -1;  // must be overwritten
+  options.local.max_range = -1.0;
+  std::string error;
+  ASSERT_TRUE(app::LoadSlamOptions(kConfigPath, &options, &error)) << error;
+  EXPECT_THAT(PoseGraphDifferences(options.pose_graph, PoseGraphOptions{}), IsEmpty());
+  EXPECT_THAT(Differences(options.local, Options{}), IsEmpty());
+}
+
+TEST(SlamConfigTest, ShippedConfigSetsEveryPoseGraphKey) {
+  std::set<std::string> in_file;
+  try {
+    const toml::table root = toml::parse_file(kConfigPath);
+    ASSERT_NE(root["pose_graph"].as_table(), nullptr);
+    CollectKeys(*root["pose_graph"].as_table(), "pose_graph", &in_file);
+  } catch (const toml::parse_error& e) {
+    FAIL() << e.description();
+  }
+  std::set<std::string> expected;
+  for (const PoseGraphFieldRow& row : PoseGraphFieldRows()) {
+    expected.insert(std::string("pose_graph.") + row.key);
+  }
+  EXPECT_EQ(in_file, expected);
+}
+
+TEST(SlamConfigTest, EachPoseGraphKeyChangesExactlyItsField) {
+  for (const PoseGraphFieldRow& row : PoseGraphFieldRows()) {
+    SCOPED_TRACE(row.key);
+    const BothParsed p = ParsePoseGraphKey(row.key, row.value);
+    ASSERT_TRUE(p.ok) << p.error;
+    EXPECT_THAT(PoseGraphDifferences(p.options.pose_graph, PoseGraphOptions{}),
+                ElementsAre(std::string("pose_graph.") + row.key));
+    PoseGraphOptions expected;
+    row.expect(expected);
+    EXPECT_THAT(PoseGraphDifferences(p.options.pose_graph, expected), IsEmpty());
+    EXPECT_THAT(Differences(p.options.local, Options{}), IsEmpty());
+  }
+}
+
+TEST(SlamConfigTest, BothTablesTogetherAndInTheirTables) {
+  const BothParsed p = ParseBoth(R"(
+[trajectory_builder_2d]
+min_range = 0.3
+[pose_graph]
+optimize_every_n_nodes = 45
+constraint_builder = { min_score = 0.6, fast_correlative_scan_matcher = { branch_and_bound_depth = 5 } }
+[pose_graph.optimization_problem.ceres_solver_options]
+max_num_iterations = 20
+[trajectory_builder_2d.submaps]
+num_range_data = 35
+)");
+  ASSERT_TRUE(p.ok) << p.error;
+  Options local;
+  local.min_range = 0.3;
+  local.submaps.num_range_data = 35;
+  EXPECT_THAT(Differences(p.options.local, local), IsEmpty());
+  PoseGraphOptions graph;
+  graph.optimize_every_n_nodes = 45;
+  graph.constraint_builder.min_score = 0.6;
+  graph.constraint_builder.fast_correlative_scan_matcher.branch_and_bound_depth = 5;
+  graph.optimization_problem.max_num_iterations = 20;
+  EXPECT_THAT(PoseGraphDifferences(p.options.pose_graph, graph), IsEmpty());
+}
+
+TEST(SlamConfigTest, PoseGraphCompatibilityKeysChangeNothing) {
+  for (const NoEffectRow& row : kPoseGraphNoEffectRows) {
+    SCOPED_TRACE(row.key);
+    const BothParsed p = ParsePoseGraphKey(row.key, row.value);
+    ASSERT_TRUE(p.ok) << p.error;
+    EXPECT_THAT(PoseGraphDifferences(p.options.pose_graph, PoseGraphOptions{}), IsEmpty());
+    EXPECT_THAT(Differences(p.options.local, Options{}), IsEmpty());
+  }
+}
+
+TEST(SlamConfigTest, PoseGraphCompatibilityKeysWithAnEffectAreRejected) {
+  struct Case {
+    const char* key;
+    const char* value;
+    const char* message;
+  };
+  const Case cases[] = {
+      {"constraint_builder.global_localization_min_score", "1.5",
+       "global_localization_min_score must be in [0, 1)"},
+      {"optimization_problem.odometry_translation_weight", "1e5", "odometry_*_weight must be 0"},
+      {"optimization_problem.odometry_rotation_weight", "1", "odometry_*_weight must be 0"},
+      {"optimization_problem.fixed_frame_pose_translation_weight", "-1",
+       "fixed_frame_pose_*_weight must be finite and >= 0"},
+      {"optimization_problem.fixed_frame_pose_tolerant_loss_param_a", "nan", "param_a must be"},
+      {"optimization_problem.fixed_frame_pose_tolerant_loss_param_b", "-1", "_param_b finite"},
+      {"optimization_problem.acceleration_weight", "inf",
+       "acceleration_weight and rotation_weight"},
+      {"optimization_problem.rotation_weight", "-3", "acceleration_weight and rotation_weight"},
+      {"optimization_problem.ceres_solver_options.use_nonmonotonic_steps", "true",
+       "use_nonmonotonic_steps must be false"},
+      {"optimization_problem.ceres_solver_options.num_threads", "0",
+       "num_threads must be in [1, 1024]"},
+      {"global_sampling_ratio", "2", "global_sampling_ratio must be in [0, 1]"},
+      {"global_constraint_search_after_n_seconds", "-1",
+       "global_constraint_search_after_n_seconds must be finite"},
+      {"overlapping_submaps_trimmer_2d", "{ fresh_submaps_count = 1 }",
+       "not supported (submaps are not trimmed here)"},
+      {"constraint_builder.fast_correlative_scan_matcher_3d", "8",
+       "expected a table, got an integer"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.key);
+    const BothParsed p = ParsePoseGraphKey(c.key, c.value);
+    ASSERT_FALSE(p.ok);
+    EXPECT_THAT(p.error,
+                StartsWith("test.toml:2:" + KeyColumn(c.key) + ": pose_graph." + c.key + ": "));
+    EXPECT_THAT(p.error, HasSubstr(c.message));
+  }
+}
+
+TEST(SlamConfigTest, PoseGraphUnknownKeysAnywhere) {
+  struct Case {
+    const char* text;
+    const char* error;
+  };
+  const Case cases[] = {
+      {"[pose_graph.constraint_builder]\nmin_scor = 0.5\n",
+       "test.toml:2:1: pose_graph.constraint_builder.min_scor: unknown key"},
+      {"[pose_graph]\nfast_correlative_scan_matcher.linear_search_window = 3\n",
+       "test.toml:2:1: pose_graph.fast_correlative_scan_matcher: unknown key"},
+      {"[pose_graph.optimization_problem]\nmax_num_iterations = 10\n",
+       "test.toml:2:1: pose_graph.optimization_problem.max_num_iterations: unknown key"},
+      {"[pose_graph.constraint_builder.ceres_scan_matcher_2d]\nrotation_weight = 1\n",
+       "test.toml:1:32: pose_graph.constraint_builder.ceres_scan_matcher_2d: unknown key"},
+      {"[pose_graph]\nenabled = true\n[pose_graph.trimmer]\nx = 1\n",
+       "test.toml:3:13: pose_graph.trimmer: unknown key"},
+      {"[trajectory_builder_2d]\noptimize_every_n_nodes = 90\n",
+       "test.toml:2:1: trajectory_builder_2d.optimize_every_n_nodes: unknown key"},
+      {"[pose_graph]\nmin_range = 0.5\n", "test.toml:2:1: pose_graph.min_range: unknown key"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.text);
+    const BothParsed p = ParseBoth(c.text);
+    ASSERT_FALSE(p.ok);
+    EXPECT_EQ(p.error, c.error);
+  }
+}
+
+TEST(SlamConfigTest, PoseGraphWrongTypes) {
+  struct Case {
+    const char* key;
+    const char* value;
+    const char* message;
+  };
+  const Case cases[] = {
+      {"enabled", "1", "expected a boolean (true or false), got an integer"},
+      {"optimize_every_n_nodes", "90.0", "expected an integer, got a float"},
+      {"constraint_builder.min_score", "\"0.5\"", "expected a number, got a string"},
+      {"constraint_builder.fast_correlative_scan_matcher.branch_and_bound_depth", "7.5",
+       "expected an integer, got a float"},
+      {"constraint_builder.ceres_scan_matcher.solver", "1", "expected a string, got an integer"},
+      {"constraint_builder", "3", "expected a table, got an integer"},
+      {"optimization_problem.ceres_solver_options", "[50]", "expected a table, got an array"},
+      {"max_num_nodes", "3000000000", "3000000000 is out of the range of a 32-bit integer"},
+      {"optimization_problem.ceres_solver_options.num_threads", "7.0",
+       "expected an integer, got a float"},
+      {"constraint_builder.log_matches", "1", "expected a boolean (true or false), got an integer"},
+      {"constraint_builder.fast_correlative_scan_matcher_3d", "\"none\"",
+       "expected a table, got a string"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(std::string(c.key) + " = " + c.value);
+    const BothParsed p = ParsePoseGraphKey(c.key, c.value);
+    ASSERT_FALSE(p.ok);
+    EXPECT_THAT(p.error, MatchesRegex("test\\.toml:2:[0-9]+: pose_graph\\..*"));
+    EXPECT_THAT(p.error, HasSubstr(std::string("pose_graph.") + c.key + ": "));
+    EXPECT_THAT(p.error, HasSubstr(c.message));
+  }
+  const BothParsed array_of_tables = ParseBoth("[[pose_graph]]\nenabled = true\n");
+  ASSERT_FALSE(array_of_tables.ok);
+  EXPECT_THAT(array_of_tables.error, HasSubstr("pose_graph: expected a table, got an array"));
+  const BothParsed solver =
+      ParsePoseGraphKey("constraint_builder.ceres_scan_matcher.solver", "\"g2o\"");
+  ASSERT_FALSE(solver.ok);
+  EXPECT_THAT(solver.error, HasSubstr("pose_graph.constraint_builder.ceres_scan_matcher.solver: "
+                                      "unknown solver \"g2o\""));
+}
+
+TEST(SlamConfigTest, PoseGraphOutOfRangeValuesNameTheKeyAndLine) {
+  struct Case {
+    const char* key;
+    const char* value;
+    const char* message;  // part of core::ValidatePoseGraphOptions2D's message
+  };
+  const Case cases[] = {
+      {"optimize_every_n_nodes", "-1", "optimize_every_n_nodes"},
+      {"constraint_builder.sampling_ratio", "1.5", "sampling_ratio"},
+      {"constraint_builder.max_constraint_distance", "-1", "max_constraint_distance"},
+      {"constraint_builder.min_score", "1", "min_score"},
+      {"constraint_builder.loop_closure_translation_weight", "0", "loop_closure_*_weight"},
+      {"constraint_builder.loop_closure_rotation_weight", "nan", "loop_closure_*_weight"},
+      {"constraint_builder.fast_correlative_scan_matcher.linear_search_window", "-1",
+       "linear_search_window"},
+      {"constraint_builder.fast_correlative_scan_matcher.angular_search_window", "4",
+       "angular_search_window"},
+      {"constraint_builder.fast_correlative_scan_matcher.branch_and_bound_depth", "13",
+       "branch_and_bound_depth"},
+      {"constraint_builder.ceres_scan_matcher.occupied_space_weight", "0", "occupied_space_weight"},
+      {"constraint_builder.ceres_scan_matcher.ceres_solver_options.max_num_iterations", "0",
+       "max_num_iterations"},
+      {"constraint_builder.ceres_scan_matcher.ceres_solver_options.num_threads", "0",
+       "num_threads"},
+      {"matcher_translation_weight", "-5", "matcher_*_weight"},
+      {"optimization_problem.huber_scale", "0", "huber_scale"},
+      {"optimization_problem.local_slam_pose_rotation_weight", "inf", "local_slam_pose_*_weight"},
+      {"optimization_problem.ceres_solver_options.max_num_iterations", "0", "max_num_iterations"},
+      {"max_num_final_iterations", "0", "max_num_final_iterations"},
+      {"max_num_nodes", "0", "max_num_nodes"},
+      {"max_num_submaps", "0", "max_num_submaps"},
+      {"max_points_per_node", "20000", "max_points_per_node"},
+      {"max_num_constraints", "-1", "max_num_constraints"},
+      {"max_pending_finished_submaps", "31", "max_pending_finished_submaps"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.key);
+    // The bad key on line 4, between valid ones.
+    const BothParsed p = ParseBoth(std::string("[pose_graph]\nenabled = true\n\n") + c.key + " = " +
+                                   c.value + "\nglobal_sampling_ratio = 0.01\n");
+    ASSERT_FALSE(p.ok);
+    EXPECT_THAT(p.error,
+                StartsWith("test.toml:4:" + KeyColumn(c.key) + ": pose_graph." + c.key + ": "));
+    EXPECT_THAT(p.error, HasSubstr(c.message));
+  }
+}
+
+TEST(SlamConfigTest, APoseGraphConstraintBetweenKeysNamesTheFirstOfThem) {
+  // max_num_nodes * max_points_per_node is bounded: each alone is fine, together they fail.
+  const BothParsed p =
+      ParseBoth("[pose_graph]\nmax_points_per_node = 4096\nmax_num_nodes = 1000000\n");
+  ASSERT_FALSE(p.ok);
+  EXPECT_THAT(p.error, StartsWith("test.toml:2:1: pose_graph.max_points_per_node: "));
+  EXPECT_THAT(p.error, HasSubstr("max_num_nodes * max_points_per_node"));
+  EXPECT_TRUE(ParsePoseGraphKey("max_points_per_node", "4096").ok);
+  EXPECT_TRUE(ParsePoseGraphKey("max_num_nodes", "1000000").ok);
+}
+
+TEST(SlamConfigTest, TheLocalLoaderValidatesAndIgnoresThePoseGraph) {
+  Options options;
+  std::string error;
+  ASSERT_TRUE(app::ParseLocalSlamOptions(
+      "[trajectory_builder_2d]\nmax_range = 12.0\n[pose_graph]\nmax_num_nodes = 100\n", "t.toml",
+      &options, &error))
+      << error;
+  Options expected;
+  expected.max_range = 12.0;
+  EXPECT_THAT(Differences(options, expected), IsEmpty());
+  EXPECT_FALSE(app::ParseLocalSlamOptions(
+      "[trajectory_builder_2d]\nmax_range = 12.0\n[pose_graph.constraint_builder]\nmin_score = 2\n",
+      "t.toml", &options, &error));
+  EXPECT_THAT(error, StartsWith("t.toml:4:1: pose_graph.constraint_builder.min_score: "));
+  EXPECT_FALSE(
+      app::ParseLocalSlamOptions("[pose_graph]\nmax_num_node = 1\n", "t.toml", &options, &error));
+  EXPECT_EQ(error, "t.toml:2:1: pose_graph.max_num_node: unknown key");
+  EXPECT_EQ(options.max_range, 12.0);  // untouched by the failures
+}
+
+TEST(SlamConfigTest, SlamOptionsAreUntouchedOnFailure) {
+  app::SlamOptions options;
+  options.local.max_range = 123.0;
+  options.pose_graph.max_num_nodes = 77;
+  std::string error;
+  EXPECT_FALSE(app::ParseSlamOptions(
+      "[trajectory_builder_2d]\nmax_range = 5.0\n[pose_graph]\nmax_num_nodes = 5\nbad = 1\n",
+      "t.toml", &options, &error));
+  EXPECT_EQ(error, "t.toml:5:1: pose_graph.bad: unknown key");
+  EXPECT_EQ(options.local.max_range, 123.0);
+  EXPECT_EQ(options.pose_graph.max_num_nodes, 77);
+  // The reserved tables are skipped as for the local loader, and only those.
+  const std::string_view reserved[] = {"lidar"};
+  EXPECT_TRUE(app::ParseSlamOptions("[lidar]\nx = 1\n[pose_graph]\nmax_num_nodes = 5\n", "t.toml",
+                                    &options, &error, reserved))
+      << error;
+  EXPECT_EQ(options.pose_graph.max_num_nodes, 5);
+  EXPECT_FALSE(app::ParseSlamOptions("[lidar]\nx = 1\n", "t.toml", &options, &error, {}));
+}
+
+TEST(SlamConfigTest, LoadSlamOptionsReadsAFile) {
+  std::filesystem::create_directories(LIMO_TEST_TMP_DIR);
+  app::SlamOptions options;
+  std::string error;
+  const std::string missing = std::string(LIMO_TEST_TMP_DIR) + "/no_such_slam_config.toml";
+  EXPECT_FALSE(app::LoadSlamOptions(missing, &options, &error));
+  EXPECT_THAT(error, StartsWith(missing + ": cannot open: "));
+  const std::string bad = std::string(LIMO_TEST_TMP_DIR) + "/bad_pose_graph_config.toml";
+  std::ofstream(bad) << "[pose_graph]\n\nmax_num_submaps = 0\n";
+  EXPECT_FALSE(app::LoadSlamOptions(bad, &options, &error));
+  EXPECT_THAT(error, StartsWith(bad + ":3:1: pose_graph.max_num_submaps: "));
+  const std::string good = std::string(LIMO_TEST_TMP_DIR) + "/good_pose_graph_config.toml";
+  std::ofstream(good) << "[trajectory_builder_2d]\nmax_range = 12.0\n[pose_graph]\nenabled = "
+                         "false\n";
+  ASSERT_TRUE(app::LoadSlamOptions(good, &options, &error)) << error;
+  EXPECT_EQ(options.local.max_range, 12.0);
+  EXPECT_FALSE(options.pose_graph.enabled);
 }
 
 }  // namespace
