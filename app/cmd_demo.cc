@@ -186,11 +186,13 @@ bool RunDatasetDemo(const DemoArgs& args, std::string* json) {
   ReplayOptions options;
   options.log_path = log;
   std::string error;
-  if (!ParseLocalSlamOptions(EmbeddedFreiburgConfig(), kEmbeddedFreiburgConfigName, &options.slam,
-                             &error)) {
+  SlamOptions slam;
+  if (!ParseSlamOptions(EmbeddedFreiburgConfig(), kEmbeddedFreiburgConfigName, &slam, &error)) {
     std::fprintf(stderr, "limo-mapper demo: %s\n", error.c_str());
     return false;
   }
+  options.slam = slam.local;
+  options.pose_graph = slam.pose_graph;
   options.slam.ceres_scan_matcher.solver =
       args.solver == "ceres" ? core::ScanMatchSolver::kCeres : core::ScanMatchSolver::kStaticLm;
   const bool tty = !args.json && isatty(fileno(stderr)) != 0;
@@ -226,6 +228,8 @@ bool RunDatasetDemo(const DemoArgs& args, std::string* json) {
     return false;
   }
   const double factor = result.data_seconds / result.wall_seconds;
+  const uint64_t loop_closures =
+      result.pose_graph != nullptr ? result.pose_graph->counters().loop_constraints : 0;
   char buffer[768];
   std::snprintf(buffer, sizeof(buffer),
                 "{\"log\": %s, \"scans\": %llu, \"data_seconds\": %.3f, \"wall_seconds\": %.3f, "
@@ -233,29 +237,31 @@ bool RunDatasetDemo(const DemoArgs& args, std::string* json) {
                 "\"relations\": %zu, \"trans_abs_mean\": %.6f, \"trans_abs_std\": %.6f, "
                 "\"rot_abs_mean_deg\": %.6f, \"near_relations\": %zu, "
                 "\"near_trans_abs_mean\": %.6f, \"near_rot_abs_mean_deg\": %.6f, "
-                "\"out_dir\": %s}",
+                "\"loop_closures\": %llu, \"out_dir\": %s}",
                 JsonString(log).c_str(), static_cast<unsigned long long>(result.scans),
                 result.data_seconds, result.wall_seconds, factor, result.mean_scan_us,
                 result.p99_scan_us, all->used, all->trans_abs_m.mean, all->trans_abs_m.std,
                 all->rot_abs_deg.mean, near->used, near->trans_abs_m.mean, near->rot_abs_deg.mean,
-                JsonString(out).c_str());
+                static_cast<unsigned long long>(loop_closures), JsonString(out).c_str());
   *json = buffer;
   if (!args.json) {
-    std::printf("recorded data: the Intel Research Lab log (%s), local SLAM with %s\n", log.c_str(),
-                std::string(kEmbeddedFreiburgConfigName).c_str());
+    std::printf("recorded data: the Intel Research Lab log (%s), local and global SLAM with %s\n",
+                log.c_str(), std::string(kEmbeddedFreiburgConfigName).c_str());
     std::printf(
         "  %llu scans, %.0f s of data in %.2f s: %.0fx real time (mean %.0f us, "
         "p99 %.0f us per scan)\n",
         static_cast<unsigned long long>(result.scans), result.data_seconds, result.wall_seconds,
         factor, result.mean_scan_us, result.p99_scan_us);
     std::printf(
-        "  relations (%zu): %.3f +- %.3f m, %.2f deg; at most 50 scans apart (%zu): "
+        "  relations (%zu): %.4f +- %.4f m, %.3f deg; at most 50 scans apart (%zu): "
         "%.4f m, %.3f deg\n",
         all->used, all->trans_abs_m.mean, all->trans_abs_m.std, all->rot_abs_deg.mean, near->used,
         near->trans_abs_m.mean, near->rot_abs_deg.mean);
     std::printf(
-        "  (Cartographer's local SLAM on this log: 1.38 m and 0.0155 m; raw odometry "
-        "7.37 m and 0.0235 m)\n");
+        "  %llu loop closures (Cartographer with loop closure, Hess et al. 2016: 0.0229 m and "
+        "0.453 deg; its local SLAM alone: 1.38 m and 0.0155 m; raw odometry "
+        "7.37 m and 0.0235 m)\n",
+        static_cast<unsigned long long>(loop_closures));
     std::printf("  wrote %s/: map.pgm, map.yaml, map.png, trajectory.png, trajectory.txt\n",
                 out.c_str());
   }

@@ -1,4 +1,4 @@
-// limo-mapper replay LOG: local SLAM over a recorded CARMEN log (app/replay.h) or a raw
+// limo-mapper replay LOG: local and global SLAM over a recorded CARMEN log (app/replay.h) or a raw
 // recording of `limo-mapper run` (app/raw_replay.h; told apart by the file's first bytes),
 // writing the map, the trajectory and their images to --out, with a progress line on a
 // terminal and a JSON summary with --json.
@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -30,7 +31,38 @@ struct ReplayArgs {
   std::string out = "out/replay";
   bool json = false;
   bool no_images = false;
+  bool no_loop_closure = false;
 };
+
+// Loop closures that the optimized graph satisfies within Hess et al.'s bounds.
+constexpr double kLoopTranslationBound = 0.20;             // metres
+constexpr double kLoopRotationBound = 1.0 * M_PI / 180.0;  // radians
+
+struct GlobalFigures {
+  bool on = false;
+  core::PoseGraph2D::Counters counters;
+  int satisfied = 0;
+  double precision = 0.0;
+  std::string warnings;
+};
+
+GlobalFigures Figures(const ReplayResult& result) {
+  GlobalFigures f;
+  if (result.pose_graph == nullptr) return f;
+  f.on = true;
+  f.counters = result.pose_graph->counters();
+  f.satisfied =
+      result.pose_graph->CountSatisfiedLoopConstraints(kLoopTranslationBound, kLoopRotationBound);
+  f.precision =
+      f.counters.loop_constraints > 0
+          ? static_cast<double>(f.satisfied) / static_cast<double>(f.counters.loop_constraints)
+          : 0.0;
+  f.warnings = result.pose_graph->warnings();
+  for (char& c : f.warnings) {
+    if (c == '\n') c = ';';
+  }
+  return f;
+}
 
 int RunReplayCommand(const ReplayArgs& args) {
   const bool raw = sim::HasRawLogMagic(args.log);
@@ -40,12 +72,18 @@ int RunReplayCommand(const ReplayArgs& args) {
   raw_options.log_path = args.log;
   if (!args.config.empty()) {
     std::string error;
-    if (!LoadLocalSlamOptions(args.config, &options.slam, &error)) {
+    SlamOptions slam;
+    if (!LoadSlamOptions(args.config, &slam, &error)) {
       std::fprintf(stderr, "limo-mapper replay: %s\n", error.c_str());
       return kExitUsage;
     }
-    raw_options.slam = options.slam;
+    options.slam = slam.local;
+    options.pose_graph = slam.pose_graph;
+    raw_options.slam = slam.local;
+    raw_options.pose_graph = slam.pose_graph;
   }
+  if (args.no_loop_closure) options.pose_graph.enabled = false;
+  raw_options.no_loop_closure = args.no_loop_closure;
   if (!args.solver.empty()) {
     const std::optional<core::ScanMatchSolver> solver = core::ParseScanMatchSolver(args.solver);
     if (!solver.has_value()) {
@@ -62,6 +100,12 @@ int RunReplayCommand(const ReplayArgs& args) {
       PrintProgress(stderr, "replay", fraction, scans);
     };
     raw_options.progress = options.progress;
+    options.global_progress = [](int processed, int added) {
+      PrintProgress(stderr, "global SLAM",
+                    added > 0 ? static_cast<double>(processed) / added : -1.0,
+                    static_cast<uint64_t>(processed));
+    };
+    raw_options.global_progress = options.global_progress;
   }
   ReplayResult result;
   std::string error;
@@ -84,20 +128,34 @@ int RunReplayCommand(const ReplayArgs& args) {
   const double factor = result.wall_seconds > 0.0 ? result.data_seconds / result.wall_seconds : 0.0;
   const int submaps = result.slam->submaps().num_submaps_created();
   const core::ScanMatchSolver solver = result.slam->options().ceres_scan_matcher.solver;
+  const GlobalFigures global = Figures(result);
   if (args.json) {
     std::printf(
         "{\"scans\": %llu, \"data_seconds\": %.3f, \"wall_seconds\": %.3f, "
         "\"realtime_factor\": %.1f, \"mean_scan_us\": %.1f, \"p99_scan_us\": %.1f, "
         "\"submaps\": %d, \"inserted\": %llu, \"match_failures\": %llu, "
         "\"mean_solver_iterations\": %.2f, \"solver\": \"%s\", \"format\": \"%s\", "
-        "\"pose_digest\": \"%016llx\", \"pose_count\": %llu, \"out\": \"%s\"}\n",
+        "\"pose_digest\": \"%016llx\", \"pose_count\": %llu, \"out\": \"%s\", "
+        "\"loop_closure\": %s, \"nodes\": %llu, \"loop_searches\": %llu, "
+        "\"loop_constraints\": %llu, \"loop_satisfied\": %d, \"loop_precision\": %.4f, "
+        "\"optimizations\": %llu, \"optimization_seconds\": %.3f, "
+        "\"max_optimization_ms\": %.1f, \"matching_seconds\": %.3f, "
+        "\"global_wait_seconds\": %.3f, \"global_digest\": \"%016llx\", "
+        "\"global_warnings\": \"%s\"}\n",
         static_cast<unsigned long long>(result.scans), result.data_seconds, result.wall_seconds,
         factor, result.mean_scan_us, result.p99_scan_us, submaps,
         static_cast<unsigned long long>(result.counters.inserted),
         static_cast<unsigned long long>(result.counters.match_failures),
         result.mean_solver_iterations, std::string(core::ScanMatchSolverName(solver)).c_str(),
         raw ? "raw" : "carmen", static_cast<unsigned long long>(result.pose_digest),
-        static_cast<unsigned long long>(result.pose_count), args.out.c_str());
+        static_cast<unsigned long long>(result.pose_count), args.out.c_str(),
+        global.on ? "true" : "false", static_cast<unsigned long long>(global.counters.nodes),
+        static_cast<unsigned long long>(global.counters.loop_searches),
+        static_cast<unsigned long long>(global.counters.loop_constraints), global.satisfied,
+        global.precision, static_cast<unsigned long long>(global.counters.optimizations),
+        global.counters.optimization_seconds, global.counters.max_optimization_seconds * 1e3,
+        global.counters.matching_seconds, result.global_wait_seconds,
+        static_cast<unsigned long long>(result.global_digest), global.warnings.c_str());
   } else {
     std::printf("replayed %s\n", args.log.c_str());
     std::printf("  %llu scans, %.1f s of data in %.2f s: %.0fx real time\n",
@@ -120,6 +178,23 @@ int RunReplayCommand(const ReplayArgs& args) {
     std::printf("  pose digest %016llx over %llu poses\n",
                 static_cast<unsigned long long>(result.pose_digest),
                 static_cast<unsigned long long>(result.pose_count));
+    if (global.on) {
+      const core::PoseGraph2D::Counters& c = global.counters;
+      std::printf(
+          "  global SLAM: %llu nodes, %llu loop searches, %llu loop closures (%d = %.1f%% "
+          "satisfied within 20 cm and 1 deg), %llu optimizations (%.2f s, max %.1f ms), "
+          "matching %.2f s; %.2f s after the last scan; trajectory digest %016llx\n",
+          static_cast<unsigned long long>(c.nodes),
+          static_cast<unsigned long long>(c.loop_searches),
+          static_cast<unsigned long long>(c.loop_constraints), global.satisfied,
+          global.precision * 100.0, static_cast<unsigned long long>(c.optimizations),
+          c.optimization_seconds, c.max_optimization_seconds * 1e3, c.matching_seconds,
+          result.global_wait_seconds, static_cast<unsigned long long>(result.global_digest));
+      if (!global.warnings.empty())
+        std::printf("  global SLAM warnings: %s\n", global.warnings.c_str());
+    } else {
+      std::printf("  global SLAM off (--no-loop-closure or pose_graph.enabled = false)\n");
+    }
     std::printf("%s", result.log_summary.c_str());
     for (const std::string& file : outputs.files) std::printf("  wrote %s\n", file.c_str());
   }
@@ -130,10 +205,11 @@ int RunReplayCommand(const ReplayArgs& args) {
 
 void AddReplayCommand(CLI::App& parent, int* exit_code) {
   auto args = std::make_shared<ReplayArgs>();
-  CLI::App* replay = parent.add_subcommand(
-      "replay",
-      "Run local SLAM over a recorded CARMEN log (plain or .bz2) or a raw recording of "
-      "`limo-mapper run` (.lmlog); write map and trajectory");
+  CLI::App* replay =
+      parent.add_subcommand("replay",
+                            "Run SLAM (local, then global with loop closure) over a recorded "
+                            "CARMEN log (plain or .bz2) or a raw recording of "
+                            "`limo-mapper run` (.lmlog); write map and trajectory");
   replay
       ->add_option("LOG", args->log,
                    "a CARMEN log (FLASER/ROBOTLASER1/ODOM lines), or any file of a raw "
@@ -153,6 +229,8 @@ void AddReplayCommand(CLI::App& parent, int* exit_code) {
       ->capture_default_str();
   replay->add_flag("--json", args->json, "print one JSON object with the figures");
   replay->add_flag("--no-images", args->no_images, "write trajectory.txt only");
+  replay->add_flag("--no-loop-closure", args->no_loop_closure,
+                   "local SLAM only: no pose graph, no loop closure (for comparison)");
   replay->callback([args, exit_code] { *exit_code = RunReplayCommand(*args); });
 }
 

@@ -825,6 +825,7 @@ bool Daemon::Start(std::string* error) {
 
   SlamLoopOptions so;
   so.slam = c.slam;
+  so.pose_graph = c.pose_graph;
   so.scan_queue_capacity = c.lidar.queue_capacity;
   so.max_trajectory_poses = c.output.max_trajectory_poses;
   so.odometry_silence_ns = static_cast<int64_t>(c.chassis.silence_s * 1e9);
@@ -979,6 +980,9 @@ int Daemon::Run() {
     std::lock_guard<std::mutex> lock(d.map_mutex);
     std::string error;
     d.notifier.ExtendTimeout(30'000'000'000);
+    // Global SLAM takes the last nodes and optimizes once more, so the final map is the
+    // optimized one.
+    d.slam->FinishGlobalSlam();
     if (!d.writer->SaveNow(&error)) {
       DaemonLog(kLogError, "the final map could not be written: %s", error.c_str());
       code = 1;

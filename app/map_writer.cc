@@ -128,8 +128,18 @@ bool MapWriter::SaveLocked(std::string* error) {
   if (!grids.empty()) {
     core::OccupancyGrid2D map;
     core::MapRenderer2D renderer;
-    const core::RenderStatus render = renderer.Render(grids, &map);
+    // Each submap where global SLAM last placed it (identity without global SLAM).
+    std::vector<core::PlacedSubmap2D> placed;
+    placed.reserve(grids.size());
+    for (std::size_t i = 0; i < grids.size(); ++i) {
+      placed.push_back({grids[i], i < snapshot_.grid_corrections.size()
+                                      ? snapshot_.grid_corrections[i]
+                                      : solvers::Pose2D{}});
+    }
+    const core::RenderStatus render =
+        renderer.Render(std::span<const core::PlacedSubmap2D>(placed), &map);
     if (render == core::RenderStatus::kTooLarge) return fail("the map is too large to render");
+    if (render == core::RenderStatus::kBadPose) return fail("a submap's global pose is not finite");
     if (render == core::RenderStatus::kRendered) {
       if (!WriteRosMap(map, dir, "map", &why)) return fail(why);
       if (options_.png && !WriteMapPng(map, dir + "/map.png", &why)) return fail(why);
@@ -137,7 +147,10 @@ bool MapWriter::SaveLocked(std::string* error) {
       height = map.limits.cell_limits().num_x_cells;
     }
   }
-  if (!WriteTrajectoryFile(dir + "/trajectory.txt", snapshot_.trajectory, &why)) return fail(why);
+  // The map frame's trajectory: global SLAM's when it runs.
+  const std::vector<TrajectoryEntry>& trajectory =
+      snapshot_.global_trajectory.empty() ? snapshot_.trajectory : snapshot_.global_trajectory;
+  if (!WriteTrajectoryFile(dir + "/trajectory.txt", trajectory, &why)) return fail(why);
   if (!snapshot_.truth.empty()) {
     if (!WriteTrajectoryFile(dir + "/truth.txt", snapshot_.truth, &why)) return fail(why);
   }

@@ -50,15 +50,25 @@ bool RunRawReplay(const RawReplayOptions& options, ReplayResult* result, std::st
     return false;
   }
   core::LocalSlamOptions2D slam_options;
-  if (options.slam.has_value()) {
-    slam_options = *options.slam;
-  } else if (!ParseLocalSlamOptions(reader.header().config,
-                                    options.log_path + " (the recorded config)", &slam_options,
-                                    error, kDaemonTables)) {
-    *error += "\n(give the options with --config)";
+  core::PoseGraphOptions2D pose_graph_options;
+  if (!options.slam.has_value() || !options.pose_graph.has_value()) {
+    SlamOptions recorded;
+    if (!ParseSlamOptions(reader.header().config, options.log_path + " (the recorded config)",
+                          &recorded, error, kDaemonTables)) {
+      *error += "\n(give the options with --config)";
+      return false;
+    }
+    slam_options = recorded.local;
+    pose_graph_options = recorded.pose_graph;
+  }
+  if (options.slam.has_value()) slam_options = *options.slam;
+  if (options.pose_graph.has_value()) pose_graph_options = *options.pose_graph;
+  if (options.solver.has_value()) slam_options.ceres_scan_matcher.solver = *options.solver;
+  if (const std::string_view bad = core::ValidatePoseGraphOptions2D(pose_graph_options);
+      !bad.empty()) {
+    *error = "invalid pose graph options: " + std::string(bad);
     return false;
   }
-  if (options.solver.has_value()) slam_options.ceres_scan_matcher.solver = *options.solver;
   if (const std::string_view bad = core::ValidateLocalSlamOptions2D(slam_options); !bad.empty()) {
     *error = "invalid options: " + std::string(bad);
     return false;
@@ -81,6 +91,8 @@ bool RunRawReplay(const RawReplayOptions& options, ReplayResult* result, std::st
   result->mounting = slam_options.laser_mounting;
   result->slam = std::make_unique<core::LocalSlam2D>(slam_options);
   core::LocalSlam2D& slam = *result->slam;
+  pose_graph_options.enabled = pose_graph_options.enabled && !options.no_loop_closure;
+  StartPoseGraph(pose_graph_options, result);
 
   std::deque<core::LaserScan> scans;
   std::deque<core::OdometrySample> odometry;
@@ -102,15 +114,16 @@ bool RunRawReplay(const RawReplayOptions& options, ReplayResult* result, std::st
   auto feed_scan = [&] {
     const SteadyClock::time_point t0 = SteadyClock::now();
     const core::LocalSlam2D::ScanResult r = slam.AddRangeScan(scans.front());
-    const double s = Seconds(SteadyClock::now() - t0);
+    double s = Seconds(SteadyClock::now() - t0);
     slam_seconds += s;
-    scan_us.push_back(s * 1e6);
     scans.pop_front();
     ++result->scans;
     if (HasPose(r.status)) {
       result->trajectory.push_back(MakeTrajectoryEntry(r));
       digest.Add(r);
+      s += FeedPoseGraph(r, result);
     }
+    scan_us.push_back(s * 1e6);
     if (r.status == core::LocalSlam2D::ScanStatus::kMatched) {
       iterations += static_cast<uint64_t>(r.solver_iterations);
       ++matched;
@@ -177,6 +190,7 @@ bool RunRawReplay(const RawReplayOptions& options, ReplayResult* result, std::st
     *error = options.log_path + ": no lidar scan in the recording";
     return false;
   }
+  FinishPoseGraph(result, options.global_progress);
   result->pose_digest = digest.value();
   result->pose_count = digest.count();
   result->counters = slam.counters();

@@ -40,10 +40,14 @@ struct RawReplayOptions {
   std::string log_path;  // any file of the session (the whole session is replayed)
   std::optional<core::LocalSlamOptions2D> slam;  // instead of the recording's config
   std::optional<core::ScanMatchSolver> solver;   // overrides the backend either way
+  // Global SLAM's options instead of the recording's ([pose_graph] of its config).
+  std::optional<core::PoseGraphOptions2D> pose_graph;
+  bool no_loop_closure = false;  // local SLAM only, whatever the options say
   tmini::DriverOptions lidar;
   limo::ChassisOptions chassis;
   // Called now and then with the fraction of the recording read (0..1) and the scans.
   std::function<void(double fraction, uint64_t scans)> progress;
+  std::function<void(int processed, int added)> global_progress;  // as ReplayOptions'
 };
 
 // False with *error (naming the file and the problem) when the recording cannot be read

@@ -257,10 +257,12 @@ void RunLive(const fs::path& dir, double drive_s, double stall_at_s, LiveRun* li
   live->watchdog_restarts = lidar.counters().watchdog_restarts;
 }
 
-// Replays `live`'s recording and expects its poses bit for bit.
+// Replays `live`'s recording and expects its local SLAM poses bit for bit (the live run here
+// has no global SLAM; with it, the digest still covers the local poses).
 void ExpectSameReplay(const LiveRun& live, const std::string& path) {
   RawReplayOptions options;
   options.log_path = path;
+  options.no_loop_closure = true;
   ReplayResult result;
   std::string error;
   ASSERT_TRUE(RunRawReplay(options, &result, &error)) << error;
@@ -320,6 +322,7 @@ TEST(RawReplayTest, RecordingReplaysToTheLiveTrajectoryBitForBit) {
   const fs::path last = torn / files.back().filename();
   fs::resize_file(last, fs::file_size(last) - 7);
   RawReplayOptions cut;
+  cut.no_loop_closure = true;
   cut.log_path = (torn / files.front().filename()).string();
   ReplayResult cut_result;
   ASSERT_TRUE(RunRawReplay(cut, &cut_result, &error)) << error;

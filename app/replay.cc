@@ -188,6 +188,7 @@ bool RunReplay(const ReplayOptions& options, ReplayResult* result, std::string* 
       }
       result->mounting = slam_options.laser_mounting;
       result->slam = std::make_unique<core::LocalSlam2D>(slam_options);
+      StartPoseGraph(options.pose_graph, result);
     }
     const SteadyClock::time_point t0 = SteadyClock::now();
     if (options.use_laser_line_odometry) {
@@ -202,17 +203,17 @@ bool RunReplay(const ReplayOptions& options, ReplayResult* result, std::string* 
     scan_in.end_time_ns = time_ns;
     for (core::LaserBeam& beam : scan_in.beams) beam.time_ns = time_ns;
     const core::LocalSlam2D::ScanResult scan = result->slam->AddRangeScan(scan_in);
-    const double us = Seconds(SteadyClock::now() - t0) * 1e6;
+    double us = Seconds(SteadyClock::now() - t0) * 1e6;
     slam_seconds += us * 1e-6;
-    scan_us.push_back(us);
     ++result->scans;
-    using Status = core::LocalSlam2D::ScanStatus;
-    if (scan.status == Status::kMatched || scan.status == Status::kFirstScan ||
-        scan.status == Status::kMatchFailed) {
+    if (HasPose(scan.status)) {
       result->trajectory.push_back(
           TrajectoryEntry{record->label_time_s, scan.pose.x, scan.pose.y, scan.pose.theta});
       digest.Add(scan);
+      us += FeedPoseGraph(scan, result) * 1e6;
     }
+    scan_us.push_back(us);
+    using Status = core::LocalSlam2D::ScanStatus;
     if (scan.status == Status::kMatched) {
       iterations += static_cast<uint64_t>(scan.solver_iterations);
       ++matched;
@@ -226,6 +227,7 @@ bool RunReplay(const ReplayOptions& options, ReplayResult* result, std::string* 
     return false;
   }
   result->counters = result->slam->counters();
+  FinishPoseGraph(result, options.global_progress);
   result->pose_digest = digest.value();
   result->pose_count = digest.count();
   result->data_seconds = static_cast<double>(last_time_ns - first_time_ns) * 1e-9;
@@ -248,6 +250,49 @@ void SetScanTimes(const std::vector<double>& scan_us, ReplayResult* result) {
   std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
   result->p99_scan_us = sorted[k];
   result->max_scan_us = *std::max_element(scan_us.begin(), scan_us.end());
+}
+
+void StartPoseGraph(const core::PoseGraphOptions2D& options, ReplayResult* result) {
+  if (!options.enabled) return;
+  result->pose_graph =
+      std::make_unique<core::PoseGraph2D>(options, result->slam->options().submaps);
+}
+
+double FeedPoseGraph(const core::LocalSlam2D::ScanResult& scan, ReplayResult* result) {
+  result->trajectory_time_ns.push_back(scan.time_ns);
+  if (result->pose_graph == nullptr || !scan.inserted) return 0.0;
+  const uint64_t waits_before = result->pose_graph->counters().wait_for_room;
+  const SteadyClock::time_point t0 = SteadyClock::now();
+  core::PoseGraph2D::AddNodeOptions add;
+  add.wait_for_room = true;
+  // A refused node (a capacity, counted and reported by the graph) keeps its corrected pose.
+  (void)result->pose_graph->AddNode(core::MakeNodeInput2D(*result->slam, scan), add);
+  const double seconds = Seconds(SteadyClock::now() - t0);
+  return result->pose_graph->counters().wait_for_room == waits_before ? seconds : 0.0;
+}
+
+void FinishPoseGraph(ReplayResult* result,
+                     const std::function<void(int processed, int added)>& progress) {
+  if (result->pose_graph == nullptr) return;
+  const SteadyClock::time_point t0 = SteadyClock::now();
+  result->pose_graph->Finish(progress);
+  result->global_wait_seconds = Seconds(SteadyClock::now() - t0);
+  std::vector<solvers::Pose2D> poses;
+  poses.reserve(result->trajectory.size());
+  for (const TrajectoryEntry& e : result->trajectory) poses.push_back({e.x_m, e.y_m, e.theta_rad});
+  result->pose_graph->CorrectPoses(result->trajectory_time_ns, poses);
+  PoseDigest digest;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    TrajectoryEntry& e = result->trajectory[i];
+    e.x_m = poses[i].x;
+    e.y_m = poses[i].y;
+    e.theta_rad = poses[i].theta;
+    core::LocalSlam2D::ScanResult r;
+    r.time_ns = result->trajectory_time_ns[i];
+    r.pose = poses[i];
+    digest.Add(r);
+  }
+  result->global_digest = digest.value();
 }
 
 std::vector<std::unique_ptr<core::ProbabilityGrid2D>> CopySubmapGrids(

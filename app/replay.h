@@ -20,12 +20,15 @@
 
 #include "app/trajectory_file.h"
 #include "core/local_slam_2d.h"
+#include "core/pose_graph_2d.h"
 
 namespace app {
 
 struct ReplayOptions {
   std::string log_path;
   core::LocalSlamOptions2D slam;
+  // Global SLAM behind local SLAM (pose_graph.enabled false: local SLAM only).
+  core::PoseGraphOptions2D pose_graph;
   bool mounting_from_log = true;  // use the log's laser offset as slam.laser_mounting
   // Odometry source: the ODOM lines, and the odometry pose each laser line carries.
   // The ODOM lines' time stamps do not always agree with the laser lines' (Intel has ODOM
@@ -35,6 +38,8 @@ struct ReplayOptions {
   bool use_laser_line_odometry = true;
   // Called now and then with the fraction of the log read (0..1, or -1 if unknown), scans.
   std::function<void(double fraction, uint64_t scans)> progress;
+  // Called now and then while global SLAM finishes, with nodes processed and added.
+  std::function<void(int processed, int added)> global_progress;
 };
 
 struct ReplayResult {
@@ -57,7 +62,24 @@ struct ReplayResult {
   core::LocalSlam2D::Counters counters;
   std::string log_summary;                  // the reader's statistics
   std::unique_ptr<core::LocalSlam2D> slam;  // the pipeline after the last scan (submaps)
+  // Global SLAM (null when off): after the replay, every trajectory entry holds its global
+  // pose (the local pose corrected by the optimized graph) and these say how it went.
+  std::unique_ptr<core::PoseGraph2D> pose_graph;
+  std::vector<int64_t> trajectory_time_ns;  // pipeline time of each trajectory entry
+  double global_wait_seconds = 0.0;  // after the last scan, until the final optimization ended
+  uint64_t global_digest = 0;        // PoseDigest-style hash of the global trajectory
 };
+
+// Starts result->pose_graph when options.enabled (call once the pipeline exists).
+void StartPoseGraph(const core::PoseGraphOptions2D& options, ReplayResult* result);
+// After each scan with a trajectory entry: keeps its time and, for an inserted scan, hands
+// the node to the pose graph (waiting for room rather than losing a submap, so a replay is
+// deterministic). Returns the seconds AddNode took when it did not wait, else 0.
+double FeedPoseGraph(const core::LocalSlam2D::ScanResult& scan, ReplayResult* result);
+// After the last scan: waits for global SLAM and its final optimization, then replaces the
+// trajectory's poses by the global ones and sets global_wait_seconds and global_digest.
+void FinishPoseGraph(ReplayResult* result,
+                     const std::function<void(int processed, int added)>& progress = {});
 
 // False with *error (naming the file and the problem) when the log cannot be read or the
 // options are invalid; a log that ends early (truncated) is an error too.

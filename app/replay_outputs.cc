@@ -8,14 +8,35 @@
 
 namespace app {
 
-bool RenderMap(const core::LocalSlam2D& slam, core::OccupancyGrid2D* map, std::string* error) {
+bool RenderMap(const core::LocalSlam2D& slam, const core::PoseGraph2D* pose_graph,
+               core::OccupancyGrid2D* map, std::string* error) {
   const std::vector<std::unique_ptr<core::ProbabilityGrid2D>> grids =
       CopySubmapGrids(slam.submaps());
   std::vector<const core::ProbabilityGrid2D*> pointers;
   pointers.reserve(grids.size());
   for (const auto& grid : grids) pointers.push_back(grid.get());
+  std::vector<solvers::Pose2D> corrections;
+  if (pose_graph != nullptr) {
+    std::vector<solvers::Pose2D> by_index(
+        static_cast<std::size_t>(slam.submaps().num_submaps_created()));
+    (void)pose_graph->CopySubmapCorrections(by_index);
+    for (int i = 0; i < slam.submaps().num_views(); ++i) {
+      corrections.push_back(by_index[static_cast<std::size_t>(slam.submaps().view(i).index)]);
+    }
+  }
+  return RenderPlacedMap(pointers, corrections, map, error);
+}
+
+bool RenderPlacedMap(std::span<const core::ProbabilityGrid2D* const> grids,
+                     std::span<const solvers::Pose2D> corrections, core::OccupancyGrid2D* map,
+                     std::string* error) {
+  std::vector<core::PlacedSubmap2D> placed;
+  placed.reserve(grids.size());
+  for (std::size_t i = 0; i < grids.size(); ++i) {
+    placed.push_back({grids[i], i < corrections.size() ? corrections[i] : solvers::Pose2D{}});
+  }
   core::MapRenderer2D renderer;
-  switch (renderer.Render(pointers, map)) {
+  switch (renderer.Render(std::span<const core::PlacedSubmap2D>(placed), map)) {
     case core::RenderStatus::kRendered:
       return true;
     case core::RenderStatus::kNothingKnown:
@@ -23,6 +44,9 @@ bool RenderMap(const core::LocalSlam2D& slam, core::OccupancyGrid2D* map, std::s
       return false;
     case core::RenderStatus::kTooLarge:
       *error = "the map is too large to render";
+      return false;
+    case core::RenderStatus::kBadPose:
+      *error = "a submap's global pose is not finite";
       return false;
   }
   return false;
@@ -40,7 +64,7 @@ bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result, bool
   if (!WriteTrajectoryFile(trajectory_path, result.trajectory, error)) return false;
   outputs->files.push_back(trajectory_path);
   if (!images) return true;
-  if (!RenderMap(*result.slam, &outputs->map, error)) return false;
+  if (!RenderMap(*result.slam, result.pose_graph.get(), &outputs->map, error)) return false;
   if (!WriteRosMap(outputs->map, dir, "map", error)) return false;
   outputs->files.push_back(dir + "/map.pgm");
   outputs->files.push_back(dir + "/map.yaml");

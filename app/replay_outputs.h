@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -26,10 +27,15 @@ struct ReplayOutputs {
 [[nodiscard]] bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result,
                                       bool images, ReplayOutputs* outputs, std::string* error);
 
-// Merges the submaps of `slam` into one occupancy grid. False with *error when nothing is
-// known or the map is too large.
-[[nodiscard]] bool RenderMap(const core::LocalSlam2D& slam, core::OccupancyGrid2D* map,
-                             std::string* error);
+// Merges the submaps of `slam` into one occupancy grid, each placed by global SLAM's
+// correction when `pose_graph` is given (else in the local frame). False with *error when
+// nothing is known or the map is too large.
+[[nodiscard]] bool RenderMap(const core::LocalSlam2D& slam, const core::PoseGraph2D* pose_graph,
+                             core::OccupancyGrid2D* map, std::string* error);
+// The same from copied grids and their local-to-global corrections (identity if empty).
+[[nodiscard]] bool RenderPlacedMap(std::span<const core::ProbabilityGrid2D* const> grids,
+                                   std::span<const solvers::Pose2D> corrections,
+                                   core::OccupancyGrid2D* map, std::string* error);
 
 // "\r<label> [#####-----]  42%  5123 scans" (fraction < 0: no bar, counts only).
 void PrintProgress(std::FILE* out, const char* label, double fraction, uint64_t scans);

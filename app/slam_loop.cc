@@ -1,5 +1,7 @@
 #include "app/slam_loop.h"
 
+#include "core/rigid_2d.h"
+
 #include <pthread.h>
 #include <sched.h>
 
@@ -38,6 +40,11 @@ bool SlamLoop::Start(OdometrySource* odometry, TruthSource* truth, std::string* 
     *error = "invalid SLAM options: " + std::string(invalid);
     return false;
   }
+  if (const std::string_view bad = core::ValidatePoseGraphOptions2D(options_.pose_graph);
+      !bad.empty()) {
+    *error = "invalid pose graph options: " + std::string(bad);
+    return false;
+  }
   if (options_.scan_queue_capacity < 1 || options_.max_trajectory_poses < 1) {
     *error = "the scan queue and the trajectory need a capacity of at least 1";
     return false;
@@ -49,7 +56,11 @@ bool SlamLoop::Start(OdometrySource* odometry, TruthSource* truth, std::string* 
   {
     std::lock_guard<std::mutex> lock(mutex_);
     slam_ = std::make_unique<core::LocalSlam2D>(options_.slam);
+    if (options_.pose_graph.enabled) {
+      pose_graph_ = std::make_unique<core::PoseGraph2D>(options_.pose_graph, options_.slam.submaps);
+    }
     trajectory_.reserve(static_cast<std::size_t>(options_.max_trajectory_poses));
+    trajectory_ns_.reserve(static_cast<std::size_t>(options_.max_trajectory_poses));
     if (truth_source_ != nullptr) {
       truth_.reserve(static_cast<std::size_t>(options_.max_trajectory_poses));
     }
@@ -141,11 +152,18 @@ void SlamLoop::ProcessScan(const core::LaserScan& scan) {
   if (HasPose(result.status)) {
     ++status_.scans_with_pose;
     digest_.Add(result);
-    status_.x = result.pose.x;
-    status_.y = result.pose.y;
-    status_.theta = result.pose.theta;
+    solvers::Pose2D pose = result.pose;
+    if (pose_graph_ != nullptr) {
+      // At a capacity the graph refuses the node, counts it and says so in its warnings.
+      if (result.inserted) (void)pose_graph_->AddNode(core::MakeNodeInput2D(*slam_, result));
+      pose = core::Compose2D(pose_graph_->LocalToGlobal(), pose);
+    }
+    status_.x = pose.x;
+    status_.y = pose.y;
+    status_.theta = pose.theta;
     if (trajectory_.size() < trajectory_.capacity()) {
       trajectory_.push_back(MakeTrajectoryEntry(result));
+      trajectory_ns_.push_back(result.time_ns);
       double x = 0.0, y = 0.0, theta = 0.0;
       if (truth_source_ != nullptr && truth_.size() < truth_.capacity() &&
           truth_source_->TruePoseAt(result.time_ns, &x, &y, &theta)) {
@@ -225,6 +243,7 @@ void SlamLoop::Snapshot(SlamSnapshot* snapshot) {
   if (snapshot->map_generation != map_generation_) {
     snapshot->grids.clear();
     snapshot->trajectory.clear();
+    snapshot->trajectory_time_ns.clear();
     snapshot->truth.clear();
     snapshot->map_generation = map_generation_;
   }
@@ -257,15 +276,58 @@ void SlamLoop::Snapshot(SlamSnapshot* snapshot) {
       snapshot->truth.end(),
       truth_.begin() + static_cast<std::ptrdiff_t>(std::min(snapshot->truth.size(), truth_.size())),
       truth_.end());
+  snapshot->trajectory_time_ns.insert(
+      snapshot->trajectory_time_ns.end(),
+      trajectory_ns_.begin() + static_cast<std::ptrdiff_t>(std::min(
+                                   snapshot->trajectory_time_ns.size(), trajectory_ns_.size())),
+      trajectory_ns_.end());
   snapshot->pose_digest = digest_.value();
   snapshot->pose_count = digest_.count();
+  snapshot->global_trajectory.clear();
+  snapshot->grid_corrections.clear();
+  if (pose_graph_ != nullptr) {
+    std::vector<solvers::Pose2D> by_index(
+        static_cast<std::size_t>(slam_->submaps().num_submaps_created()));
+    (void)pose_graph_->CopySubmapCorrections(by_index);
+    for (const SlamSnapshot::Grid& g : snapshot->grids) {
+      snapshot->grid_corrections.push_back(by_index[static_cast<std::size_t>(g.index)]);
+    }
+    std::vector<solvers::Pose2D> poses;
+    poses.reserve(snapshot->trajectory.size());
+    for (const TrajectoryEntry& e : snapshot->trajectory)
+      poses.push_back({e.x_m, e.y_m, e.theta_rad});
+    pose_graph_->CorrectPoses(snapshot->trajectory_time_ns, poses);
+    snapshot->global_trajectory.reserve(poses.size());
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      snapshot->global_trajectory.push_back(
+          TrajectoryEntry{snapshot->trajectory[i].time_s, poses[i].x, poses[i].y, poses[i].theta});
+    }
+  }
+}
+
+void SlamLoop::FinishGlobalSlam() {
+  core::PoseGraph2D* graph = nullptr;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    graph = pose_graph_.get();
+  }
+  // The loop has stopped (Stop() first), so nothing replaces the graph meanwhile.
+  if (graph != nullptr) graph->Finish();
 }
 
 void SlamLoop::NewMap() {
   auto fresh = std::make_unique<core::LocalSlam2D>(options_.slam);
+  std::unique_ptr<core::PoseGraph2D> fresh_graph;
+  if (options_.pose_graph.enabled) {
+    fresh_graph = std::make_unique<core::PoseGraph2D>(options_.pose_graph, options_.slam.submaps);
+  }
+  std::unique_ptr<core::PoseGraph2D> old_graph;
   std::lock_guard<std::mutex> lock(mutex_);
   slam_ = std::move(fresh);
+  old_graph = std::move(pose_graph_);
+  pose_graph_ = std::move(fresh_graph);
   trajectory_.clear();  // keeps its capacity
+  trajectory_ns_.clear();
   truth_.clear();
   digest_ = PoseDigest();
   ++map_generation_;
@@ -288,6 +350,11 @@ SlamLoopStatus SlamLoop::status() const {
   if (slam_ != nullptr) {
     s.counters = slam_->counters();
     s.submaps = slam_->submaps().num_submaps_created();
+  }
+  if (pose_graph_ != nullptr) {
+    s.global_slam = true;
+    s.global = pose_graph_->counters();
+    s.global_warnings = pose_graph_->warnings();
   }
   s.map_generation = map_generation_;
   s.pose_digest = digest_.value();

@@ -39,6 +39,7 @@
 #include "core/laser_scan.h"
 #include "core/local_slam_2d.h"
 #include "core/odometry_sample.h"
+#include "core/pose_graph_2d.h"
 #include "core/probability_grid_2d.h"
 #include "hal/clock.h"
 
@@ -61,6 +62,9 @@ class TruthSource {
 
 struct SlamLoopOptions {
   core::LocalSlamOptions2D slam;
+  // Global SLAM behind the loop (pose_graph.enabled false: local SLAM only). Its worker
+  // thread allocates (bounded by the capacities); the loop's thread never does.
+  core::PoseGraphOptions2D pose_graph;
   int scan_queue_capacity = 8;
   int max_trajectory_poses = 1'000'000;
   int64_t odometry_hold_ns = 300'000'000;
@@ -82,9 +86,15 @@ struct SlamSnapshot {
     std::unique_ptr<core::ProbabilityGrid2D> grid;
   };
   std::vector<Grid> grids;
-  std::vector<TrajectoryEntry> trajectory;  // grows by what is new since the last snapshot
-  std::vector<TrajectoryEntry> truth;       // world frame; empty without a TruthSource
-  uint64_t map_generation = 0;              // NewMap() count; a change clears the above
+  std::vector<TrajectoryEntry> trajectory;  // local poses; grows by what is new since the last
+                                            // snapshot
+  std::vector<int64_t> trajectory_time_ns;  // the pipeline time of each entry above
+  // With global SLAM: the whole trajectory in the map frame (corrected by the latest
+  // optimization) and each grid's local-to-global correction (grids order); else empty.
+  std::vector<TrajectoryEntry> global_trajectory;
+  std::vector<solvers::Pose2D> grid_corrections;
+  std::vector<TrajectoryEntry> truth;  // world frame; empty without a TruthSource
+  uint64_t map_generation = 0;         // NewMap() count; a change clears the above
   uint64_t pose_digest = 0;
   uint64_t pose_count = 0;
 };
@@ -100,12 +110,15 @@ struct SlamLoopStatus {
   uint64_t trajectory_full = 0;  // poses that did not fit into the trajectory buffer
   bool odometry_silent = false;
   int submaps = 0;
-  double x = 0.0, y = 0.0, theta = 0.0;  // the latest pose
+  double x = 0.0, y = 0.0, theta = 0.0;  // the latest pose (map frame: corrected by global SLAM)
   int64_t last_scan_time_ns = 0;
   uint64_t map_generation = 0;
   uint64_t pose_digest = 0;
   bool realtime = false;  // the thread runs with the requested SCHED_FIFO priority
   core::LocalSlam2D::Counters counters;
+  bool global_slam = false;
+  core::PoseGraph2D::Counters global;  // when global_slam
+  std::string global_warnings;
   // Over the last up to kLatencyWindow scans, milliseconds.
   double slam_ms_p50 = 0.0, slam_ms_p99 = 0.0, slam_ms_max = 0.0;
   double latency_ms_p50 = 0.0, latency_ms_p99 = 0.0, latency_ms_max = 0.0;
@@ -136,6 +149,9 @@ class SlamLoop {
   void Snapshot(SlamSnapshot* snapshot);
   // Starts a new map: a fresh pipeline and an empty trajectory (the caller has saved the old).
   void NewMap();
+  // Waits for global SLAM to take every node and runs its final optimization (at shutdown,
+  // after Stop(), before the last map is written). No effect without global SLAM.
+  void FinishGlobalSlam();
 
   [[nodiscard]] SlamLoopStatus status() const;
   // Why the requested real-time priority could not be set ("" when it was, or none was asked).
@@ -162,7 +178,9 @@ class SlamLoop {
 
   mutable std::mutex mutex_;  // the pipeline, the buffers below, the status
   std::unique_ptr<core::LocalSlam2D> slam_;
-  std::vector<TrajectoryEntry> trajectory_;  // capacity fixed at Start()
+  std::unique_ptr<core::PoseGraph2D> pose_graph_;  // null without global SLAM
+  std::vector<TrajectoryEntry> trajectory_;        // capacity fixed at Start()
+  std::vector<int64_t> trajectory_ns_;             // the same capacity
   std::vector<TrajectoryEntry> truth_;
   PoseDigest digest_;
   uint64_t map_generation_ = 0;

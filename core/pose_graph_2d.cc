@@ -1,5 +1,13 @@
 #include "core/pose_graph_2d.h"
 
+#ifdef __linux__
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <cerrno>
+#endif
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -279,6 +287,16 @@ AddNodeStatus PoseGraph2D::AddNode(const NodeInput2D& in, const AddNodeOptions& 
 
 void PoseGraph2D::Run() {
   Worker& w = *worker_;
+#ifdef __linux__
+  // Background work: 10 nice levels below the thread that started it, so that local SLAM
+  // (and the daemon's other threads) win a busy CPU. Raising one's own niceness needs no
+  // privilege; a failure only leaves the priority as it was.
+  const pid_t tid = static_cast<pid_t>(syscall(SYS_gettid));
+  errno = 0;
+  const int nice_now = getpriority(PRIO_PROCESS, static_cast<id_t>(tid));
+  if (errno == 0)
+    (void)setpriority(PRIO_PROCESS, static_cast<id_t>(tid), std::min(nice_now + 10, 19));
+#endif
   for (;;) {
     int target = 0;
     bool finish = false;

@@ -26,7 +26,8 @@
 // submap's cells) into storage sized at construction and returns; it never waits unless
 // AddNodeOptions::wait_for_room says so (replay, where determinism beats latency). All graph
 // work runs on the worker, in node order, so the graph is a function of the nodes alone: the
-// same log gives the same result. LocalToGlobal() and the Copy*/Correct* calls read the
+// same log gives the same result. The worker runs 10 nice levels below its creator (Linux),
+// so a busy CPU serves local SLAM first. LocalToGlobal() and the Copy*/Correct* calls read the
 // poses published by the last optimization under a mutex held for copies only.
 //
 // Capacities (PoseGraphOptions2D): nodes, submaps, points per node, constraints and pending

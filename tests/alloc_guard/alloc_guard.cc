@@ -22,9 +22,14 @@ namespace {
 std::atomic<bool> armed{false};
 std::atomic<std::int64_t> allocations{0};
 std::atomic<std::int64_t> frees{0};
+// This thread's allocations while armed (a plain thread_local: no allocation to reach it).
+thread_local std::int64_t thread_allocations = 0;
 
 inline void CountAllocation() {
-  if (armed.load(std::memory_order_relaxed)) allocations.fetch_add(1, std::memory_order_relaxed);
+  if (armed.load(std::memory_order_relaxed)) {
+    allocations.fetch_add(1, std::memory_order_relaxed);
+    ++thread_allocations;
+  }
 }
 inline void CountFree(const void* pointer) {
   if (pointer != nullptr && armed.load(std::memory_order_relaxed)) {
@@ -67,6 +72,8 @@ void Arm() {
 void Disarm() { armed.store(false); }
 bool IsArmed() { return armed.load(); }
 std::int64_t Count() { return allocations.load(); }
+std::int64_t ThreadCount() { return thread_allocations; }
+void ResetThreadCount() { thread_allocations = 0; }
 std::int64_t FreeCount() { return frees.load(); }
 
 }  // namespace tests::alloc_guard

@@ -25,6 +25,10 @@ void Disarm();
 bool IsArmed();
 // Allocations (new, malloc, calloc, realloc, memalign and friends) while armed.
 std::int64_t Count();
+// Allocations made by the calling thread while armed, since its last ResetThreadCount()
+// (for a thread that must not allocate while others may).
+std::int64_t ThreadCount();
+void ResetThreadCount();
 // Frees (delete, free, realloc to size 0) while armed.
 std::int64_t FreeCount();
 

@@ -36,21 +36,32 @@ struct ArmState {
   std::atomic<uint64_t> disarm_at{0};
   std::atomic<bool> armed{false};
   std::atomic<bool> done{false};
+  std::atomic<int64_t> loop_thread_allocations{-1};
 };
 
 void AfterScan(void* context, uint64_t scans) {
   auto* state = static_cast<ArmState*>(context);
   if (scans == state->arm_at.load()) {
+    guard::ResetThreadCount();
     guard::Arm();
     state->armed.store(true);
   }
   if (scans == state->disarm_at.load()) {
+    state->loop_thread_allocations.store(guard::ThreadCount());
     guard::Disarm();
     state->done.store(true);
   }
 }
 
-TEST(DaemonAllocTest, SlamLoopAfterWarmUp) {
+struct LoopRun {
+  int64_t process_allocations = 0;
+  int64_t loop_thread_allocations = 0;
+  app::SlamLoopStatus status;
+  bool armed = false;
+};
+
+// 400 scans of a room through app::SlamLoop, counting allocations from scan 120 on.
+LoopRun RunLoop(bool global_slam) {
   constexpr int kScans = 400;
   constexpr int kWarmUp = 120;
   const sim::World2D world = tests::slam::MakeRoom();
@@ -78,6 +89,10 @@ TEST(DaemonAllocTest, SlamLoopAfterWarmUp) {
   options.slam.submaps.num_range_data = 10;
   options.slam.use_online_correlative_scan_matching = true;
   options.max_trajectory_poses = kScans;  // exactly enough: the last pose fills it
+  options.pose_graph.enabled = global_slam;
+  options.pose_graph.optimize_every_n_nodes = 20;
+  options.pose_graph.max_num_nodes = 1000;
+  options.pose_graph.max_num_submaps = 100;
   ArmState state;
   state.arm_at = kWarmUp;
   state.disarm_at = kScans;
@@ -86,7 +101,9 @@ TEST(DaemonAllocTest, SlamLoopAfterWarmUp) {
   QueueOdometry source;
   app::SlamLoop loop(options, clock);
   std::string error;
-  ASSERT_TRUE(loop.Start(&source, nullptr, &error)) << error;
+  LoopRun run;
+  EXPECT_TRUE(loop.Start(&source, nullptr, &error)) << error;
+  if (!error.empty()) return run;
 
   std::thread feeder([&] {
     std::size_t next_odometry = 0;
@@ -105,18 +122,46 @@ TEST(DaemonAllocTest, SlamLoopAfterWarmUp) {
   for (int i = 0; i < 3000 && !state.done.load(); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  ASSERT_TRUE(state.done.load()) << "the loop did not process every scan";
-  const int64_t allocations = guard::Count();
+  EXPECT_TRUE(state.done.load()) << "the loop did not process every scan";
+  run.process_allocations = guard::Count();
+  run.loop_thread_allocations = state.loop_thread_allocations.load();
+  run.armed = state.armed.load();
   loop.Stop();
-  const app::SlamLoopStatus status = loop.status();
+  loop.FinishGlobalSlam();
+  run.status = loop.status();
+  return run;
+}
+
+void ExpectMapped(const app::SlamLoopStatus& status) {
+  constexpr int kScans = 400;
   EXPECT_EQ(status.scans, static_cast<uint64_t>(kScans));
   EXPECT_EQ(status.scans_with_pose, static_cast<uint64_t>(kScans));
   EXPECT_GT(status.odometry, 1000u);
   EXPECT_EQ(status.odometry_late, 0u);
   EXPECT_EQ(status.trajectory_full, 0u);
   EXPECT_GT(status.counters.matched, static_cast<uint64_t>(kScans - 5));
-  EXPECT_TRUE(state.armed.load());
-  EXPECT_EQ(allocations, 0) << "heap allocations in the SLAM loop after warm-up";
+}
+
+TEST(DaemonAllocTest, SlamLoopAfterWarmUp) {
+  const LoopRun run = RunLoop(/*global_slam=*/false);
+  ExpectMapped(run.status);
+  EXPECT_TRUE(run.armed);
+  EXPECT_FALSE(run.status.global_slam);
+  EXPECT_EQ(run.process_allocations, 0) << "heap allocations in the process after warm-up";
+}
+
+// With global SLAM its worker allocates (finished submaps' grids, the optimizer), the SLAM
+// loop's thread still never does.
+TEST(DaemonAllocTest, SlamLoopThreadWithGlobalSlam) {
+  const LoopRun run = RunLoop(/*global_slam=*/true);
+  ExpectMapped(run.status);
+  EXPECT_TRUE(run.armed);
+  ASSERT_TRUE(run.status.global_slam);
+  EXPECT_GT(run.status.global.nodes, 100u);
+  EXPECT_GT(run.status.global.optimizations, 3u);
+  EXPECT_EQ(run.status.global.nodes_processed, run.status.global.nodes);
+  EXPECT_GT(run.process_allocations, 0) << "the worker was expected to allocate";
+  EXPECT_EQ(run.loop_thread_allocations, 0) << "heap allocations in the SLAM loop's thread";
 }
 
 }  // namespace
