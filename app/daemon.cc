@@ -645,6 +645,36 @@ std::string Daemon::Impl::Status() {
        ",\"dropped_empty\":" + std::to_string(s.counters.dropped_empty) +
        ",\"dropped_early\":" + std::to_string(s.counters.dropped_early) +
        ",\"invalid_beams\":" + std::to_string(s.counters.invalid_beams) + "}";
+  if (s.global_slam) {
+    // Appended piece by piece (GCC 12's -Wrestrict misfires on long + chains of temporaries).
+    const core::PoseGraph2D::Counters& g = s.global;
+    const std::pair<const char*, uint64_t> counts[] = {
+        {"nodes", g.nodes},
+        {"nodes_processed", g.nodes_processed},
+        {"nodes_dropped", g.nodes_dropped},
+        {"submaps", g.submaps},
+        {"submaps_unmatchable", g.submaps_unmatchable},
+        {"loop_searches", g.loop_searches},
+        {"loop_closures", g.loop_constraints},
+        {"loop_closures_dropped", g.loop_constraints_dropped},
+        {"optimizations", g.optimizations},
+        {"optimization_failures", g.optimization_failures}};
+    j += ",\"global_slam\":{";
+    for (const auto& [name, value] : counts) {
+      j += '"';
+      j += name;
+      j += "\":";
+      j += std::to_string(value);
+      j += ',';
+    }
+    j += "\"max_optimization_ms\":";
+    j += JsonNumber(g.max_optimization_seconds * 1e3);
+    j += ",\"warnings\":\"";
+    j += JsonEscape(s.global_warnings);
+    j += "\"}";
+  } else {
+    j += ",\"global_slam\":null";
+  }
   tmini::DriverCounters lc;
   {
     std::lock_guard<std::mutex> lock(lidar_mutex);

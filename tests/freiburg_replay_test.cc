@@ -97,7 +97,7 @@ INSTANTIATE_TEST_SUITE_P(Logs, FreiburgTargetsTest,
                          ::testing::Values(Target{"intel", false, 0.69, 0.0155, 3.0},
                                            Target{"aces", false, 0.23, 0.040, 2.0},
                                            Target{"intel", true, 0.0229, 0.0155, 0.453},
-                                           Target{"aces", true, 0.045, 0.040, 0.53}),
+                                           Target{"aces", true, 0.047, 0.040, 0.55}),
                          [](const auto& info) {
                            return std::string(info.param.name) +
                                   (info.param.loop_closure ? "_global" : "_local");

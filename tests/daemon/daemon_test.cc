@@ -176,6 +176,9 @@ TEST(DaemonTest, MapsTheFurnishedRoomAndItsRecordingReplaysToTheSameTrajectory) 
   EXPECT_EQ(JsonNumber(status, "scans_dropped"), 0.0) << status;
   EXPECT_GT(JsonNumber(status, "battery_v"), 5.0) << status;
   EXPECT_GT(JsonNumber(status, "records"), 100.0) << status;
+  // Global SLAM runs behind the loop (the config's defaults): nodes, optimizations.
+  EXPECT_GT(JsonNumber(status, "nodes", "\"global_slam\":{"), 50.0) << status;
+  EXPECT_GT(JsonNumber(status, "optimizations", "\"global_slam\":{"), 0.0) << status;
 
   daemon.Signal(SIGTERM);
   const std::optional<int> code = daemon.Wait(30.0);
