@@ -209,7 +209,7 @@ AddNodeStatus PoseGraph2D::AddNode(const NodeInput2D& in, const AddNodeOptions& 
     return status;
   };
   if (n >= options_.max_num_nodes) {
-    if (dropped_nodes_.load(std::memory_order_relaxed) == 0) Warn("node capacity reached");
+    Warn(kWarnNodeCapacity);
     return drop(AddNodeStatus::kNodeCapacity);
   }
   const bool valid =
@@ -222,7 +222,7 @@ AddNodeStatus PoseGraph2D::AddNode(const NodeInput2D& in, const AddNodeOptions& 
   if (!valid) return drop(AddNodeStatus::kInvalid);
   const int newest = in.insertion_submaps[in.num_insertion_submaps - 1];
   if (newest >= options_.max_num_submaps) {
-    if (dropped_nodes_.load(std::memory_order_relaxed) == 0) Warn("submap capacity reached");
+    Warn(kWarnSubmapCapacity);
     return drop(AddNodeStatus::kSubmapCapacity);
   }
   NodeSlot& slot = nodes_[static_cast<std::size_t>(n)];
@@ -268,10 +268,8 @@ AddNodeStatus PoseGraph2D::AddNode(const NodeInput2D& in, const AddNodeOptions& 
       handover.limits = in.finished_limits;
       slot.handover = h;
     } else {
-      if (unmatchable_submaps_.fetch_add(1) == 0) {
-        Warn(fits ? "finished submap skipped by loop closure: no free hand-over slot"
-                  : "finished submap skipped by loop closure: its cells do not fit");
-      }
+      unmatchable_submaps_.fetch_add(1);
+      Warn(fits ? kWarnNoHandOverSlot : kWarnCellsDoNotFit);
     }
   }
   last_time_ns_ = in.time_ns;
@@ -454,7 +452,7 @@ void PoseGraph2D::MaybeAddLoopConstraint(int n, int submap) {
     ++w.counters.loop_constraints_dropped;
     if (!w.warned_constraints) {
       w.warned_constraints = true;
-      Warn("loop constraint capacity reached: no more loop closures are added");
+      Warn(kWarnConstraintCapacity);
     }
     return;
   }
@@ -531,7 +529,7 @@ void PoseGraph2D::Optimize(int max_num_iterations) {
     ++w.counters.optimization_failures;
     if (!w.warned_optimization) {
       w.warned_optimization = true;
-      Warn("pose graph optimization failed: the previous poses are kept");
+      Warn(kWarnOptimizationFailed);
     }
   }
   const double seconds = SecondsSince(start);
@@ -689,16 +687,25 @@ PoseGraph2D::Counters PoseGraph2D::counters() const {
 }
 
 std::string PoseGraph2D::warnings() const {
-  std::lock_guard<std::mutex> lock(published_mutex_);
-  return warnings_;
+  static constexpr std::pair<uint32_t, const char*> kTexts[] = {
+      {kWarnNodeCapacity, "node capacity reached: later scans are not added to the graph"},
+      {kWarnSubmapCapacity, "submap capacity reached: later scans are not added to the graph"},
+      {kWarnNoHandOverSlot, "finished submap skipped by loop closure: no free hand-over slot"},
+      {kWarnCellsDoNotFit, "finished submap skipped by loop closure: its cells do not fit"},
+      {kWarnConstraintCapacity,
+       "loop constraint capacity reached: no more loop closures are added"},
+      {kWarnOptimizationFailed, "pose graph optimization failed: the previous poses are kept"}};
+  const uint32_t bits = warning_bits_.load(std::memory_order_relaxed);
+  std::string text;
+  for (const auto& [bit, words] : kTexts) {
+    if ((bits & bit) == 0) continue;
+    if (!text.empty()) text += '\n';
+    text += words;
+  }
+  return text;
 }
 
-void PoseGraph2D::Warn(const char* text) {
-  // Once per kind (the callers check), so this allocation happens a handful of times at most.
-  std::lock_guard<std::mutex> lock(published_mutex_);
-  if (!warnings_.empty()) warnings_ += '\n';
-  warnings_ += text;
-}
+void PoseGraph2D::Warn(uint32_t bit) { warning_bits_.fetch_or(bit, std::memory_order_relaxed); }
 
 NodeInput2D MakeNodeInput2D(const LocalSlam2D& slam, const LocalSlam2D::ScanResult& scan) {
   NodeInput2D node;

@@ -219,7 +219,14 @@ class PoseGraph2D {
   void MaybeAddLoopConstraint(int node, int submap);
   void Optimize(int max_num_iterations);
   void Publish();
-  void Warn(const char* text);
+  // Records a kind of warning (any thread; never allocates).
+  void Warn(uint32_t bit);
+  static constexpr uint32_t kWarnNodeCapacity = 1u << 0;
+  static constexpr uint32_t kWarnSubmapCapacity = 1u << 1;
+  static constexpr uint32_t kWarnNoHandOverSlot = 1u << 2;
+  static constexpr uint32_t kWarnCellsDoNotFit = 1u << 3;
+  static constexpr uint32_t kWarnConstraintCapacity = 1u << 4;
+  static constexpr uint32_t kWarnOptimizationFailed = 1u << 5;
 
   const PoseGraphOptions2D options_;
   const int handover_capacity_cells_;
@@ -246,7 +253,7 @@ class PoseGraph2D {
   int published_num_nodes_ = 0;
   solvers::Pose2D published_local_to_global_;
   Counters published_counters_;
-  std::string warnings_;
+  std::atomic<uint32_t> warning_bits_{0};
 
   std::mutex wake_mutex_;
   std::condition_variable wake_;
