@@ -145,6 +145,8 @@ struct PoseGraph2D::Worker {
   std::vector<int> matchable;  // finished submaps with a matcher, in finishing order
   std::vector<solvers::Pose2D> node_global;
   int num_nodes = 0;
+  std::vector<solvers::Pose2D> submap_corrections;  // Publish()'s, before the copy
+  std::vector<solvers::Pose2D> node_corrections;
   std::vector<Constraint> constraints;
   uint64_t num_loop_constraints = 0;
   int nodes_since_optimization = 0;
@@ -163,6 +165,8 @@ struct PoseGraph2D::Worker {
     submaps.resize(static_cast<std::size_t>(o.max_num_submaps));
     matchable.reserve(static_cast<std::size_t>(o.max_num_submaps));
     node_global.resize(static_cast<std::size_t>(o.max_num_nodes));
+    submap_corrections.resize(static_cast<std::size_t>(o.max_num_submaps));
+    node_corrections.resize(static_cast<std::size_t>(o.max_num_nodes));
     constraints.reserve(static_cast<std::size_t>(o.max_num_constraints) +
                         3 * static_cast<std::size_t>(o.max_num_nodes));
   }
@@ -540,17 +544,21 @@ void PoseGraph2D::Optimize(int max_num_iterations) {
 
 void PoseGraph2D::Publish() {
   Worker& w = *worker_;
-  std::lock_guard<std::mutex> lock(published_mutex_);
+  // Computed outside the lock, copied under it: LocalToGlobal() on the local SLAM thread
+  // waits at most for the copy.
   for (int s = 0; s < w.num_submaps; ++s) {
     const SubmapSlot& slot = w.submaps[static_cast<std::size_t>(s)];
-    published_submap_corrections_[static_cast<std::size_t>(s)] =
+    w.submap_corrections[static_cast<std::size_t>(s)] =
         Compose2D(slot.global, Inverse2D(slot.local));
   }
   for (int n = 0; n < w.num_nodes; ++n) {
-    published_node_corrections_[static_cast<std::size_t>(n)] =
+    w.node_corrections[static_cast<std::size_t>(n)] =
         Compose2D(w.node_global[static_cast<std::size_t>(n)],
                   Inverse2D(nodes_[static_cast<std::size_t>(n)].local_pose));
   }
+  std::lock_guard<std::mutex> lock(published_mutex_);
+  std::copy_n(w.submap_corrections.begin(), w.num_submaps, published_submap_corrections_.begin());
+  std::copy_n(w.node_corrections.begin(), w.num_nodes, published_node_corrections_.begin());
   published_num_submaps_ = w.num_submaps;
   published_num_nodes_ = w.num_nodes;
   if (w.num_submaps > 0) {
