@@ -736,6 +736,8 @@ void FormatPoseGraph(const core::PoseGraphOptions2D& o, Writer* w) {
             op.local_slam_pose_translation_weight);
   w->Double("optimization_problem.local_slam_pose_rotation_weight",
             op.local_slam_pose_rotation_weight);
+  w->Double("optimization_problem.odometry_translation_weight", op.odometry_translation_weight);
+  w->Double("optimization_problem.odometry_rotation_weight", op.odometry_rotation_weight);
   w->Int("optimization_problem.ceres_solver_options.max_num_iterations", op.max_num_iterations);
   w->Int("max_num_final_iterations", o.max_num_final_iterations);
   w->Int("max_num_nodes", o.max_num_nodes);

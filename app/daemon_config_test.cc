@@ -146,6 +146,8 @@ std::vector<std::string> Differences(const DaemonConfig& a, const DaemonConfig& 
   LIMO_GRAPH(optimization_problem.huber_scale);
   LIMO_GRAPH(optimization_problem.local_slam_pose_translation_weight);
   LIMO_GRAPH(optimization_problem.local_slam_pose_rotation_weight);
+  LIMO_GRAPH(optimization_problem.odometry_translation_weight);
+  LIMO_GRAPH(optimization_problem.odometry_rotation_weight);
   LIMO_GRAPH(optimization_problem.max_num_iterations);
   LIMO_GRAPH(max_num_final_iterations);
   LIMO_GRAPH(max_num_nodes);
@@ -317,7 +319,7 @@ DaemonConfig AllChanged() {
       15.0, 5.0, 2.0, {false, 12, 2}, core::ScanMatchSolver::kCeres};
   g.matcher_translation_weight = 250.0;
   g.matcher_rotation_weight = 800.0;
-  g.optimization_problem = {5.0, 2e5, 3e5, 25};
+  g.optimization_problem = {5.0, 2e5, 3e5, 4e4, 5e4, 25};
   g.max_num_final_iterations = 100;
   g.max_num_nodes = 5000;
   g.max_num_submaps = 64;
@@ -349,10 +351,10 @@ TEST(DaemonConfigTest, DifferencesSeesEveryField) {
   EXPECT_EQ(sizeof(app::RealtimeConfig), 16u);
   EXPECT_EQ(sizeof(app::SimConfig), 64u);
   EXPECT_EQ(sizeof(core::LocalSlamOptions2D), 264u);
-  EXPECT_EQ(sizeof(core::PoseGraphOptions2D), 184u);
+  EXPECT_EQ(sizeof(core::PoseGraphOptions2D), 200u);
   // And the checker itself sees a change in every field.
   const DaemonConfig all = AllChanged();
-  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 40u + 38u + 29u);  // all but lidar.baud
+  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 40u + 38u + 31u);  // all but lidar.baud
 }
 
 TEST(DaemonConfigTest, ShippedConfigEqualsTheDefaults) {

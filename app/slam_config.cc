@@ -57,10 +57,6 @@ constexpr std::string_view kPoseGraphTable = "pose_graph";
 //                               no effect (it gates matches against other trajectories);
 //   constraint_builder.log_matches, optimization_problem.log_solver_summary,
 //   log_residual_histograms     any boolean; no effect (logging only);
-//   optimization_problem.odometry_translation_weight, odometry_rotation_weight
-//                               must be 0: the pose graph has no odometry constraints (the
-//                               chassis odometry feeds local SLAM's pose extrapolator), which
-//                               is what zero weights give in Cartographer;
 //   optimization_problem.fixed_frame_pose_translation_weight, _rotation_weight (>= 0),
 //   fixed_frame_pose_use_tolerant_loss (any boolean), fixed_frame_pose_tolerant_loss_param_a,
 //   _param_b (finite, b >= 0)   range-checked; no effect (they act only on fixed-frame pose
@@ -88,11 +84,9 @@ struct Settings {
   core::AdaptiveVoxelFilterOptions loop_closure_adaptive_voxel_filter{0.9f, 100, 50.f};
 
   core::PoseGraphOptions2D pose_graph;
-  struct PoseGraphCompatibility {  // Cartographer's defaults, except the odometry weights
+  struct PoseGraphCompatibility {  // Cartographer's defaults
     double global_localization_min_score = 0.6;
     bool log_matches = true;
-    double odometry_translation_weight = 0.0;
-    double odometry_rotation_weight = 0.0;
     double fixed_frame_pose_translation_weight = 1e1;
     double fixed_frame_pose_rotation_weight = 1e2;
     bool fixed_frame_pose_use_tolerant_loss = false;
@@ -116,10 +110,6 @@ bool FiniteAtLeastZero(double v) { return std::isfinite(v) && v >= 0.0; }
 std::string ValidatePoseGraphCompatibility(const Settings::PoseGraphCompatibility& c) {
   if (!(c.global_localization_min_score >= 0.0 && c.global_localization_min_score < 1.0)) {
     return "pose_graph.constraint_builder.global_localization_min_score must be in [0, 1)";
-  }
-  if (c.odometry_translation_weight != 0.0 || c.odometry_rotation_weight != 0.0) {
-    return "pose_graph.optimization_problem.odometry_*_weight must be 0 (the pose graph has no "
-           "odometry constraints here: the odometry feeds local SLAM's pose extrapolator)";
   }
   if (!FiniteAtLeastZero(c.fixed_frame_pose_translation_weight) ||
       !FiniteAtLeastZero(c.fixed_frame_pose_rotation_weight)) {
@@ -342,9 +332,9 @@ const std::array kEntries = {
     Entry{"pose_graph.optimization_problem.local_slam_pose_rotation_weight",
           LIMO_FIELD(pose_graph.optimization_problem.local_slam_pose_rotation_weight)},
     Entry{"pose_graph.optimization_problem.odometry_translation_weight",
-          LIMO_FIELD(pg.odometry_translation_weight)},
+          LIMO_FIELD(pose_graph.optimization_problem.odometry_translation_weight)},
     Entry{"pose_graph.optimization_problem.odometry_rotation_weight",
-          LIMO_FIELD(pg.odometry_rotation_weight)},
+          LIMO_FIELD(pose_graph.optimization_problem.odometry_rotation_weight)},
     Entry{"pose_graph.optimization_problem.fixed_frame_pose_translation_weight",
           LIMO_FIELD(pg.fixed_frame_pose_translation_weight)},
     Entry{"pose_graph.optimization_problem.fixed_frame_pose_rotation_weight",

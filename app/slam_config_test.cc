@@ -629,6 +629,10 @@ std::vector<std::string> PoseGraphDifferences(const PoseGraphOptions& a,
             "optimization_problem.local_slam_pose_translation_weight");
   LIMO_DIFF(optimization_problem.local_slam_pose_rotation_weight,
             "optimization_problem.local_slam_pose_rotation_weight");
+  LIMO_DIFF(optimization_problem.odometry_translation_weight,
+            "optimization_problem.odometry_translation_weight");
+  LIMO_DIFF(optimization_problem.odometry_rotation_weight,
+            "optimization_problem.odometry_rotation_weight");
   LIMO_DIFF(optimization_problem.max_num_iterations,
             "optimization_problem.ceres_solver_options.max_num_iterations");
   LIMO_DIFF(max_num_final_iterations, "max_num_final_iterations");
@@ -700,6 +704,10 @@ const std::vector<PoseGraphFieldRow>& PoseGraphFieldRows() {
        [](O& o) { o.optimization_problem.local_slam_pose_translation_weight = 2e5; }},
       {"optimization_problem.local_slam_pose_rotation_weight", "3e5",
        [](O& o) { o.optimization_problem.local_slam_pose_rotation_weight = 3e5; }},
+      {"optimization_problem.odometry_translation_weight", "0",
+       [](O& o) { o.optimization_problem.odometry_translation_weight = 0.0; }},
+      {"optimization_problem.odometry_rotation_weight", "2e3",
+       [](O& o) { o.optimization_problem.odometry_rotation_weight = 2e3; }},
       {"optimization_problem.ceres_solver_options.max_num_iterations", "25",
        [](O& o) { o.optimization_problem.max_num_iterations = 25; }},
       {"max_num_final_iterations", "100", [](O& o) { o.max_num_final_iterations = 100; }},
@@ -722,8 +730,6 @@ constexpr NoEffectRow kPoseGraphNoEffectRows[] = {
     {"constraint_builder.ceres_scan_matcher_3d",
      "{ occupied_space_weight_0 = 5.0, ceres_solver_options = { max_num_iterations = 10 } }",
      false},
-    {"optimization_problem.odometry_translation_weight", "0", false},
-    {"optimization_problem.odometry_rotation_weight", "0.0", false},
     {"optimization_problem.fixed_frame_pose_translation_weight", "20", false},
     {"optimization_problem.fixed_frame_pose_rotation_weight", "0", false},
     {"optimization_problem.fixed_frame_pose_use_tolerant_loss", "true", false},
@@ -761,11 +767,11 @@ BothParsed ParsePoseGraphKey(const std::string& key, const std::string& value) {
 TEST(SlamConfigTest, PoseGraphDifferencesSeesEveryField) {
   // A field added to core::PoseGraphOptions2D (or a changed type) changes the size: add it to
   // PoseGraphDifferences(), the rows here, the parser's schema and config/limo-mapper.toml.
-  EXPECT_EQ(sizeof(PoseGraphOptions), 184u) << "core::PoseGraphOptions2D changed; see the comment";
+  EXPECT_EQ(sizeof(PoseGraphOptions), 200u) << "core::PoseGraphOptions2D changed; see the comment";
   PoseGraphOptions all;
   for (const PoseGraphFieldRow& row : PoseGraphFieldRows()) row.expect(all);
   EXPECT_EQ(PoseGraphDifferences(all, PoseGraphOptions{}).size(), PoseGraphFieldRows().size());
-  EXPECT_EQ(PoseGraphFieldRows().size(), 29u);
+  EXPECT_EQ(PoseGraphFieldRows().size(), 31u);
 }
 
 TEST(SlamConfigTest, ShippedConfigEqualsThePoseGraphDefaults) {
@@ -852,8 +858,8 @@ TEST(SlamConfigTest, PoseGraphCompatibilityKeysWithAnEffectAreRejected) {
   const Case cases[] = {
       {"constraint_builder.global_localization_min_score", "1.5",
        "global_localization_min_score must be in [0, 1)"},
-      {"optimization_problem.odometry_translation_weight", "1e5", "odometry_*_weight must be 0"},
-      {"optimization_problem.odometry_rotation_weight", "1", "odometry_*_weight must be 0"},
+      {"optimization_problem.odometry_translation_weight", "-1", "odometry_*_weight must be >= 0"},
+      {"optimization_problem.odometry_rotation_weight", "nan", "odometry_*_weight must be >= 0"},
       {"optimization_problem.fixed_frame_pose_translation_weight", "-1",
        "fixed_frame_pose_*_weight must be finite and >= 0"},
       {"optimization_problem.fixed_frame_pose_tolerant_loss_param_a", "nan", "param_a must be"},

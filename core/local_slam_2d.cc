@@ -234,6 +234,7 @@ LocalSlam2D::ScanResult LocalSlam2D::AddRangeScan(const LaserScan& scan) {
         finished_before) {
       result.finished_submap = result.insertion_submaps[0];
     }
+    result.has_odometry_pose = extrapolator_.InterpolateOdometry(time_ns, &result.odometry_pose);
     ++counters_.inserted;
   }
   return result;

@@ -99,6 +99,10 @@ class LocalSlam2D {
     int num_insertion_submaps = 0;
     int insertion_submaps[2] = {-1, -1};
     int finished_submap = -1;
+    // When inserted and odometry covers the scan's time: the odometry pose then (odometry
+    // frame), for global SLAM's odometry constraints.
+    bool has_odometry_pose = false;
+    solvers::Pose2D odometry_pose;
   };
 
   struct Counters {

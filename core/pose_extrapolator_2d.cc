@@ -175,6 +175,15 @@ solvers::Pose2D PoseExtrapolator2D::OdometryPoseAt(int64_t time_ns) const {
   return Compose(pa, step);
 }
 
+bool PoseExtrapolator2D::InterpolateOdometry(int64_t time_ns, solvers::Pose2D* pose) const {
+  if (num_odometry_ < 2 || time_ns < odom_at(0).time_ns ||
+      time_ns > odom_at(num_odometry_ - 1).time_ns) {
+    return false;
+  }
+  *pose = OdometryPoseAt(time_ns);
+  return true;
+}
+
 solvers::Pose2D PoseExtrapolator2D::ExtrapolatePose(int64_t time_ns) const {
   LIMO_CHECK(num_poses_ > 0);
   const TimedPose& last = pose_at(num_poses_ - 1);

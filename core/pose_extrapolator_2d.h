@@ -69,6 +69,10 @@ class PoseExtrapolator2D {
 
   uint64_t rejected_samples() const { return rejected_samples_; }
 
+  // The odometry pose (its own frame) at `time_ns`, interpolated between the kept samples
+  // around it; false when they do not cover the time (fewer than two, or outside them).
+  bool InterpolateOdometry(int64_t time_ns, solvers::Pose2D* pose) const;
+
  private:
   struct TimedPose {
     int64_t time_ns = 0;

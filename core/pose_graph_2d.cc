@@ -85,6 +85,10 @@ std::string_view ValidatePoseGraphOptions2D(const PoseGraphOptions2D& o) {
       !Positive(op.local_slam_pose_rotation_weight)) {
     return "pose_graph.optimization_problem.local_slam_pose_*_weight must be positive";
   }
+  if (!(op.odometry_translation_weight >= 0.0 && op.odometry_translation_weight < 1e30) ||
+      !(op.odometry_rotation_weight >= 0.0 && op.odometry_rotation_weight < 1e30)) {
+    return "pose_graph.optimization_problem.odometry_*_weight must be >= 0 (0 and 0: none)";
+  }
   if (op.max_num_iterations < 1 || op.max_num_iterations > 10000) {
     return "pose_graph.optimization_problem.max_num_iterations must be in [1, 10000]";
   }
@@ -122,6 +126,8 @@ struct PoseGraph2D::NodeSlot {
   Eigen::Vector2f insertion_origins[2];
   int finished_submap = -1;
   int handover = -1;  // slot with the finished submap's cells, -1 if none
+  bool has_odometry_pose = false;
+  solvers::Pose2D odometry_pose;
 };
 
 struct PoseGraph2D::HandOver {
@@ -161,14 +167,14 @@ struct PoseGraph2D::Worker {
 
   Worker(const PoseGraphOptions2D& o)
       : refiner(o.constraint_builder.ceres_scan_matcher, o.max_points_per_node),
-        solver(o.max_num_nodes + o.max_num_submaps, o.max_num_constraints + 3 * o.max_num_nodes) {
+        solver(o.max_num_nodes + o.max_num_submaps, o.max_num_constraints + 4 * o.max_num_nodes) {
     submaps.resize(static_cast<std::size_t>(o.max_num_submaps));
     matchable.reserve(static_cast<std::size_t>(o.max_num_submaps));
     node_global.resize(static_cast<std::size_t>(o.max_num_nodes));
     submap_corrections.resize(static_cast<std::size_t>(o.max_num_submaps));
     node_corrections.resize(static_cast<std::size_t>(o.max_num_nodes));
     constraints.reserve(static_cast<std::size_t>(o.max_num_constraints) +
-                        3 * static_cast<std::size_t>(o.max_num_nodes));
+                        4 * static_cast<std::size_t>(o.max_num_nodes));
   }
 };
 
@@ -232,6 +238,8 @@ AddNodeStatus PoseGraph2D::AddNode(const NodeInput2D& in, const AddNodeOptions& 
   NodeSlot& slot = nodes_[static_cast<std::size_t>(n)];
   slot.time_ns = in.time_ns;
   slot.local_pose = in.local_pose;
+  slot.has_odometry_pose = in.has_odometry_pose && IsFinite2D(in.odometry_pose);
+  slot.odometry_pose = in.odometry_pose;
   slot.num_insertion_submaps = in.num_insertion_submaps;
   for (int i = 0; i < 2; ++i) {
     slot.insertion_submaps[i] = in.insertion_submaps[i];
@@ -394,6 +402,13 @@ void PoseGraph2D::ProcessNode(int n) {
     const NodeSlot& previous = nodes_[static_cast<std::size_t>(n - 1)];
     w.constraints.push_back(Constraint{n - 1, n, Between2D(previous.local_pose, node.local_pose),
                                        ConstraintTag::kLocalSlam, 0.f});
+    const auto& op = options_.optimization_problem;
+    if (previous.has_odometry_pose && node.has_odometry_pose &&
+        (op.odometry_translation_weight > 0.0 || op.odometry_rotation_weight > 0.0)) {
+      w.constraints.push_back(Constraint{n - 1, n,
+                                         Between2D(previous.odometry_pose, node.odometry_pose),
+                                         ConstraintTag::kOdometry, 0.f});
+    }
   }
   // Loop closure against the submaps finished before this node.
   const std::size_t num_matchable = w.matchable.size();
@@ -500,6 +515,11 @@ void PoseGraph2D::Optimize(int max_num_iterations) {
         spa.start = num_submaps + c.submap_or_node;
         spa.translation_weight = op.local_slam_pose_translation_weight;
         spa.rotation_weight = op.local_slam_pose_rotation_weight;
+        break;
+      case ConstraintTag::kOdometry:
+        spa.start = num_submaps + c.submap_or_node;
+        spa.translation_weight = op.odometry_translation_weight;
+        spa.rotation_weight = op.odometry_rotation_weight;
         break;
       case ConstraintTag::kLoopClosure:
         spa.start = c.submap_or_node;
@@ -721,6 +741,8 @@ NodeInput2D MakeNodeInput2D(const LocalSlam2D& slam, const LocalSlam2D::ScanResu
   node.local_pose = scan.pose;
   node.points = slam.last_matched_points();
   node.num_insertion_submaps = scan.num_insertion_submaps;
+  node.has_odometry_pose = scan.has_odometry_pose;
+  node.odometry_pose = scan.odometry_pose;
   const ActiveSubmaps2D& submaps = slam.submaps();
   for (int i = 0; i < 2; ++i) {
     node.insertion_submaps[i] = scan.insertion_submaps[i];

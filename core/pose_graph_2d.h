@@ -9,8 +9,9 @@
 // Per node, in node order, the worker
 //   * gives new submaps a global pose chained from the previous submap's, and the node the
 //     global pose of its first insertion submap times its pose in that submap;
-//   * adds an INTRA_SUBMAP constraint to each insertion submap (matcher weights) and a local
-//     SLAM constraint to the previous node (local_slam_pose weights);
+//   * adds an INTRA_SUBMAP constraint to each insertion submap (matcher weights), a local
+//     SLAM constraint to the previous node (local_slam_pose weights) and, when both nodes
+//     have an odometry pose, an odometry constraint (odometry weights);
 //   * searches loop closures: against every finished submap the node is not in and, if the
 //     node finished a submap, every earlier node against that submap. A pair is tried when
 //     the initial relative pose is within max_constraint_distance and the submap's
@@ -83,6 +84,9 @@ struct PoseGraphOptions2D {
     double huber_scale = 1e1;
     double local_slam_pose_translation_weight = 1e5;
     double local_slam_pose_rotation_weight = 1e5;
+    // Between consecutive nodes that both have an odometry pose; 0 and 0: none.
+    double odometry_translation_weight = 1e5;
+    double odometry_rotation_weight = 1e5;
     int max_num_iterations = 50;  // ceres_solver_options.max_num_iterations
   } optimization_problem;
   int max_num_final_iterations = 200;
@@ -109,6 +113,8 @@ struct NodeInput2D {
   int finished_submap = -1;
   MapLimits2D finished_limits;
   std::span<const uint16_t> finished_cells;
+  bool has_odometry_pose = false;
+  solvers::Pose2D odometry_pose;  // odometry frame, at time_ns
 };
 
 enum class AddNodeStatus {
@@ -150,9 +156,9 @@ class PoseGraph2D {
     int last_optimization_iterations = 0;
   };
 
-  enum class ConstraintTag : uint8_t { kIntraSubmap, kLocalSlam, kLoopClosure };
+  enum class ConstraintTag : uint8_t { kIntraSubmap, kLocalSlam, kOdometry, kLoopClosure };
   struct Constraint {
-    int submap_or_node = 0;  // start: a submap index for intra/loop, a node for local SLAM
+    int submap_or_node = 0;  // start: a submap for intra/loop, a node for local SLAM/odometry
     int node = 0;            // end: a node index
     solvers::Pose2D relative;
     ConstraintTag tag = ConstraintTag::kIntraSubmap;

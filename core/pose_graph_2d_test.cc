@@ -268,6 +268,45 @@ TEST(PoseGraph2DTest, BadNodesAreRefused) {
   EXPECT_EQ(graph.counters().nodes_dropped, 5u);
 }
 
+// Odometry constraints join consecutive nodes that both carry an odometry pose, measured by
+// the odometry's own motion; zero weights leave them out.
+TEST(PoseGraph2DTest, OdometryConstraintsJoinNodesWithOdometry) {
+  for (const double weight : {1e3, 0.0}) {
+    PoseGraphOptions2D o = TestOptions();
+    o.optimization_problem.odometry_translation_weight = weight;
+    o.optimization_problem.odometry_rotation_weight = weight;
+    PoseGraph2D graph(o, TestSubmaps());
+    const std::vector<Eigen::Vector2f> points = {{1.f, 0.f}, {0.f, 1.f}, {-1.f, 0.f}};
+    for (int i = 0; i < 4; ++i) {
+      NodeInput2D node;
+      node.time_ns = 1 + i;
+      node.points = points;
+      node.num_insertion_submaps = 1;
+      node.insertion_submaps[0] = 0;
+      node.local_pose = {0.1 * i, 0.0, 0.0};
+      node.has_odometry_pose = i != 2;  // nodes 1-2 and 2-3 lack one end
+      node.odometry_pose = {5.0 + 0.11 * i, 1.0, 0.5};
+      ASSERT_EQ(graph.AddNode(node), AddNodeStatus::kAdded);
+    }
+    graph.WaitUntilIdle();
+    std::vector<PoseGraph2D::Constraint> odometry;
+    for (const PoseGraph2D::Constraint& c : graph.constraints()) {
+      if (c.tag == PoseGraph2D::ConstraintTag::kOdometry) odometry.push_back(c);
+    }
+    if (weight == 0.0) {
+      EXPECT_TRUE(odometry.empty());
+      continue;
+    }
+    ASSERT_EQ(odometry.size(), 1u);
+    EXPECT_EQ(odometry[0].submap_or_node, 0);
+    EXPECT_EQ(odometry[0].node, 1);
+    // 0.11 m along the odometry frame's heading of 0.5 rad, seen from the first node.
+    EXPECT_NEAR(odometry[0].relative.x, 0.11 * std::cos(0.5), 1e-12);
+    EXPECT_NEAR(odometry[0].relative.y, -0.11 * std::sin(0.5), 1e-12);
+    EXPECT_NEAR(odometry[0].relative.theta, 0.0, 1e-12);
+  }
+}
+
 TEST(PoseGraph2DTest, OptionsAreValidated) {
   EXPECT_TRUE(ValidatePoseGraphOptions2D(PoseGraphOptions2D{}).empty());
   PoseGraphOptions2D o;
@@ -279,6 +318,9 @@ TEST(PoseGraph2DTest, OptionsAreValidated) {
   o = PoseGraphOptions2D{};
   o.optimization_problem.huber_scale = std::nan("");
   EXPECT_NE(ValidatePoseGraphOptions2D(o).find("huber_scale"), std::string_view::npos);
+  o = PoseGraphOptions2D{};
+  o.optimization_problem.odometry_rotation_weight = -1.0;
+  EXPECT_NE(ValidatePoseGraphOptions2D(o).find("odometry"), std::string_view::npos);
 }
 
 }  // namespace
