@@ -23,6 +23,12 @@ if(LIMO_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
                       -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
+  # Eigen assumes glibc's malloc is 16-byte aligned except under AddressSanitizer, where it
+  # pads every block itself (handmade_aligned_malloc). Ceres comes prebuilt without the
+  # sanitizer, and the linker keeps one copy of each Eigen template both use (for example the
+  # AMD ordering), so a block Ceres' copy allocated would be freed the padded way. ASan's
+  # malloc is 16-byte aligned on x86-64, so keep Eigen's usual assumption here too.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
