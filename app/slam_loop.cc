@@ -57,7 +57,7 @@ bool SlamLoop::Start(OdometrySource* odometry, TruthSource* truth, std::string* 
     std::lock_guard<std::mutex> lock(mutex_);
     slam_ = std::make_unique<core::LocalSlam2D>(options_.slam);
     if (options_.pose_graph.enabled) {
-      pose_graph_ = std::make_unique<core::PoseGraph2D>(options_.pose_graph, options_.slam.submaps);
+      pose_graph_ = std::make_shared<core::PoseGraph2D>(options_.pose_graph, options_.slam.submaps);
     }
     trajectory_.reserve(static_cast<std::size_t>(options_.max_trajectory_poses));
     trajectory_ns_.reserve(static_cast<std::size_t>(options_.max_trajectory_poses));
@@ -239,56 +239,63 @@ void SlamLoop::Run() {
 }
 
 void SlamLoop::Snapshot(SlamSnapshot* snapshot) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (snapshot->map_generation != map_generation_) {
-    snapshot->grids.clear();
-    snapshot->trajectory.clear();
-    snapshot->trajectory_time_ns.clear();
-    snapshot->truth.clear();
-    snapshot->map_generation = map_generation_;
-  }
-  const core::ActiveSubmaps2D& submaps = slam_->submaps();
-  std::vector<SlamSnapshot::Grid> grids;
-  grids.reserve(static_cast<std::size_t>(submaps.num_views()));
-  for (int i = 0; i < submaps.num_views(); ++i) {
-    const core::SubmapView2D view = submaps.view(i);
-    auto cached = std::find_if(snapshot->grids.begin(), snapshot->grids.end(),
-                               [&](const SlamSnapshot::Grid& g) {
-                                 return g.index == view.index && g.finished && g.grid != nullptr;
-                               });
-    if (view.finished && cached != snapshot->grids.end()) {
-      grids.push_back(std::move(*cached));
-      continue;
+  std::shared_ptr<core::PoseGraph2D> graph;
+  int num_submaps = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (snapshot->map_generation != map_generation_) {
+      snapshot->grids.clear();
+      snapshot->trajectory.clear();
+      snapshot->trajectory_time_ns.clear();
+      snapshot->truth.clear();
+      snapshot->map_generation = map_generation_;
     }
-    SlamSnapshot::Grid grid;
-    grid.index = view.index;
-    grid.finished = view.finished;
-    grid.grid = std::make_unique<core::ProbabilityGrid2D>(view.limits, view.cells);
-    grids.push_back(std::move(grid));
+    const core::ActiveSubmaps2D& submaps = slam_->submaps();
+    std::vector<SlamSnapshot::Grid> grids;
+    grids.reserve(static_cast<std::size_t>(submaps.num_views()));
+    for (int i = 0; i < submaps.num_views(); ++i) {
+      const core::SubmapView2D view = submaps.view(i);
+      auto cached = std::find_if(snapshot->grids.begin(), snapshot->grids.end(),
+                                 [&](const SlamSnapshot::Grid& g) {
+                                   return g.index == view.index && g.finished && g.grid != nullptr;
+                                 });
+      if (view.finished && cached != snapshot->grids.end()) {
+        grids.push_back(std::move(*cached));
+        continue;
+      }
+      SlamSnapshot::Grid grid;
+      grid.index = view.index;
+      grid.finished = view.finished;
+      grid.grid = std::make_unique<core::ProbabilityGrid2D>(view.limits, view.cells);
+      grids.push_back(std::move(grid));
+    }
+    snapshot->grids = std::move(grids);
+    snapshot->trajectory.insert(
+        snapshot->trajectory.end(),
+        trajectory_.begin() +
+            static_cast<std::ptrdiff_t>(std::min(snapshot->trajectory.size(), trajectory_.size())),
+        trajectory_.end());
+    snapshot->truth.insert(snapshot->truth.end(),
+                           truth_.begin() + static_cast<std::ptrdiff_t>(
+                                                std::min(snapshot->truth.size(), truth_.size())),
+                           truth_.end());
+    snapshot->trajectory_time_ns.insert(
+        snapshot->trajectory_time_ns.end(),
+        trajectory_ns_.begin() + static_cast<std::ptrdiff_t>(std::min(
+                                     snapshot->trajectory_time_ns.size(), trajectory_ns_.size())),
+        trajectory_ns_.end());
+    snapshot->pose_digest = digest_.value();
+    snapshot->pose_count = digest_.count();
+    graph = pose_graph_;
+    num_submaps = slam_->submaps().num_submaps_created();
   }
-  snapshot->grids = std::move(grids);
-  snapshot->trajectory.insert(
-      snapshot->trajectory.end(),
-      trajectory_.begin() +
-          static_cast<std::ptrdiff_t>(std::min(snapshot->trajectory.size(), trajectory_.size())),
-      trajectory_.end());
-  snapshot->truth.insert(
-      snapshot->truth.end(),
-      truth_.begin() + static_cast<std::ptrdiff_t>(std::min(snapshot->truth.size(), truth_.size())),
-      truth_.end());
-  snapshot->trajectory_time_ns.insert(
-      snapshot->trajectory_time_ns.end(),
-      trajectory_ns_.begin() + static_cast<std::ptrdiff_t>(std::min(
-                                   snapshot->trajectory_time_ns.size(), trajectory_ns_.size())),
-      trajectory_ns_.end());
-  snapshot->pose_digest = digest_.value();
-  snapshot->pose_count = digest_.count();
+  // The corrections outside the loop's mutex: the loop is never held up by them (the graph
+  // publishes under its own lock, which it holds for copies only).
   snapshot->global_trajectory.clear();
   snapshot->grid_corrections.clear();
-  if (pose_graph_ != nullptr) {
-    std::vector<solvers::Pose2D> by_index(
-        static_cast<std::size_t>(slam_->submaps().num_submaps_created()));
-    (void)pose_graph_->CopySubmapCorrections(by_index);
+  if (graph != nullptr) {
+    std::vector<solvers::Pose2D> by_index(static_cast<std::size_t>(num_submaps));
+    (void)graph->CopySubmapCorrections(by_index);
     for (const SlamSnapshot::Grid& g : snapshot->grids) {
       snapshot->grid_corrections.push_back(by_index[static_cast<std::size_t>(g.index)]);
     }
@@ -296,7 +303,7 @@ void SlamLoop::Snapshot(SlamSnapshot* snapshot) {
     poses.reserve(snapshot->trajectory.size());
     for (const TrajectoryEntry& e : snapshot->trajectory)
       poses.push_back({e.x_m, e.y_m, e.theta_rad});
-    pose_graph_->CorrectPoses(snapshot->trajectory_time_ns, poses);
+    graph->CorrectPoses(snapshot->trajectory_time_ns, poses);
     snapshot->global_trajectory.reserve(poses.size());
     for (std::size_t i = 0; i < poses.size(); ++i) {
       snapshot->global_trajectory.push_back(
@@ -306,22 +313,21 @@ void SlamLoop::Snapshot(SlamSnapshot* snapshot) {
 }
 
 void SlamLoop::FinishGlobalSlam() {
-  core::PoseGraph2D* graph = nullptr;
+  std::shared_ptr<core::PoseGraph2D> graph;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    graph = pose_graph_.get();
+    graph = pose_graph_;
   }
-  // The loop has stopped (Stop() first), so nothing replaces the graph meanwhile.
   if (graph != nullptr) graph->Finish();
 }
 
 void SlamLoop::NewMap() {
   auto fresh = std::make_unique<core::LocalSlam2D>(options_.slam);
-  std::unique_ptr<core::PoseGraph2D> fresh_graph;
+  std::shared_ptr<core::PoseGraph2D> fresh_graph;
   if (options_.pose_graph.enabled) {
-    fresh_graph = std::make_unique<core::PoseGraph2D>(options_.pose_graph, options_.slam.submaps);
+    fresh_graph = std::make_shared<core::PoseGraph2D>(options_.pose_graph, options_.slam.submaps);
   }
-  std::unique_ptr<core::PoseGraph2D> old_graph;
+  std::shared_ptr<core::PoseGraph2D> old_graph;  // ends (joining its worker) after the unlock
   std::lock_guard<std::mutex> lock(mutex_);
   slam_ = std::move(fresh);
   old_graph = std::move(pose_graph_);

@@ -178,9 +178,10 @@ class SlamLoop {
 
   mutable std::mutex mutex_;  // the pipeline, the buffers below, the status
   std::unique_ptr<core::LocalSlam2D> slam_;
-  std::unique_ptr<core::PoseGraph2D> pose_graph_;  // null without global SLAM
-  std::vector<TrajectoryEntry> trajectory_;        // capacity fixed at Start()
-  std::vector<int64_t> trajectory_ns_;             // the same capacity
+  // Null without global SLAM; shared so that Snapshot() can correct poses outside mutex_.
+  std::shared_ptr<core::PoseGraph2D> pose_graph_;
+  std::vector<TrajectoryEntry> trajectory_;  // capacity fixed at Start()
+  std::vector<int64_t> trajectory_ns_;       // the same capacity
   std::vector<TrajectoryEntry> truth_;
   PoseDigest digest_;
   uint64_t map_generation_ = 0;
