@@ -59,7 +59,12 @@ inline std::string WriteDaemonConfig(const std::string& dir, const std::string& 
   std::ostringstream o;
   const bool own_lidar = extra.find("[lidar]") == std::string::npos;
   const bool own_chassis = extra.find("[chassis]") == std::string::npos;
-  if (own_lidar) o << "[lidar]\nsource = \"simulated\"\ndevice = \"/dev/sim-lidar\"\n";
+  // A queue of 32 scans (3 s): the sanitizer build's SLAM thread, sharing two cores with
+  // global SLAM's worker, can fall a few scans behind; a dropped scan would change the
+  // trajectory the recording is checked against.
+  if (own_lidar) {
+    o << "[lidar]\nsource = \"simulated\"\ndevice = \"/dev/sim-lidar\"\nqueue_capacity = 32\n";
+  }
   if (own_chassis) {
     o << "[chassis]\nsource = \"simulated\"\ntransport = \"uart\"\ndevice = \"/dev/sim-base\"\n";
   }
