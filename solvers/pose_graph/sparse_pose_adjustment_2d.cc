@@ -70,6 +70,18 @@ Pose2D PoseAt(const Eigen::VectorXd& x, int block) {
   return Pose2D{x[3 * block], x[3 * block + 1], x[3 * block + 2]};
 }
 
+// One constraint's cost, 1/2 rho(|r|^2) (rho the identity without Huber).
+double ConstraintCost(const Constraint2D& c, const Pose2D& start, const Pose2D& end,
+                      double huber_scale) {
+  double r[3];
+  Residual(c, start, end, r, nullptr, nullptr);
+  const double sq = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+  if (!c.use_huber) return 0.5 * sq;
+  double rho, rho1;
+  Huber(huber_scale, sq, &rho, &rho1);
+  return 0.5 * rho;
+}
+
 }  // namespace
 
 double NormalizeAngleDifference(double difference) {
@@ -292,16 +304,7 @@ bool SparsePoseAdjustment2D::EvaluateCost(const Eigen::VectorXd& x, double* cost
     const ConstraintSlots& s = slots_[i];
     const Pose2D start = s.start_block >= 0 ? PoseAt(x, s.start_block) : poses_[c.start];
     const Pose2D end = s.end_block >= 0 ? PoseAt(x, s.end_block) : poses_[c.end];
-    double r[3];
-    Residual(c, start, end, r, nullptr, nullptr);
-    const double sq = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-    if (c.use_huber) {
-      double rho, rho1;
-      Huber(huber_scale_, sq, &rho, &rho1);
-      sum += 0.5 * rho;
-    } else {
-      sum += 0.5 * sq;
-    }
+    sum += ConstraintCost(c, start, end, huber_scale_);
   }
   *cost = sum;
   return std::isfinite(sum);
@@ -371,16 +374,7 @@ double SparsePoseAdjustment2D::FixedCost(std::span<const Pose2D> poses) const {
   double sum = 0.0;
   for (int k : fixed_only_) {
     const Constraint2D& c = constraints_[k];
-    double r[3];
-    Residual(c, poses[c.start], poses[c.end], r, nullptr, nullptr);
-    const double sq = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-    if (c.use_huber) {
-      double rho, rho1;
-      Huber(huber_scale_, sq, &rho, &rho1);
-      sum += 0.5 * rho;
-    } else {
-      sum += 0.5 * sq;
-    }
+    sum += ConstraintCost(c, poses[c.start], poses[c.end], huber_scale_);
   }
   return sum;
 }
