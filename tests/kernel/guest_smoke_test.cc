@@ -25,13 +25,16 @@ namespace {
 
 constexpr char kInterface[] = "vcan0";
 
+// The host kernel has no AF_CAN: these tests run only in the scripts/kernel-tests guest.
+#define LIMO_SKIP_OUTSIDE_GUEST_NOW() \
+  GTEST_SKIP() << "LIMO_GUEST_ROOT is unset: not in the guest"  // host: no AF_CAN
+
 // Skips the current test outside the guest.
 #define SKIP_OUTSIDE_GUEST()                                                               \
   do {                                                                                     \
     /* The host kernel has no AF_CAN: these run only in the scripts/kernel-tests guest. */ \
     if (std::getenv("LIMO_GUEST_ROOT") == nullptr) {                                       \
-      GTEST_SKIP() << "LIMO_GUEST_ROOT is unset: not inside the scripts/kernel-tests "     \
-                      "guest";                                                             \
+      LIMO_SKIP_OUTSIDE_GUEST_NOW();                                                       \
     }                                                                                      \
   } while (false)
 

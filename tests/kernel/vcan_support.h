@@ -47,15 +47,17 @@ inline std::string VcanUnavailableReason() {
   return "";
 }
 
+// A host without AF_CAN or vcan0 skips: the scripts/kernel-tests guest runs these tests.
+#define LIMO_SKIP_ON_HOST(why) GTEST_SKIP() << (why)  // no CAN stack here: the guest runs it
+
 // Use at the start of every test: skips on a host without the CAN stack, fails in the guest.
-#define LIMO_REQUIRE_VCAN()                                          \
-  do {                                                               \
-    const std::string why_ = ::tests::VcanUnavailableReason();       \
-    if (!why_.empty()) {                                             \
-      if (::tests::InGuest()) FAIL() << "in the guest: " << why_;    \
-      /* On a host without AF_CAN or vcan0: the guest runs these. */ \
-      GTEST_SKIP() << why_;                                          \
-    }                                                                \
+#define LIMO_REQUIRE_VCAN()                                       \
+  do {                                                            \
+    const std::string why_ = ::tests::VcanUnavailableReason();    \
+    if (!why_.empty()) {                                          \
+      if (::tests::InGuest()) FAIL() << "in the guest: " << why_; \
+      LIMO_SKIP_ON_HOST(why_);                                    \
+    }                                                             \
   } while (0)
 
 // `ip link set vcan0 up|down`; true when ip succeeded.
