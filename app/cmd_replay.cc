@@ -137,7 +137,8 @@ int RunReplayCommand(const ReplayArgs& args) {
         "\"mean_solver_iterations\": %.2f, \"solver\": \"%s\", \"format\": \"%s\", "
         "\"pose_digest\": \"%016llx\", \"pose_count\": %llu, \"out\": \"%s\", "
         "\"loop_closure\": %s, \"nodes\": %llu, \"loop_searches\": %llu, "
-        "\"loop_constraints\": %llu, \"loop_satisfied\": %d, \"loop_precision\": %.4f, "
+        "\"loop_constraints\": %llu, \"loop_ambiguous\": %llu, \"loop_satisfied\": %d, "
+        "\"loop_precision\": %.4f, "
         "\"optimizations\": %llu, \"optimization_seconds\": %.3f, "
         "\"max_optimization_ms\": %.1f, \"matching_seconds\": %.3f, "
         "\"global_wait_seconds\": %.3f, \"global_digest\": \"%016llx\", "
@@ -151,7 +152,8 @@ int RunReplayCommand(const ReplayArgs& args) {
         static_cast<unsigned long long>(result.pose_count), args.out.c_str(),
         global.on ? "true" : "false", static_cast<unsigned long long>(global.counters.nodes),
         static_cast<unsigned long long>(global.counters.loop_searches),
-        static_cast<unsigned long long>(global.counters.loop_constraints), global.satisfied,
+        static_cast<unsigned long long>(global.counters.loop_constraints),
+        static_cast<unsigned long long>(global.counters.loop_ambiguous), global.satisfied,
         global.precision, static_cast<unsigned long long>(global.counters.optimizations),
         global.counters.optimization_seconds, global.counters.max_optimization_seconds * 1e3,
         global.counters.matching_seconds, result.global_wait_seconds,
@@ -182,14 +184,16 @@ int RunReplayCommand(const ReplayArgs& args) {
       const core::PoseGraph2D::Counters& c = global.counters;
       std::printf(
           "  global SLAM: %llu nodes, %llu loop searches, %llu loop closures (%d = %.1f%% "
-          "satisfied within 20 cm and 1 deg), %llu optimizations (%.2f s, max %.1f ms), "
+          "satisfied within 20 cm and 1 deg; %llu more refused as ambiguous), %llu optimizations "
+          "(%.2f s, max %.1f ms), "
           "matching %.2f s; %.2f s after the last scan; trajectory digest %016llx\n",
           static_cast<unsigned long long>(c.nodes),
           static_cast<unsigned long long>(c.loop_searches),
           static_cast<unsigned long long>(c.loop_constraints), global.satisfied,
-          global.precision * 100.0, static_cast<unsigned long long>(c.optimizations),
-          c.optimization_seconds, c.max_optimization_seconds * 1e3, c.matching_seconds,
-          result.global_wait_seconds, static_cast<unsigned long long>(result.global_digest));
+          global.precision * 100.0, static_cast<unsigned long long>(c.loop_ambiguous),
+          static_cast<unsigned long long>(c.optimizations), c.optimization_seconds,
+          c.max_optimization_seconds * 1e3, c.matching_seconds, result.global_wait_seconds,
+          static_cast<unsigned long long>(result.global_digest));
       if (!global.warnings.empty())
         std::printf("  global SLAM warnings: %s\n", global.warnings.c_str());
     } else {

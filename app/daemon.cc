@@ -657,6 +657,7 @@ std::string Daemon::Impl::Status() {
         {"loop_searches", g.loop_searches},
         {"loop_closures", g.loop_constraints},
         {"loop_closures_dropped", g.loop_constraints_dropped},
+        {"loop_closures_ambiguous", g.loop_ambiguous},
         {"optimizations", g.optimizations},
         {"optimization_failures", g.optimization_failures}};
     j += ",\"global_slam\":{";

@@ -705,6 +705,8 @@ void FormatPoseGraph(const core::PoseGraphOptions2D& o, Writer* w) {
   w->Double("constraint_builder.sampling_ratio", cb.sampling_ratio);
   w->Double("constraint_builder.max_constraint_distance", cb.max_constraint_distance);
   w->Double("constraint_builder.min_score", cb.min_score);
+  w->Double("constraint_builder.min_translation_information_ratio",
+            cb.min_translation_information_ratio);
   w->Double("constraint_builder.loop_closure_translation_weight",
             cb.loop_closure_translation_weight);
   w->Double("constraint_builder.loop_closure_rotation_weight", cb.loop_closure_rotation_weight);

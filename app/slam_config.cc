@@ -284,6 +284,8 @@ const std::array kEntries = {
           LIMO_FIELD(pose_graph.constraint_builder.max_constraint_distance)},
     Entry{"pose_graph.constraint_builder.min_score",
           LIMO_FIELD(pose_graph.constraint_builder.min_score)},
+    Entry{"pose_graph.constraint_builder.min_translation_information_ratio",
+          LIMO_FIELD(pose_graph.constraint_builder.min_translation_information_ratio)},
     Entry{"pose_graph.constraint_builder.global_localization_min_score",
           LIMO_FIELD(pg.global_localization_min_score)},
     Entry{"pose_graph.constraint_builder.loop_closure_translation_weight",

@@ -598,6 +598,8 @@ std::vector<std::string> PoseGraphDifferences(const PoseGraphOptions& a,
   LIMO_DIFF(constraint_builder.max_constraint_distance,
             "constraint_builder.max_constraint_distance");
   LIMO_DIFF(constraint_builder.min_score, "constraint_builder.min_score");
+  LIMO_DIFF(constraint_builder.min_translation_information_ratio,
+            "constraint_builder.min_translation_information_ratio");
   LIMO_DIFF(constraint_builder.loop_closure_translation_weight,
             "constraint_builder.loop_closure_translation_weight");
   LIMO_DIFF(constraint_builder.loop_closure_rotation_weight,
@@ -661,6 +663,8 @@ const std::vector<PoseGraphFieldRow>& PoseGraphFieldRows() {
       {"constraint_builder.max_constraint_distance", "20",  // integer for a float
        [](O& o) { o.constraint_builder.max_constraint_distance = 20.0; }},
       {"constraint_builder.min_score", "0.65", [](O& o) { o.constraint_builder.min_score = 0.65; }},
+      {"constraint_builder.min_translation_information_ratio", "0.25",
+       [](O& o) { o.constraint_builder.min_translation_information_ratio = 0.25; }},
       {"constraint_builder.loop_closure_translation_weight", "2e4",
        [](O& o) { o.constraint_builder.loop_closure_translation_weight = 2e4; }},
       {"constraint_builder.loop_closure_rotation_weight", "5e4",
@@ -767,11 +771,11 @@ BothParsed ParsePoseGraphKey(const std::string& key, const std::string& value) {
 TEST(SlamConfigTest, PoseGraphDifferencesSeesEveryField) {
   // A field added to core::PoseGraphOptions2D (or a changed type) changes the size: add it to
   // PoseGraphDifferences(), the rows here, the parser's schema and config/limo-mapper.toml.
-  EXPECT_EQ(sizeof(PoseGraphOptions), 200u) << "core::PoseGraphOptions2D changed; see the comment";
+  EXPECT_EQ(sizeof(PoseGraphOptions), 208u) << "core::PoseGraphOptions2D changed; see the comment";
   PoseGraphOptions all;
   for (const PoseGraphFieldRow& row : PoseGraphFieldRows()) row.expect(all);
   EXPECT_EQ(PoseGraphDifferences(all, PoseGraphOptions{}).size(), PoseGraphFieldRows().size());
-  EXPECT_EQ(PoseGraphFieldRows().size(), 31u);
+  EXPECT_EQ(PoseGraphFieldRows().size(), 32u);
 }
 
 TEST(SlamConfigTest, ShippedConfigEqualsThePoseGraphDefaults) {
@@ -968,6 +972,10 @@ TEST(SlamConfigTest, PoseGraphOutOfRangeValuesNameTheKeyAndLine) {
       {"constraint_builder.sampling_ratio", "1.5", "sampling_ratio"},
       {"constraint_builder.max_constraint_distance", "-1", "max_constraint_distance"},
       {"constraint_builder.min_score", "1", "min_score"},
+      {"constraint_builder.min_translation_information_ratio", "1.5",
+       "min_translation_information_ratio"},
+      {"constraint_builder.min_translation_information_ratio", "-0.1",
+       "min_translation_information_ratio"},
       {"constraint_builder.loop_closure_translation_weight", "0", "loop_closure_*_weight"},
       {"constraint_builder.loop_closure_rotation_weight", "nan", "loop_closure_*_weight"},
       {"constraint_builder.fast_correlative_scan_matcher.linear_search_window", "-1",

@@ -17,6 +17,8 @@
 #include "core/probability_grid_2d.h"
 #include "core/rigid_2d.h"
 #include "solvers/pose_graph/sparse_pose_adjustment_2d.h"
+#include "solvers/static_lm/edge_occupied_space_2d.h"
+#include "solvers/static_lm/vertex_pose_2d.h"
 
 namespace core {
 namespace {
@@ -49,6 +51,29 @@ struct FixedRatioSampler {
 
 }  // namespace
 
+double TranslationInformationRatio2D(std::span<const Eigen::Vector2f> points,
+                                     const solvers::GridView2D& grid, const solvers::Pose2D& pose) {
+  const solvers::static_lm::EdgeOccupiedSpace edge(1.0, points, grid);
+  const solvers::static_lm::VertexPose2D vertex(pose);
+  double xx = 0.0;
+  double xy = 0.0;
+  double yy = 0.0;
+  for (int i = 0; i < edge.num_residuals(); ++i) {
+    double residual = 0.0;
+    Eigen::Matrix<double, 1, 3> jacobian;
+    if (!edge.EvaluatePoint(vertex, i, &residual, &jacobian)) continue;
+    xx += jacobian[0] * jacobian[0];
+    xy += jacobian[0] * jacobian[1];
+    yy += jacobian[1] * jacobian[1];
+  }
+  // Eigenvalues of [[xx, xy], [xy, yy]].
+  const double mean = 0.5 * (xx + yy);
+  const double spread = std::hypot(0.5 * (xx - yy), xy);
+  const double largest = mean + spread;
+  if (!(largest > 0.0) || !std::isfinite(largest)) return 0.0;
+  return std::max(0.0, mean - spread) / largest;
+}
+
 std::string_view ValidatePoseGraphOptions2D(const PoseGraphOptions2D& o) {
   if (o.optimize_every_n_nodes < 0 || o.optimize_every_n_nodes > 1000000) {
     return "pose_graph.optimize_every_n_nodes must be in [0, 1000000]";
@@ -62,6 +87,10 @@ std::string_view ValidatePoseGraphOptions2D(const PoseGraphOptions2D& o) {
   }
   if (!(cb.min_score >= 0.0 && cb.min_score < 1.0)) {
     return "pose_graph.constraint_builder.min_score must be in [0, 1)";
+  }
+  if (!(cb.min_translation_information_ratio >= 0.0 &&
+        cb.min_translation_information_ratio <= 1.0)) {
+    return "pose_graph.constraint_builder.min_translation_information_ratio must be in [0, 1]";
   }
   if (!Positive(cb.loop_closure_translation_weight) || !Positive(cb.loop_closure_rotation_weight)) {
     return "pose_graph.constraint_builder.loop_closure_*_weight must be positive";
@@ -465,8 +494,16 @@ void PoseGraph2D::MaybeAddLoopConstraint(int n, int submap) {
                                  &refined, &summary) == ScanMatcher2D::Status::kOk &&
                  IsFinite2D(refined);
   }
+  const bool conditioned =
+      refined_ok && (cb.min_translation_information_ratio <= 0.0 ||
+                     TranslationInformationRatio2D(points, s.grid->view(), refined) >=
+                         cb.min_translation_information_ratio);
   w.counters.matching_seconds += SecondsSince(start);
   if (!found || !refined_ok) return;
+  if (!conditioned) {
+    ++w.counters.loop_ambiguous;
+    return;
+  }
   if (w.num_loop_constraints >= static_cast<uint64_t>(options_.max_num_constraints)) {
     ++w.counters.loop_constraints_dropped;
     if (!w.warned_constraints) {

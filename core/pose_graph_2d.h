@@ -17,8 +17,9 @@
 //     the initial relative pose is within max_constraint_distance and the submap's
 //     FixedRatioSampler pulses; the fast correlative matcher (branch and bound over the
 //     submap's precomputed grids) must score above min_score, the static LM scan matcher
-//     refines the pose (constraint_builder.ceres_scan_matcher), and the constraint goes in
-//     with the loop-closure weights and a Huber loss;
+//     refines the pose (constraint_builder.ceres_scan_matcher), the match must be well
+//     conditioned in translation (min_translation_information_ratio, ours), and the
+//     constraint goes in with the loop-closure weights and a Huber loss;
 //   * after more than optimize_every_n_nodes nodes, solves the sparse pose adjustment
 //     (solvers::pose_graph; the first submap fixed) and publishes the poses.
 // Finish() drains the work and optimizes once more with max_num_final_iterations.
@@ -72,6 +73,11 @@ struct PoseGraphOptions2D {
     double sampling_ratio = 0.3;
     double max_constraint_distance = 15.0;  // metres
     double min_score = 0.55;
+    // Ours: a refined loop closure is kept only if the smaller eigenvalue of its translation
+    // information (J^T J of the occupied-space residuals at the refined pose, 2 x 2) is at
+    // least this share of the larger one. A scan in a corridor fits the submap as well a few
+    // metres along it; such matches, well scored but ambiguous, are refused. 0: keep all.
+    double min_translation_information_ratio = 0.0;
     double loop_closure_translation_weight = 1.1e4;
     double loop_closure_rotation_weight = 1e5;
     FastCorrelativeScanMatcherOptions2D fast_correlative_scan_matcher;
@@ -100,6 +106,14 @@ struct PoseGraphOptions2D {
 
 // Empty when the options are valid, otherwise a message naming the bad value.
 [[nodiscard]] std::string_view ValidatePoseGraphOptions2D(const PoseGraphOptions2D& options);
+
+// The smaller over the larger eigenvalue of the translation block of J^T J, J the Jacobian
+// of the occupied-space residuals of `points` (tracking frame) placed at `pose` on `grid`:
+// near 0 where the scan slides along the grid's walls (a corridor), near 1 where it is held
+// in every direction; 0 when nothing constrains it. Allocates: never.
+[[nodiscard]] double TranslationInformationRatio2D(std::span<const Eigen::Vector2f> points,
+                                                   const solvers::GridView2D& grid,
+                                                   const solvers::Pose2D& pose);
 
 // One node as local SLAM gives it (see MakeNodeInput2D).
 struct NodeInput2D {
@@ -146,6 +160,7 @@ class PoseGraph2D {
     uint64_t loop_searches = 0;             // pairs the sampler let through (matched)
     uint64_t loop_constraints = 0;          // found and added
     uint64_t loop_constraints_dropped = 0;  // found, but max_num_constraints reached
+    uint64_t loop_ambiguous = 0;            // found, refused by min_translation_information_ratio
     uint64_t optimizations = 0;
     uint64_t optimization_failures = 0;
     uint64_t wait_for_room = 0;         // AddNode calls that waited for a slot

@@ -307,6 +307,57 @@ TEST(PoseGraph2DTest, OdometryConstraintsJoinNodesWithOdometry) {
   }
 }
 
+// A 10 m x 10 m grid, free elsewhere, with walls at y = +-1 (a corridor) and, with end_walls,
+// at x = +-3 (a room); points every 5 cm on those walls within x, y in [-3, 3], the scan of
+// a robot at the origin.
+struct WalledGrid {
+  std::unique_ptr<ProbabilityGrid2D> grid;
+  std::vector<Eigen::Vector2f> points;
+};
+WalledGrid MakeWalledGrid(bool end_walls) {
+  WalledGrid g;
+  g.grid = std::make_unique<ProbabilityGrid2D>(
+      MapLimits2D(0.05, Eigen::Vector2d(5.0, 5.0), CellLimits2D{200, 200}));
+  auto on_wall = [&](double x, double y) {
+    // The corridor's walls run the grid's length, the room's end at its end walls.
+    const bool side = std::abs(std::abs(y) - 1.0) < 0.03 && (!end_walls || std::abs(x) <= 3.0);
+    const bool end = end_walls && std::abs(std::abs(x) - 3.0) < 0.03 && std::abs(y) <= 1.0;
+    return side || end;
+  };
+  for (int cx = 0; cx < 200; ++cx) {
+    for (int cy = 0; cy < 200; ++cy) {
+      const Eigen::Array2i cell(cx, cy);
+      const Eigen::Vector2f c = g.grid->limits().GetCellCenter(cell);
+      EXPECT_EQ(g.grid->SetProbability(cell, on_wall(c.x(), c.y()) ? 0.9f : 0.1f),
+                GridWriteStatus::kWritten);
+    }
+  }
+  for (double t = -3.0; t <= 3.0; t += 0.05) {
+    g.points.emplace_back(static_cast<float>(t), 1.0f);
+    g.points.emplace_back(static_cast<float>(t), -1.0f);
+    if (end_walls && std::abs(t) <= 1.0) {
+      g.points.emplace_back(3.0f, static_cast<float>(t));
+      g.points.emplace_back(-3.0f, static_cast<float>(t));
+    }
+  }
+  return g;
+}
+
+TEST(PoseGraph2DTest, TranslationInformationRatioTellsACorridorFromARoom) {
+  const WalledGrid corridor = MakeWalledGrid(false);
+  const WalledGrid room = MakeWalledGrid(true);
+  const solvers::Pose2D at{0.02, -0.01, 0.0};
+  const double corridor_ratio =
+      TranslationInformationRatio2D(corridor.points, corridor.grid->view(), at);
+  const double room_ratio = TranslationInformationRatio2D(room.points, room.grid->view(), at);
+  // Along the corridor nothing holds the scan; in the closed room the end walls do.
+  EXPECT_LT(corridor_ratio, 0.02);
+  EXPECT_GT(room_ratio, 0.2);
+  EXPECT_LE(room_ratio, 1.0);
+  // Nothing to match: no information at all.
+  EXPECT_EQ(TranslationInformationRatio2D({}, room.grid->view(), at), 0.0);
+}
+
 TEST(PoseGraph2DTest, OptionsAreValidated) {
   EXPECT_TRUE(ValidatePoseGraphOptions2D(PoseGraphOptions2D{}).empty());
   PoseGraphOptions2D o;

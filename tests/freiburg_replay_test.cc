@@ -1,6 +1,7 @@
 // Replays of the whole Freiburg logs (../shared/data; the tests skip, saying so, where the
 // logs are absent): the shipped config/freiburg.toml meets the accuracy targets of local
-// SLAM (--no-loop-closure) and of global SLAM on Intel and ACES, a replay of Intel with loop
+// SLAM (--no-loop-closure), config/freiburg_global.toml those of global SLAM (Cartographer's
+// published figures) on Intel and ACES, a replay of Intel with loop
 // closure is byte-for-byte repeatable, and `limo-mapper demo` replays Intel and prints its
 // score. Label `data`: each replays a whole log (seconds to a minute in the release build),
 // so the sanitizer build leaves them out.
@@ -22,6 +23,7 @@ using tests::RunLimoMapper;
 
 const std::string kData = LIMO_SHARED_DATA_DIR;
 const std::string kConfig = std::string(LIMO_SOURCE_DIR) + "/config/freiburg.toml";
+const std::string kGlobalConfig = std::string(LIMO_SOURCE_DIR) + "/config/freiburg_global.toml";
 
 // Each test has its own folder: ctest runs them as separate processes, in parallel.
 std::string TestDir() {
@@ -58,7 +60,7 @@ double JsonNumber(const std::string& json, const std::string& key, std::size_t f
 // a small margin, so that a regression fails.
 struct Target {
   const char* name;
-  bool loop_closure;
+  bool loop_closure;  // with config/freiburg_global.toml, else config/freiburg.toml
   double all_m;
   double near_m;
   double all_deg;
@@ -76,9 +78,9 @@ TEST_P(FreiburgTargetsTest, MeetsTheAccuracyTargets) {
     GTEST_SKIP() << "skipped: " << log << " or its relations are not here";
   }
   const std::string out = TestDir();
-  const tests::CommandOutcome replay =
-      RunLimoMapper("replay " + log + " --config " + kConfig + " --no-images --json --out " + out +
-                    (target.loop_closure ? "" : " --no-loop-closure"));
+  const tests::CommandOutcome replay = RunLimoMapper(
+      "replay " + log + " --config " + (target.loop_closure ? kGlobalConfig : kConfig) +
+      " --no-images --json --out " + out + (target.loop_closure ? "" : " --no-loop-closure"));
   ASSERT_EQ(replay.exit_code, 0) << replay.output;
   EXPECT_EQ(replay.output.find("\"loop_closure\": true") != std::string::npos, target.loop_closure)
       << replay.output;
@@ -97,7 +99,7 @@ INSTANTIATE_TEST_SUITE_P(Logs, FreiburgTargetsTest,
                          ::testing::Values(Target{"intel", false, 0.69, 0.0155, 3.0},
                                            Target{"aces", false, 0.23, 0.040, 2.0},
                                            Target{"intel", true, 0.0229, 0.0155, 0.453},
-                                           Target{"aces", true, 0.047, 0.040, 0.55}),
+                                           Target{"aces", true, 0.0375, 0.040, 0.373}),
                          [](const auto& info) {
                            return std::string(info.param.name) +
                                   (info.param.loop_closure ? "_global" : "_local");
