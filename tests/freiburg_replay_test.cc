@@ -11,6 +11,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <ostream>
 #include <sstream>
 #include <string>
 
@@ -55,9 +56,8 @@ double JsonNumber(const std::string& json, const std::string& key, std::size_t f
 // The accuracy targets. Local SLAM alone: at most half of Cartographer's local SLAM over all
 // relations, and no worse than it over the near ones (ends at most 50 scans apart). Global
 // SLAM: over all relations, Cartographer's published figures with loop closure (Hess et al.
-// 2016: Intel 0.0229 m and 0.453 deg) where we meet them, and where we do not (ACES, whose
-// near relations local SLAM leaves at 0.038 m), the figure measured (docs/benchmarks.md) with
-// a small margin, so that a regression fails.
+// 2016: Intel 0.0229 m and 0.453 deg, ACES 0.0375 m and 0.373 deg), and over the near ones
+// local SLAM's bound.
 struct Target {
   const char* name;
   bool loop_closure;  // with config/freiburg_global.toml, else config/freiburg.toml
@@ -65,6 +65,11 @@ struct Target {
   double near_m;
   double all_deg;
 };
+
+void PrintTo(const Target& t, std::ostream* os) {
+  *os << t.name << (t.loop_closure ? " global" : " local") << " <= " << t.all_m << " m, "
+      << t.all_deg << " deg";
+}
 
 class FreiburgTargetsTest : public ::testing::TestWithParam<Target> {};
 
@@ -118,7 +123,7 @@ TEST(FreiburgReplayTest, IntelReplaysToTheSameTrajectoryFile) {
   for (int run = 0; run < 2; ++run) {
     const std::string out = dir + "/run" + std::to_string(run);
     const tests::CommandOutcome o =
-        RunLimoMapper("replay " + log + " --config " + kConfig + " --no-images --out " + out);
+        RunLimoMapper("replay " + log + " --config " + kGlobalConfig + " --no-images --out " + out);
     ASSERT_EQ(o.exit_code, 0) << o.output;
     EXPECT_NE(o.output.find("global SLAM: "), std::string::npos) << o.output;
     trajectories[run] = ReadFile(out + "/trajectory.txt");
