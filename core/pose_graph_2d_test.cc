@@ -358,6 +358,25 @@ TEST(PoseGraph2DTest, TranslationInformationRatioTellsACorridorFromARoom) {
   EXPECT_EQ(TranslationInformationRatio2D({}, room.grid->view(), at), 0.0);
 }
 
+// The room's matches are held in both directions (its far walls and pillars are in view), so
+// a ratio test they pass changes nothing; one no scan can pass refuses every loop closure,
+// counted as ambiguous, and the drift stays.
+TEST(PoseGraph2DTest, IllConditionedLoopClosuresAreRefused) {
+  const RunResult all = Drive(TestOptions());
+  EXPECT_EQ(all.counters.loop_ambiguous, 0u);
+  PoseGraphOptions2D o = TestOptions();
+  o.constraint_builder.min_translation_information_ratio = 0.05;
+  const RunResult room = Drive(o);
+  EXPECT_EQ(room.counters.loop_ambiguous, 0u);
+  EXPECT_EQ(room.counters.loop_constraints, all.counters.loop_constraints);
+  o.constraint_builder.min_translation_information_ratio = 1.0;
+  const RunResult none = Drive(o);
+  EXPECT_EQ(none.counters.loop_constraints, 0u);
+  EXPECT_GT(none.counters.loop_ambiguous, 10u);
+  EXPECT_GT(MaxError(none.global, none.truth), 0.5);
+  EXPECT_TRUE(none.warnings.empty()) << none.warnings;
+}
+
 TEST(PoseGraph2DTest, OptionsAreValidated) {
   EXPECT_TRUE(ValidatePoseGraphOptions2D(PoseGraphOptions2D{}).empty());
   PoseGraphOptions2D o;
