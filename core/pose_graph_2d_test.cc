@@ -202,6 +202,7 @@ TEST(PoseGraph2DTest, LoopClosureRemovesDrift) {
   EXPECT_GT(r.counters.optimizations, 5u);
   // Loop closures are right: nearly all agree with the optimized graph.
   EXPECT_GE(r.satisfied, static_cast<int>(r.counters.loop_constraints * 9 / 10));
+  EXPECT_EQ(r.counters.loop_ambiguous, 0u);  // no ratio test by default
   EXPECT_TRUE(r.warnings.empty()) << r.warnings;
 }
 
@@ -359,16 +360,15 @@ TEST(PoseGraph2DTest, TranslationInformationRatioTellsACorridorFromARoom) {
 }
 
 // The room's matches are held in both directions (its far walls and pillars are in view), so
-// a ratio test they pass changes nothing; one no scan can pass refuses every loop closure,
-// counted as ambiguous, and the drift stays.
+// a ratio test they pass refuses none and the drift goes; one no scan can pass refuses every
+// loop closure, counted as ambiguous, and the drift stays.
 TEST(PoseGraph2DTest, IllConditionedLoopClosuresAreRefused) {
-  const RunResult all = Drive(TestOptions());
-  EXPECT_EQ(all.counters.loop_ambiguous, 0u);
   PoseGraphOptions2D o = TestOptions();
   o.constraint_builder.min_translation_information_ratio = 0.05;
   const RunResult room = Drive(o);
   EXPECT_EQ(room.counters.loop_ambiguous, 0u);
-  EXPECT_EQ(room.counters.loop_constraints, all.counters.loop_constraints);
+  EXPECT_GT(room.counters.loop_constraints, 10u);
+  EXPECT_LT(MaxError(room.global, room.truth), 0.10);
   o.constraint_builder.min_translation_information_ratio = 1.0;
   const RunResult none = Drive(o);
   EXPECT_EQ(none.counters.loop_constraints, 0u);
