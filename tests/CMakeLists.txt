@@ -6,6 +6,7 @@ add_subdirectory(alloc_guard)
 add_subdirectory(lidar)
 add_subdirectory(slam)
 add_subdirectory(daemon)
+add_subdirectory(reliability)
 add_subdirectory(kernel)
 
 add_test(NAME include_boundaries
