@@ -1,5 +1,5 @@
 # app/: the limo-mapper binary. Subcommands live in cmd_<name>.cc beside main.cc.
-limo_library(NAME limo_app FOLDER app
+limo_library(NAME limo_app FOLDER app SOURCES atomic_file.cc
   PUBLIC_LIBS limo_core limo_solvers limo_hal limo_tmini_lidar limo_base_can limo_sim_hal
               CLI11::CLI11 PkgConfig::TOMLPP PkgConfig::SYSTEMD)
 add_executable(limo-mapper main.cc
@@ -86,3 +86,6 @@ add_library(limo_daemon STATIC daemon.cc slam_loop.cc map_writer.cc)
 target_link_libraries(limo_daemon PUBLIC limo_app limo_control limo_hal_linux)
 target_sources(limo-mapper PRIVATE cmd_run.cc)
 target_link_libraries(limo-mapper PRIVATE limo_daemon)
+
+# Files written through names the program made (app/atomic_file.h), and the start-up clean-up.
+limo_test(NAME atomic_file_test SOURCES atomic_file_test.cc LIBS limo_app LABELS files)

@@ -1,8 +1,8 @@
 #include "app/map_files.h"
 
-#include <fcntl.h>
+#include "app/atomic_file.h"
+
 #include <png.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -72,73 +72,18 @@ uint8_t ShadeValue(float probability) {
   return static_cast<uint8_t>(std::lround(std::clamp(shade, 0.0, 255.0)));
 }
 
-// Writes a temporary file beside `path` (creating the directory), flushed to disk; *temp is
-// its name. On failure nothing is left behind.
-bool WriteTemporary(const fs::path& path, const std::function<bool(std::FILE*)>& write,
-                    std::string* temp, std::string* error) {
-  const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir)) {
-    *error = "cannot create directory " + dir.string() + ": " +
-             (ec ? ec.message() : std::string("not a directory"));
-    return false;
+// The image the ROS pair's YAML at `yaml_path` names, or empty (no YAML, or none named).
+std::string ImageNamedBy(const fs::path& yaml_path) {
+  std::ifstream yaml(yaml_path);
+  std::string line;
+  for (int lines = 0; lines < 64 && std::getline(yaml, line); ++lines) {
+    if (line.rfind("image:", 0) != 0) continue;
+    std::string value = line.substr(6);
+    value.erase(0, value.find_first_not_of(" \t"));
+    value.erase(value.find_last_not_of(" \t\r") + 1);
+    return value;
   }
-  std::string temp_name(".");  // (appends: GCC 12 warns falsely on "." + string)
-  temp_name += path.filename().string();
-  temp_name += ".tmp.XXXXXX";
-  *temp = (dir / temp_name).string();
-  const int fd = mkstemp(temp->data());
-  if (fd < 0) {
-    *error = "cannot write " + path.string() + ": " + std::strerror(errno);
-    return false;
-  }
-  fchmod(fd, 0644);  // mkstemp makes 0600; maps are for everyone to read
-  std::FILE* file = fdopen(fd, "wb");
-  if (file == nullptr) {
-    *error = "cannot write " + path.string() + ": " + std::strerror(errno);
-    close(fd);
-    unlink(temp->c_str());
-    return false;
-  }
-  errno = 0;
-  bool ok = write(file);
-  int failure = ok ? 0 : (errno != 0 ? errno : EIO);
-  if (ok && (std::fflush(file) != 0 || fsync(fileno(file)) != 0)) {
-    ok = false;
-    failure = errno;
-  }
-  if (std::fclose(file) != 0 && ok) {
-    ok = false;
-    failure = errno;
-  }
-  if (ok) return true;
-  *error = "cannot write " + path.string() + ": " + std::strerror(failure);
-  unlink(temp->c_str());
-  return false;
-}
-
-// Renames `temp` over `path` and flushes the directory entry; removes `temp` on failure.
-bool RenameOver(const std::string& temp, const fs::path& path, std::string* error) {
-  if (std::rename(temp.c_str(), path.c_str()) != 0) {
-    *error = "cannot write " + path.string() + ": " + std::strerror(errno);
-    unlink(temp.c_str());
-    return false;
-  }
-  const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  const int dir_fd = open(dir.c_str(), O_RDONLY | O_DIRECTORY);
-  if (dir_fd >= 0) {
-    fsync(dir_fd);  // best effort: the rename itself has succeeded
-    close(dir_fd);
-  }
-  return true;
-}
-
-// Writes `path` through a temporary file in the same directory, then renames it.
-bool WriteAtomically(const fs::path& path, const std::function<bool(std::FILE*)>& write,
-                     std::string* error) {
-  std::string temp;
-  return WriteTemporary(path, write, &temp, error) && RenameOver(temp, path, error);
+  return {};
 }
 
 bool WriteBytes(std::FILE* file, const void* data, std::size_t size) {
@@ -282,20 +227,23 @@ bool WriteRosMap(const core::OccupancyGrid2D& grid, const std::string& dir, cons
   const auto nanometres = [](double v) { return std::round(v * 1e9) / 1e9; };
   const double origin_x = nanometres(grid.limits.max().x() - width * res);
   const double origin_y = nanometres(grid.limits.max().y() - height * res);
-  const std::string yaml = "image: " + stem + ".pgm\n" + "mode: trinary\n" +
+  // The pair changes as one: the new image goes to the one of stem.pgm and stem-b.pgm that the
+  // current YAML does not name, and the YAML, renamed last, names it. A crash at any step
+  // leaves the old YAML beside the image it names (untouched), or the new pair. Both files
+  // are complete on disk before either is renamed (a full disk leaves the old pair as it was).
+  const fs::path yaml_path = base / (stem + ".yaml");
+  std::string image = stem + ".pgm";
+  if (ImageNamedBy(yaml_path) == image) image = stem + "-b.pgm";
+  const fs::path pgm_path = base / image;
+  const std::string yaml = "image: " + image + "\n" + "mode: trinary\n" +
                            "resolution: " + Number(res) + "\n" + "origin: [" + Number(origin_x) +
                            ", " + Number(origin_y) + ", 0.0]\n" + "negate: 0\n" +
                            "occupied_thresh: " + Number(kRosOccupiedThreshold) + "\n" +
                            "free_thresh: " + Number(kRosFreeThreshold) + "\n";
-  // Both files are complete on disk before either replaces the old pair (a full disk leaves
-  // the old pair as it was); the image is renamed first, so that a new YAML never names a
-  // missing or old image.
-  const fs::path pgm_path = base / (stem + ".pgm");
-  const fs::path yaml_path = base / (stem + ".yaml");
   std::string pgm_temp;
   std::string yaml_temp;
-  if (!WriteTemporary(
-          pgm_path,
+  if (!WriteTemporaryFile(
+          pgm_path.string(),
           [&](std::FILE* file) {
             return WriteBytes(file, header.data(), header.size()) &&
                    WriteBytes(file, pixels.data(), pixels.size());
@@ -303,17 +251,18 @@ bool WriteRosMap(const core::OccupancyGrid2D& grid, const std::string& dir, cons
           &pgm_temp, error)) {
     return false;
   }
-  if (!WriteTemporary(
-          yaml_path, [&](std::FILE* file) { return WriteBytes(file, yaml.data(), yaml.size()); },
-          &yaml_temp, error)) {
+  if (!WriteTemporaryFile(
+          yaml_path.string(),
+          [&](std::FILE* file) { return WriteBytes(file, yaml.data(), yaml.size()); }, &yaml_temp,
+          error)) {
     unlink(pgm_temp.c_str());
     return false;
   }
-  if (!RenameOver(pgm_temp, pgm_path, error)) {
+  if (!RenameIntoPlace(pgm_temp, pgm_path.string(), error)) {
     unlink(yaml_temp.c_str());
     return false;
   }
-  return RenameOver(yaml_temp, yaml_path, error);
+  return RenameIntoPlace(yaml_temp, yaml_path.string(), error);
 }
 
 bool WriteMapPng(const core::OccupancyGrid2D& grid, const std::string& path, std::string* error) {
@@ -332,7 +281,7 @@ bool WriteMapPng(const core::OccupancyGrid2D& grid, const std::string& path, std
           ShadeValue(PixelProbability(grid, col, row));
     }
   }
-  return WriteAtomically(
+  return WriteFileAtomically(
       path, [&](std::FILE* file) { return WritePng(file, pixels.data(), width, height, false); },
       error);
 }
@@ -404,7 +353,7 @@ bool WriteTrajectoryPng(const core::OccupancyGrid2D& grid,
     image.Disc(c.x(), c.y(), radius + 1.5, {0, 0, 0});
     image.Disc(c.x(), c.y(), radius, rgb);
   }
-  return WriteAtomically(
+  return WriteFileAtomically(
       path,
       [&](std::FILE* file) {
         return WritePng(file, image.data(), image.width(), image.height(), true);

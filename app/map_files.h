@@ -15,7 +15,8 @@
 // of pixel (0, H - 1), so pixel (col, row)'s centre is
 // origin + ((col + 0.5) res, (H - 1 - row + 0.5) res).
 //
-// Every file is written to a temporary name in its directory, flushed to disk and renamed
+// Every file is written to a temporary name in its directory that this program created
+// (app/atomic_file.h: mkstemp, never through a planted symlink), flushed to disk and renamed
 // over the target, so readers see the old file or the new one, never a partial one. Missing
 // directories are created. Failures return false with *error naming the path; no temporary
 // file is left behind.
@@ -46,8 +47,12 @@ inline constexpr uint8_t kRosUnknownValue = 205;
 // p > 0.65 occupied, p < 0.196 free, otherwise unknown.
 uint8_t RosTrinaryValue(float probability);
 
-// Writes dir/stem.pgm and dir/stem.yaml. `stem` is a plain file name (no '/'). Both are
-// written in full (temporary names) before the PGM and then the YAML are renamed into place.
+// Writes the ROS pair dir/stem.yaml and the image it names. `stem` is a plain file name (no
+// '/'). The pair changes as one: the image goes to whichever of stem.pgm and stem-b.pgm the
+// current stem.yaml does not name (stem.pgm when there is none, so a fresh folder gets
+// stem.pgm), and the YAML is renamed into place last, naming it. A crash at any step leaves the
+// old YAML with the old image it names, or the new pair; never a new image beside an old
+// YAML. Readers must take the image from the YAML (as map_server does).
 bool WriteRosMap(const core::OccupancyGrid2D& grid, const std::string& dir, const std::string& stem,
                  std::string* error);
 

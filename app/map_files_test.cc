@@ -144,20 +144,40 @@ TEST(MapFilesTest, RosMapRoundTripPutsEveryValueAtItsWorldPosition) {
   EXPECT_EQ(unknown, kWidth * kHeight - 5);
 }
 
-TEST(MapFilesTest, RewritingReplacesTheFilesAndLeavesNoTemporaryFile) {
+TEST(MapFilesTest, RewritingAlternatesTheImageTheYamlNamesAndLeavesNoTemporaryFile) {
   const std::string dir = TestDir();
   core::OccupancyGrid2D grid = TestGrid();
   std::string error;
   ASSERT_TRUE(WriteRosMap(grid, dir, "map", &error)) << error;
+  EXPECT_EQ(Listing(dir), (std::set<std::string>{"map.pgm", "map.yaml"}));
+  const std::string first_image = [&] {
+    std::ifstream in(dir + "/map.pgm", std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }();
+  // The second save goes to the other image: the old YAML's image is never touched.
   SetAt(&grid, Eigen::Vector2d(0.62, 1.72), 0.9f);
   ASSERT_TRUE(WriteRosMap(grid, dir, "map", &error)) << error;
   ASSERT_TRUE(WriteMapPng(grid, dir + "/map.png", &error)) << error;
-  EXPECT_EQ(Listing(dir), (std::set<std::string>{"map.pgm", "map.yaml", "map.png"}));
-  const std::optional<RosMap> map = ReadRosMap(dir + "/map.yaml", &error);
+  EXPECT_EQ(Listing(dir), (std::set<std::string>{"map.pgm", "map-b.pgm", "map.yaml", "map.png"}));
+  std::optional<RosMap> map = ReadRosMap(dir + "/map.yaml", &error);
   ASSERT_TRUE(map.has_value()) << error;
+  EXPECT_EQ(map->image, "map-b.pgm");
   EXPECT_EQ(map->At(0, kHeight - 1), 0);
+  {
+    std::ifstream in(dir + "/map.pgm", std::ios::binary);
+    EXPECT_EQ(std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()),
+              first_image);
+  }
   // The PGM has exactly its header and one byte per pixel.
-  EXPECT_EQ(fs::file_size(dir + "/map.pgm"), std::string("P5\n8 6\n255\n").size() + 48);
+  EXPECT_EQ(fs::file_size(dir + "/map-b.pgm"), std::string("P5\n8 6\n255\n").size() + 48);
+  // The third goes back to map.pgm.
+  SetAt(&grid, Eigen::Vector2d(0.62, 1.72), 0.1f);
+  ASSERT_TRUE(WriteRosMap(grid, dir, "map", &error)) << error;
+  map = ReadRosMap(dir + "/map.yaml", &error);
+  ASSERT_TRUE(map.has_value()) << error;
+  EXPECT_EQ(map->image, "map.pgm");
+  EXPECT_EQ(map->At(0, kHeight - 1), kRosFreeValue);
+  EXPECT_EQ(Listing(dir), (std::set<std::string>{"map.pgm", "map-b.pgm", "map.yaml", "map.png"}));
 }
 
 TEST(MapFilesTest, ReportsAnUnwritableDirectoryByName) {

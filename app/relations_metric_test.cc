@@ -335,9 +335,10 @@ TEST(TrajectoryFile, FailedWritesLeaveTheOldFile) {
   ASSERT_TRUE(ReadTrajectoryFile(path, &back, &error)) << error;
   ASSERT_EQ(back.size(), 1u);
   EXPECT_DOUBLE_EQ(back[0].x_m, 2.0);
-  const std::string nowhere = TmpPath("no_such_dir/x.traj");
+  // A folder that cannot be made: its parent is a file.
+  const std::string nowhere = path + "/x.traj";
   EXPECT_FALSE(WriteTrajectoryFile(nowhere, back, &error));
-  EXPECT_NE(error.find("no_such_dir/x.traj.tmp: cannot create"), std::string::npos) << error;
+  EXPECT_NE(error.find("cannot create directory " + path), std::string::npos) << error;
 }
 
 TEST(TrajectoryFile, MalformedLinesNameTheFileAndLine) {

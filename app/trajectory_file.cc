@@ -2,6 +2,8 @@
 
 #include "app/trajectory_file.h"
 
+#include "app/atomic_file.h"
+
 #include <unistd.h>
 
 #include <array>
@@ -141,31 +143,20 @@ bool WriteTrajectoryFile(const std::string& path, std::span<const TrajectoryEntr
       return false;
     }
   }
-  const std::string tmp = path + ".tmp";
-  File f(std::fopen(tmp.c_str(), "w"));
-  if (!f) {
-    *error = tmp + ": cannot create: " + std::strerror(errno);
-    return false;
-  }
-  bool ok = std::fputs("# time x y theta (s, m, m, rad)\n", f.get()) >= 0;
-  for (const TrajectoryEntry& e : entries) {
-    if (!ok) break;
-    ok = std::fprintf(f.get(), "%.6f %.6f %.6f %.9f\n", e.time_s, e.x_m, e.y_m, e.theta_rad) > 0;
-  }
-  ok = ok && std::fflush(f.get()) == 0 && ::fsync(::fileno(f.get())) == 0;
-  const int write_errno = errno;
-  const bool closed = std::fclose(f.release()) == 0;
-  if (!ok || !closed) {
-    *error = tmp + ": cannot write: " + std::strerror(ok ? errno : write_errno);
-    std::remove(tmp.c_str());
-    return false;
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    *error = path + ": cannot rename " + tmp + " over it: " + std::strerror(errno);
-    std::remove(tmp.c_str());
-    return false;
-  }
-  return true;
+  // A temporary name this program creates (never a fixed name a symlink could be planted at),
+  // renamed into place.
+  return WriteFileAtomically(
+      path,
+      [&entries](std::FILE* f) {
+        if (std::fputs("# time x y theta (s, m, m, rad)\n", f) < 0) return false;
+        for (const TrajectoryEntry& e : entries) {
+          if (std::fprintf(f, "%.6f %.6f %.6f %.9f\n", e.time_s, e.x_m, e.y_m, e.theta_rad) < 0) {
+            return false;
+          }
+        }
+        return true;
+      },
+      error);
 }
 
 }  // namespace app

@@ -25,8 +25,9 @@ struct TrajectoryEntry {
   double theta_rad = 0.0;  // map frame
 };
 
-// Writes `entries` to `path` as "%.6f %.6f %.6f %.9f" lines under a one-line '#' header, by
-// writing `path`.tmp and renaming it over `path` (readers never see a partial file). Times
+// Writes `entries` to `path` as "%.6f %.6f %.6f %.9f" lines under a one-line '#' header,
+// through a temporary file this program creates beside it, renamed over `path`
+// (app/atomic_file.h: readers never see a partial file, a planted symlink is never followed). Times
 // keep 6 decimals, so a log's microsecond labels round-trip exactly. Returns false and sets
 // *error (naming the path or the entry) on a non-finite value or an I/O failure; the
 // temporary file is removed then and `path` is left as it was.
