@@ -82,10 +82,12 @@ endif()
 
 # The daemon (`limo-mapper run`, app/daemon.h): the SLAM loop, the map writer and the wiring
 # of devices, threads, control socket, recorder and systemd.
-add_library(limo_daemon STATIC daemon.cc slam_loop.cc map_writer.cc)
+add_library(limo_daemon STATIC daemon.cc slam_loop.cc map_writer.cc map_archive.cc)
 target_link_libraries(limo_daemon PUBLIC limo_app limo_control limo_hal_linux)
 target_sources(limo-mapper PRIVATE cmd_run.cc)
 target_link_libraries(limo-mapper PRIVATE limo_daemon)
 
 # Files written through names the program made (app/atomic_file.h), and the start-up clean-up.
 limo_test(NAME atomic_file_test SOURCES atomic_file_test.cc LIBS limo_app LABELS files)
+# Map generations archived under maps/ (app/map_archive.h).
+limo_test(NAME map_archive_test SOURCES map_archive_test.cc LIBS limo_daemon LABELS files)

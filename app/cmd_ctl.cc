@@ -84,14 +84,16 @@ void AddCtlCommand(CLI::App& parent, int* exit_code) {
       "  new-map         start a new map\n"
       "  velocity V W    drive at V m/s and W rad/s (the chassis deadman stops it 250 ms\n"
       "                  after the last one; use `limo-mapper teleop` to keep driving)\n"
-      "  stop            stop the robot\n"
+      "  stop            stop the robot and hold it: velocity is refused until resume\n"
+      "  resume          allow velocity again after stop (teleop sends it when it starts)\n"
       "Prints the reply indented (the raw JSON line with --json); an error reply goes to\n"
       "stderr. Exit status: 0 ok, 1 the daemon refused or cannot be reached, 2 bad usage.");
   ctl->add_option("--socket", args->socket, "the daemon's control socket")->capture_default_str();
   ctl->add_option("--timeout", args->timeout_s, "seconds to wait to connect and for the reply")
       ->capture_default_str();
   ctl->add_flag("--json", args->json, "print the reply as the daemon sent it (one JSON line)");
-  ctl->add_option("COMMAND", args->command, "status | save-map | new-map | velocity V W | stop")
+  ctl->add_option("COMMAND", args->command,
+                  "status | save-map | new-map | velocity V W | stop | resume")
       ->required();
   ctl->callback([args, exit_code] { *exit_code = RunCtlCommand(*args); });
 }

@@ -169,6 +169,13 @@ int RunTeleopCommand(const TeleopArgs& args) {
     return true;
   };
 
+  // A `stop` (ours at the last quit, or anyone's) holds the robot until `resume`.
+  if (!send("resume")) {
+    status.End();
+    terminal.Restore();
+    std::fprintf(stderr, "limo-mapper teleop: lost the daemon: %s\n", error.c_str());
+    return kExitFailure;
+  }
   while (true) {
     if (g_signal != 0) {
       if (g_signal != SIGINT) {

@@ -269,6 +269,8 @@ std::string_view ControlRequestName(ControlRequest::Kind kind) {
       return "velocity";
     case ControlRequest::Kind::kStop:
       return "stop";
+    case ControlRequest::Kind::kResume:
+      return "resume";
   }
   return "?";
 }
@@ -312,14 +314,14 @@ bool ParseControlRequest(std::string_view line, ControlRequest* request, std::st
   const std::string_view name = words[0];
   constexpr std::array kKinds = {ControlRequest::Kind::kStatus, ControlRequest::Kind::kSaveMap,
                                  ControlRequest::Kind::kNewMap, ControlRequest::Kind::kVelocity,
-                                 ControlRequest::Kind::kStop};
+                                 ControlRequest::Kind::kStop,   ControlRequest::Kind::kResume};
   const ControlRequest::Kind* kind = nullptr;
   for (const ControlRequest::Kind& k : kKinds) {
     if (ControlRequestName(k) == name) kind = &k;
   }
   if (kind == nullptr) {
     return Fail(error, "unknown command " + Quoted(name) +
-                           " (commands: status, save-map, new-map, velocity V W, stop)");
+                           " (commands: status, save-map, new-map, velocity V W, stop, resume)");
   }
   const std::size_t arguments = count - 1;
   if (*kind != ControlRequest::Kind::kVelocity) {

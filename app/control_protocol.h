@@ -4,7 +4,9 @@
 // The control socket's protocol: one text line per request, one JSON object per reply line.
 //
 // Requests (case-sensitive; blanks around and between the words are fine):
-//   status | save-map | new-map | stop | velocity V W   (V m/s, W rad/s, finite numbers)
+//   status | save-map | new-map | stop | resume | velocity V W   (V m/s, W rad/s, finite)
+// `stop` latches: the robot holds still and velocity requests are refused until `resume`
+// (teleop sends it when it starts), as a robot's e-stop does.
 // Replies: {"ok":true, ...} or {"ok":false,"error":"<what, naming the bad value>"}.
 // A request line is at most kMaxControlLineBytes bytes before its newline and is UTF-8
 // text without control characters (a tab counts as a blank).
@@ -23,7 +25,7 @@ namespace app {
 inline constexpr std::size_t kMaxControlLineBytes = 256;
 
 struct ControlRequest {
-  enum class Kind : uint8_t { kStatus, kSaveMap, kNewMap, kVelocity, kStop };
+  enum class Kind : uint8_t { kStatus, kSaveMap, kNewMap, kVelocity, kStop, kResume };
   Kind kind = Kind::kStatus;
   double linear_mps = 0.0;     // kVelocity only
   double angular_radps = 0.0;  // kVelocity only, counter-clockwise positive
@@ -58,13 +60,19 @@ std::optional<std::string> FindJsonString(std::string_view json, std::string_vie
 // that is not well-formed JSON comes back unchanged.
 std::string PrettyJson(std::string_view json);
 
-// The interface the daemon implements. Handle() is called on the control server's thread,
-// one request at a time, and returns the whole reply object without the newline, e.g.
-// {"ok":true,"state":"mapping",...}.
+// The interface the daemon implements. Handle() returns the whole reply object without the
+// newline, e.g. {"ok":true,"state":"mapping",...}. Requests for which Slow() is true (those
+// that wait on disk: save-map, new-map) are handled on the control server's worker thread,
+// one at a time, so that they never hold up other clients; every other request on the
+// server's thread. Handle() must therefore be safe from both threads.
 class ControlHandler {
  public:
   virtual ~ControlHandler() = default;
   virtual std::string Handle(const ControlRequest& request) = 0;
+  virtual bool Slow(const ControlRequest& request) const {
+    return request.kind == ControlRequest::Kind::kSaveMap ||
+           request.kind == ControlRequest::Kind::kNewMap;
+  }
 };
 
 }  // namespace app

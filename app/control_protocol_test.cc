@@ -30,7 +30,9 @@ TEST(ControlProtocol, EveryCommandWithoutArguments) {
   EXPECT_EQ(ParseOk("save-map").kind, Kind::kSaveMap);
   EXPECT_EQ(ParseOk("new-map").kind, Kind::kNewMap);
   EXPECT_EQ(ParseOk("stop").kind, Kind::kStop);
-  for (Kind k : {Kind::kStatus, Kind::kSaveMap, Kind::kNewMap, Kind::kVelocity, Kind::kStop}) {
+  EXPECT_EQ(ParseOk("resume").kind, Kind::kResume);
+  for (Kind k : {Kind::kStatus, Kind::kSaveMap, Kind::kNewMap, Kind::kVelocity, Kind::kStop,
+                 Kind::kResume}) {
     ControlRequest r;
     std::string error;
     const std::string name(ControlRequestName(k));
@@ -96,7 +98,8 @@ TEST(ControlProtocol, BadNumbersAreNamed) {
 
 TEST(ControlProtocol, UnknownCommandsAndCaseAreNamed) {
   EXPECT_EQ(ParseError("STATUS"),
-            "unknown command 'STATUS' (commands: status, save-map, new-map, velocity V W, stop)");
+            "unknown command 'STATUS' (commands: status, save-map, new-map, velocity V W, stop, "
+            "resume)");
   EXPECT_NE(ParseError("savemap").find("'savemap'"), std::string::npos);
   EXPECT_NE(ParseError("Velocity 1 2").find("'Velocity'"), std::string::npos);
   // A long bad word is quoted shortened.

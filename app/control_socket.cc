@@ -23,6 +23,10 @@ constexpr int64_t kAcceptPauseNs = 100'000'000;  // after accept() ran out of de
 constexpr int kMaxClientsLimit = 1024;
 constexpr std::size_t kMaxReplyBytes = 1 << 20;  // client side: a longer reply is an error
 constexpr char kTooManyClients[] = "{\"ok\":false,\"error\":\"too many clients\"}\n";
+constexpr char kEvicted[] =
+    "{\"ok\":false,\"error\":\"disconnected: idle while every slot was taken\"}\n";
+// poll_fds_: the stop eventfd, the worker's done eventfd, the listening socket, the clients.
+constexpr std::size_t kFirstClientFd = 3;
 
 std::string ErrnoText(int err) { return std::strerror(err); }
 
@@ -175,15 +179,26 @@ bool ControlServer::Start(std::string* error) {
   }
   wake_fd_ = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (wake_fd_ < 0) return fail("cannot create an eventfd: " + ErrnoText(errno));
+  done_fd_ = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
+  if (done_fd_ < 0) return fail("cannot create an eventfd: " + ErrnoText(errno));
 
-  clients_.assign(static_cast<std::size_t>(options_.max_clients), Client{});
+  // max_clients slots, then the one-shot slot.
+  clients_.assign(static_cast<std::size_t>(options_.max_clients) + 1, Client{});
   for (Client& client : clients_) {
     client.input.resize(kReadChunkBytes);
     client.line.reserve(kMaxControlLineBytes);
     client.output.reserve(1024);
   }
-  poll_fds_.assign(clients_.size() + 2, pollfd{});
+  clients_.back().one_shot = true;
+  poll_fds_.assign(clients_.size() + kFirstClientFd, pollfd{});
   poll_clients_.assign(clients_.size(), -1);
+  {
+    std::lock_guard<std::mutex> lock(jobs_mutex_);
+    worker_stop_ = false;
+    jobs_.clear();
+    finished_.clear();
+  }
+  worker_ = std::thread([this] { WorkerLoop(); });
   thread_ = std::thread([this] { Run(); });
   return true;
 }
@@ -195,6 +210,15 @@ void ControlServer::Stop() {
     }
     thread_.join();
   }
+  if (worker_.joinable()) {
+    {
+      std::lock_guard<std::mutex> lock(jobs_mutex_);
+      worker_stop_ = true;
+      jobs_.clear();  // queued slow requests go unanswered: their clients are closed below
+    }
+    jobs_cv_.notify_all();
+    worker_.join();  // a slow request in progress finishes first
+  }
   CloseAll();
   if (listen_fd_ >= 0) {
     close(listen_fd_);
@@ -203,6 +227,10 @@ void ControlServer::Stop() {
   if (wake_fd_ >= 0) {
     close(wake_fd_);
     wake_fd_ = -1;
+  }
+  if (done_fd_ >= 0) {
+    close(done_fd_);
+    done_fd_ = -1;
   }
   if (bound_) {
     // Only our own socket file: not one that a later server put at the same path.
@@ -224,7 +252,19 @@ ControlServer::Counters ControlServer::counters() const {
   c.disconnections = disconnections_.load(std::memory_order_relaxed);
   c.slow_clients = slow_clients_.load(std::memory_order_relaxed);
   c.idle_timeouts = idle_timeouts_.load(std::memory_order_relaxed);
+  c.evicted_clients = evicted_clients_.load(std::memory_order_relaxed);
+  c.one_shot_clients = one_shot_clients_.load(std::memory_order_relaxed);
+  c.slow_requests = slow_requests_.load(std::memory_order_relaxed);
   return c;
+}
+
+int64_t ControlServer::IdleLimitNs(const Client& client) const {
+  if (client.pending) return 0;  // waiting for its own slow reply: not idle
+  if (client.one_shot) {
+    return options_.idle_timeout_ns > 0 ? std::min(options_.idle_timeout_ns, kOneShotIdleNs)
+                                        : kOneShotIdleNs;
+  }
+  return options_.idle_timeout_ns;
 }
 
 int64_t ControlServer::NextDeadlineNs() const {
@@ -234,26 +274,77 @@ int64_t ControlServer::NextDeadlineNs() const {
     if (client.fd < 0) continue;
     if (client.blocked_since_ns != 0) {
       consider(client.blocked_since_ns + options_.send_timeout_ns);
-    } else if (options_.idle_timeout_ns > 0) {
-      consider(client.last_activity_ns + options_.idle_timeout_ns);
+    } else if (IdleLimitNs(client) > 0) {
+      consider(client.last_activity_ns + IdleLimitNs(client));
     }
   }
   return next;
 }
 
+void ControlServer::WorkerLoop() {
+  while (true) {
+    Job job;
+    {
+      std::unique_lock<std::mutex> lock(jobs_mutex_);
+      jobs_cv_.wait(lock, [&] { return worker_stop_ || !jobs_.empty(); });
+      if (worker_stop_) return;
+      job = std::move(jobs_.front());
+      jobs_.pop_front();
+    }
+    try {
+      job.reply = handler_->Handle(job.request);
+    } catch (const std::exception& e) {
+      job.reply = ControlErrorReply(std::string("internal error: ") + e.what());
+    }
+    {
+      std::lock_guard<std::mutex> lock(jobs_mutex_);
+      finished_.push_back(std::move(job));
+    }
+    const uint64_t one = 1;
+    while (write(done_fd_, &one, sizeof(one)) < 0 && errno == EINTR) {
+    }
+  }
+}
+
+void ControlServer::TakeFinishedJobs() {
+  uint64_t count = 0;
+  while (read(done_fd_, &count, sizeof(count)) < 0 && errno == EINTR) {
+  }
+  std::vector<Job> finished;
+  {
+    std::lock_guard<std::mutex> lock(jobs_mutex_);
+    finished.swap(finished_);
+  }
+  for (Job& job : finished) {
+    Client& client = clients_[job.slot];
+    // The asker may have gone (and another connection taken its slot) meanwhile.
+    if (client.fd < 0 || client.serial != job.serial || !client.pending) continue;
+    client.pending = false;
+    client.last_activity_ns = ControlMonotonicNowNs();
+    client.output += job.reply;
+    client.output += '\n';
+    if (client.one_shot) client.answered = true;
+    if (!Flush(client) || !Process(client)) Close(client);
+  }
+}
+
 void ControlServer::Run() {
   while (true) {
     poll_fds_[0] = pollfd{wake_fd_, POLLIN, 0};
+    poll_fds_[1] = pollfd{done_fd_, POLLIN, 0};
     // Out of descriptors: the backlog waits (polling it would spin) until the pause ends.
     const bool accepting = ControlMonotonicNowNs() >= accept_paused_until_ns_;
-    poll_fds_[1] = pollfd{listen_fd_, static_cast<short>(accepting ? POLLIN : 0), 0};
-    std::size_t n = 2;
+    poll_fds_[2] = pollfd{listen_fd_, static_cast<short>(accepting ? POLLIN : 0), 0};
+    std::size_t n = kFirstClientFd;
     for (std::size_t i = 0; i < clients_.size(); ++i) {
       const Client& client = clients_[i];
       if (client.fd < 0) continue;
-      // Waiting output first: the client's next requests wait until its reply is taken.
-      const short events = client.output_sent < client.output.size() ? POLLOUT : POLLIN;
-      poll_clients_[n - 2] = static_cast<int>(i);
+      // Waiting output first: the client's next requests wait until its reply is taken. A
+      // client whose slow request is on the worker is only watched for hanging up.
+      const short events = client.pending                              ? short{0}
+                           : client.output_sent < client.output.size() ? short{POLLOUT}
+                                                                       : short{POLLIN};
+      poll_clients_[n - kFirstClientFd] = static_cast<int>(i);
       poll_fds_[n++] = pollfd{client.fd, events, 0};
     }
     int64_t deadline = NextDeadlineNs();
@@ -264,10 +355,12 @@ void ControlServer::Run() {
     if (rc < 0 && errno != EINTR) return;  // cannot happen with valid descriptors
     if (rc > 0 && poll_fds_[0].revents != 0) return;
     if (rc > 0) {
-      for (std::size_t k = 2; k < n; ++k) {
+      if (poll_fds_[1].revents != 0) TakeFinishedJobs();
+      for (std::size_t k = kFirstClientFd; k < n; ++k) {
         const short revents = poll_fds_[k].revents;
         if (revents == 0) continue;
-        Client& client = clients_[static_cast<std::size_t>(poll_clients_[k - 2])];
+        Client& client = clients_[static_cast<std::size_t>(poll_clients_[k - kFirstClientFd])];
+        if (client.fd < 0) continue;  // closed by TakeFinishedJobs() above
         bool keep = true;
         if ((revents & POLLOUT) != 0) {
           keep = Flush(client) && Process(client);
@@ -288,7 +381,7 @@ void ControlServer::Run() {
         }
         if (!keep) Close(client);
       }
-      if ((poll_fds_[1].revents & POLLIN) != 0) Accept();
+      if ((poll_fds_[2].revents & POLLIN) != 0) Accept();
     }
     const int64_t now = ControlMonotonicNowNs();
     for (Client& client : clients_) {
@@ -298,8 +391,9 @@ void ControlServer::Run() {
           slow_clients_.fetch_add(1, std::memory_order_relaxed);
           Close(client);
         }
-      } else if (options_.idle_timeout_ns > 0 &&
-                 now - client.last_activity_ns >= options_.idle_timeout_ns) {
+      } else if (client.one_shot && client.answered && client.output.empty()) {
+        Close(client);  // its one reply is out
+      } else if (IdleLimitNs(client) > 0 && now - client.last_activity_ns >= IdleLimitNs(client)) {
         idle_timeouts_.fetch_add(1, std::memory_order_relaxed);
         Close(client);
       }
@@ -318,11 +412,31 @@ void ControlServer::Accept() {
       return;  // EAGAIN: nobody else is waiting
     }
     Client* slot = nullptr;
-    for (Client& client : clients_) {
-      if (client.fd < 0) {
-        slot = &client;
+    for (std::size_t i = 0; i + 1 < clients_.size(); ++i) {
+      if (clients_[i].fd < 0) {
+        slot = &clients_[i];
         break;
       }
+    }
+    if (slot == nullptr) {
+      // Every slot is taken: the longest-silent client makes room, if it has been silent long.
+      const int64_t now = ControlMonotonicNowNs();
+      Client* idlest = nullptr;
+      for (std::size_t i = 0; i + 1 < clients_.size(); ++i) {
+        Client& c = clients_[i];
+        if (c.pending || c.output_sent < c.output.size()) continue;
+        if (idlest == nullptr || c.last_activity_ns < idlest->last_activity_ns) idlest = &c;
+      }
+      if (idlest != nullptr && now - idlest->last_activity_ns >= kEvictIdleNs) {
+        evicted_clients_.fetch_add(1, std::memory_order_relaxed);
+        (void)send(idlest->fd, kEvicted, sizeof(kEvicted) - 1, MSG_NOSIGNAL | MSG_DONTWAIT);
+        Close(*idlest);
+        slot = idlest;
+      }
+    }
+    if (slot == nullptr && clients_.back().fd < 0) {
+      slot = &clients_.back();
+      one_shot_clients_.fetch_add(1, std::memory_order_relaxed);
     }
     if (slot == nullptr) {
       rejected_clients_.fetch_add(1, std::memory_order_relaxed);
@@ -339,12 +453,17 @@ void ControlServer::Accept() {
     slot->output_sent = 0;
     slot->last_activity_ns = ControlMonotonicNowNs();
     slot->blocked_since_ns = 0;
+    slot->serial = ++next_serial_;
+    slot->answered = false;
+    slot->pending = false;
   }
 }
 
 bool ControlServer::Process(Client& client) {
   while (client.input_begin < client.input_end) {
     if (client.output_sent < client.output.size()) return true;  // wait for POLLOUT
+    if (client.pending) return true;                             // wait for the worker
+    if (client.answered) break;                                  // one-shot: done
     const char c = client.input[client.input_begin++];
     if (client.discarding) {
       if (c == '\n') client.discarding = false;
@@ -371,7 +490,8 @@ bool ControlServer::Process(Client& client) {
     }
     client.line += c;
   }
-  return true;
+  // The one-shot slot closes once its one reply is out.
+  return !(client.answered && client.output.empty());
 }
 
 void ControlServer::HandleLine(Client& client) {
@@ -382,6 +502,19 @@ void ControlServer::HandleLine(Client& client) {
   if (!ParseControlRequest(client.line, &request, &error)) {
     malformed_.fetch_add(1, std::memory_order_relaxed);
     client.output += ControlErrorReply(error);
+  } else if (handler_->Slow(request)) {
+    slow_requests_.fetch_add(1, std::memory_order_relaxed);
+    Job job;
+    job.slot = static_cast<std::size_t>(&client - clients_.data());
+    job.serial = client.serial;
+    job.request = request;
+    client.pending = true;
+    {
+      std::lock_guard<std::mutex> lock(jobs_mutex_);
+      jobs_.push_back(std::move(job));
+    }
+    jobs_cv_.notify_one();
+    return;  // the reply comes from the worker
   } else {
     try {
       client.output += handler_->Handle(request);
@@ -390,6 +523,7 @@ void ControlServer::HandleLine(Client& client) {
     }
   }
   client.output += '\n';
+  if (client.one_shot) client.answered = true;
 }
 
 bool ControlServer::Flush(Client& client) {
@@ -423,6 +557,8 @@ void ControlServer::Close(Client& client) {
   client.blocked_since_ns = 0;
   client.line.clear();
   client.input_begin = client.input_end = 0;
+  client.pending = false;
+  client.answered = false;
   disconnections_.fetch_add(1, std::memory_order_relaxed);
 }
 

@@ -8,8 +8,11 @@
 
 #include <atomic>
 #include <cerrno>
+#include <condition_variable>
 #include <cstdint>
 #include <cstring>
+#include <deque>
+#include <mutex>
 #include <string>
 #include <string_view>
 #include <thread>
@@ -22,10 +25,10 @@ namespace app {
 inline constexpr char kDefaultControlSocketPath[] = "/run/limo-mapper/control.sock";
 
 struct ControlServerOptions {
-  std::string socket_path;      // at most 107 bytes (sun_path)
-  std::string group;            // the socket file's group, by name; empty: keep the process's
-  int max_clients = 8;          // connections beyond this get "too many clients" and are closed
-  int64_t idle_timeout_ns = 0;  // a client silent this long is closed; 0: never
+  std::string socket_path;  // at most 107 bytes (sun_path)
+  std::string group;        // the socket file's group, by name; empty: keep the process's
+  int max_clients = 8;      // connections served at once, plus the one-shot slot (see below)
+  int64_t idle_timeout_ns = 60'000'000'000;  // a client silent this long is closed; 0: never
   // A client whose replies the socket has not taken for this long (it does not read them)
   // is disconnected.
   int64_t send_timeout_ns = 1'000'000'000;
@@ -38,19 +41,30 @@ struct ControlServerOptions {
 // others; a client that does not read its replies is disconnected once its socket buffer is
 // full and has taken nothing for send_timeout_ns (requests are answered in order, and a
 // client's further requests wait while a reply of its own waits, so its backlog stays in the
-// kernel's buffers and never grows the server's); beyond max_clients a new connection gets
-// {"ok":false,"error":"too many clients"} and is closed. Each request line is parsed here;
+// kernel's buffers and never grows the server's).
+//
+// Nobody is locked out: when the max_clients slots are full, a new connection takes the slot
+// of the client that has been silent longest, if it has been silent for kEvictIdleNs (that
+// client gets {"ok":false,"error":"disconnected: ..."}); else it takes the one-shot slot,
+// kept free for one-shot commands such as `ctl status` or `ctl stop`: it is served one
+// request, closed after its reply, and closed after kOneShotIdleNs of silence. Only when that
+// slot is taken too is a connection refused with {"ok":false,"error":"too many clients"}.
+// Requests the handler calls Slow() (they wait on disk) run on a worker thread, one at a time
+// in arrival order: the server keeps serving everyone else meanwhile, and the asking
+// client's further requests wait for its reply. Each request line is parsed here;
 // a malformed one (or one longer than kMaxControlLineBytes, which is then discarded up to
 // its newline) gets an error reply and never reaches the handler. Blank lines get no reply.
 // Replies are sent with MSG_NOSIGNAL (a vanished client never raises SIGPIPE).
 //
 // Ownership: the handler is borrowed and must outlive Stop(); it is called on the server's
 // thread only. Threads: Start/Stop/destructor from one owner thread; counters() from any.
-// Allocates: Start() (client slots, buffers, the thread); per request, the handler's reply
-// string and its copy into the client's output buffer, on the server's thread.
+// Allocates: Start() (client slots, buffers, the threads); per request, the handler's reply
+// string and its copy into the client's output buffer, on the server's or the worker's thread.
 class ControlServer {
  public:
   static constexpr std::size_t kReadChunkBytes = 4096;
+  static constexpr int64_t kEvictIdleNs = 1'000'000'000;
+  static constexpr int64_t kOneShotIdleNs = 2'000'000'000;
 
   ControlServer(const ControlServerOptions& options, ControlHandler* handler);
   ~ControlServer();  // Stop()
@@ -75,6 +89,9 @@ class ControlServer {
     uint64_t disconnections = 0;    // served connections that ended (either side)
     uint64_t slow_clients = 0;      // disconnected because they did not read their replies
     uint64_t idle_timeouts = 0;     // disconnected after idle_timeout_ns of silence
+    uint64_t evicted_clients = 0;   // disconnected to make room, after kEvictIdleNs of silence
+    uint64_t one_shot_clients = 0;  // served in the one-shot slot
+    uint64_t slow_requests = 0;     // handled on the worker thread
   };
   Counters counters() const;
 
@@ -90,6 +107,16 @@ class ControlServer {
     std::size_t output_sent = 0;
     int64_t last_activity_ns = 0;
     int64_t blocked_since_ns = 0;  // when the socket last refused output; 0: not blocked
+    uint64_t serial = 0;           // tells the connections of one slot apart
+    bool one_shot = false;         // the one-shot slot: closed after one reply
+    bool answered = false;         // one-shot: its reply is in `output`
+    bool pending = false;          // a slow request of its own is on the worker
+  };
+  struct Job {
+    std::size_t slot = 0;
+    uint64_t serial = 0;
+    ControlRequest request;
+    std::string reply;
   };
 
   void Run();
@@ -103,6 +130,9 @@ class ControlServer {
   void Close(Client& client);
   void CloseAll();
   int64_t NextDeadlineNs() const;
+  int64_t IdleLimitNs(const Client& client) const;
+  void WorkerLoop();
+  void TakeFinishedJobs();
 
   const ControlServerOptions options_;
   ControlHandler* const handler_;
@@ -113,8 +143,18 @@ class ControlServer {
   int64_t accept_paused_until_ns_ = 0;
   std::vector<Client> clients_;
   std::vector<struct pollfd> poll_fds_;  // wake, listen, then one per polled client
-  std::vector<int> poll_clients_;        // the client slot of poll_fds_[2 + k]
+  std::vector<int> poll_clients_;        // the client slot of poll_fds_[kFirstClientFd + k]
   std::thread thread_;
+  uint64_t next_serial_ = 0;
+
+  // The worker for slow requests: jobs in, results out (the done eventfd wakes the server).
+  int done_fd_ = -1;
+  std::thread worker_;
+  std::mutex jobs_mutex_;
+  std::condition_variable jobs_cv_;
+  std::deque<Job> jobs_;
+  std::vector<Job> finished_;
+  bool worker_stop_ = false;
 
   std::atomic<uint64_t> connections_{0};
   std::atomic<uint64_t> requests_{0};
@@ -124,6 +164,9 @@ class ControlServer {
   std::atomic<uint64_t> disconnections_{0};
   std::atomic<uint64_t> slow_clients_{0};
   std::atomic<uint64_t> idle_timeouts_{0};
+  std::atomic<uint64_t> evicted_clients_{0};
+  std::atomic<uint64_t> one_shot_clients_{0};
+  std::atomic<uint64_t> slow_requests_{0};
 };
 
 // ControlClient: one connection to a control socket; Call() sends a request line and waits

@@ -33,6 +33,9 @@ constexpr int64_t kTimeoutNs = 2'000'000'000;
 class FakeHandler : public ControlHandler {
  public:
   std::string Handle(const ControlRequest& request) override {
+    if (request.kind == ControlRequest::Kind::kSaveMap && save_delay_ms_ > 0) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(save_delay_ms_.load()));
+    }
     std::lock_guard<std::mutex> lock(mutex_);
     requests_.push_back(request);
     std::string reply =
@@ -51,8 +54,10 @@ class FakeHandler : public ControlHandler {
     return requests_;
   }
   void set_status_padding(std::size_t n) { status_padding_ = n; }
+  void set_save_delay_ms(int ms) { save_delay_ms_ = ms; }
 
  private:
+  std::atomic<int> save_delay_ms_{0};
   std::mutex mutex_;
   std::vector<ControlRequest> requests_;
   std::atomic<std::size_t> status_padding_{0};
@@ -305,28 +310,122 @@ TEST_F(ControlServerTest, AClientThatNeverReadsIsDisconnected) {
   close(greedy);
 }
 
-TEST_F(ControlServerTest, TooManyClientsAreToldSoAndClosed) {
+TEST_F(ControlServerTest, BeyondTheSlotsOneShotCommandsAreServedThenTooManyClients) {
   ControlServerOptions options;
   options.max_clients = 2;
   StartServer(options);
-  ControlClient a, b, c, d;
+  ControlClient a, b, c, d, e, f;
   std::string error, reply;
   ASSERT_TRUE(a.Connect(path_, kTimeoutNs, &error)) << error;
   ASSERT_TRUE(b.Connect(path_, kTimeoutNs, &error)) << error;
   EXPECT_EQ(Call(a, "status"), "{\"ok\":true,\"request\":\"status\"}");
   EXPECT_EQ(Call(b, "status"), "{\"ok\":true,\"request\":\"status\"}");
+  // Both slots are busy (neither has been silent for a second): c gets the one-shot slot.
   ASSERT_TRUE(c.Connect(path_, kTimeoutNs, &error)) << error;
-  ASSERT_TRUE(c.ReadLine(&reply, kTimeoutNs, &error)) << error;
+  ASSERT_TRUE(WaitFor([&] { return server_->counters().one_shot_clients == 1; }));
+  // With that slot taken too, d is turned away.
+  ASSERT_TRUE(d.Connect(path_, kTimeoutNs, &error)) << error;
+  ASSERT_TRUE(d.ReadLine(&reply, kTimeoutNs, &error)) << error;
   EXPECT_EQ(reply, "{\"ok\":false,\"error\":\"too many clients\"}");
-  EXPECT_FALSE(c.ReadLine(&reply, kTimeoutNs, &error));
+  EXPECT_FALSE(d.ReadLine(&reply, kTimeoutNs, &error));
   EXPECT_NE(error.find("closed the connection"), std::string::npos) << error;
   EXPECT_EQ(server_->counters().rejected_clients, 1u);
-  // A free slot is taken again.
+  // c is served one request, then closed.
+  EXPECT_EQ(Call(c, "stop"), "{\"ok\":true,\"request\":\"stop\"}");
+  EXPECT_FALSE(c.ReadLine(&reply, kTimeoutNs, &error));
+  EXPECT_NE(error.find("closed the connection"), std::string::npos) << error;
+  // And the one-shot slot is free again.
+  ASSERT_TRUE(e.Connect(path_, kTimeoutNs, &error)) << error;
+  EXPECT_EQ(Call(e, "status"), "{\"ok\":true,\"request\":\"status\"}");
+  // A free regular slot is taken again, for as many requests as the client likes.
   a.Close();
-  ASSERT_TRUE(WaitFor([&] { return server_->counters().disconnections == 1; }));
-  ASSERT_TRUE(d.Connect(path_, kTimeoutNs, &error)) << error;
-  EXPECT_EQ(Call(d, "stop"), "{\"ok\":true,\"request\":\"stop\"}");
-  EXPECT_EQ(server_->counters().connections, 3u);
+  ASSERT_TRUE(WaitFor([&] { return server_->counters().disconnections >= 3; }));
+  ASSERT_TRUE(f.Connect(path_, kTimeoutNs, &error)) << error;
+  EXPECT_EQ(Call(f, "stop"), "{\"ok\":true,\"request\":\"stop\"}");
+  EXPECT_EQ(Call(f, "status"), "{\"ok\":true,\"request\":\"status\"}");
+  EXPECT_EQ(server_->counters().connections, 5u);
+  EXPECT_EQ(server_->counters().one_shot_clients, 2u);
+}
+
+TEST_F(ControlServerTest, IdleClientsMakeRoomSoTheOwnerIsNeverLockedOut) {
+  ControlServerOptions options;
+  options.max_clients = 8;
+  StartServer(options);
+  // Eight connections that say nothing, and one that holds the one-shot slot.
+  std::vector<int> idle;
+  for (int i = 0; i < 9; ++i) {
+    idle.push_back(RawConnect(path_));
+    ASSERT_GE(idle.back(), 0);
+  }
+  ASSERT_TRUE(WaitFor([&] { return server_->counters().connections == 9; }));
+  std::this_thread::sleep_for(std::chrono::nanoseconds(ControlServer::kEvictIdleNs) + 100ms);
+  // The owner still gets in, again and again, and `stop` reaches the handler.
+  for (int i = 0; i < 3; ++i) {
+    ControlClient owner;
+    std::string error;
+    ASSERT_TRUE(owner.Connect(path_, kTimeoutNs, &error)) << error;
+    EXPECT_EQ(Call(owner, "stop"), "{\"ok\":true,\"request\":\"stop\"}") << i;
+  }
+  // The first owner took the slot of the idlest; the later ones the slot it left.
+  EXPECT_EQ(server_->counters().rejected_clients, 0u);
+  EXPECT_EQ(server_->counters().evicted_clients, 1u);
+  // The evicted ones are told why.
+  int told = 0;
+  for (const int fd : idle) {
+    timeval tv{0, 100'000};
+    setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+    const std::vector<std::string> lines = ReadLines(fd, 1);
+    if (!lines.empty() && lines[0].find("disconnected: idle") != std::string::npos) ++told;
+    close(fd);
+  }
+  EXPECT_EQ(told, 1);
+}
+
+TEST_F(ControlServerTest, ASlowRequestNeverHoldsUpOtherClients) {
+  handler_.set_save_delay_ms(1500);
+  StartServer();
+  ControlClient saver, other;
+  std::string error, reply;
+  ASSERT_TRUE(saver.Connect(path_, kTimeoutNs, &error)) << error;
+  ASSERT_TRUE(other.Connect(path_, kTimeoutNs, &error)) << error;
+  ASSERT_TRUE(saver.SendOnly("save-map", &error)) << error;
+  ASSERT_TRUE(saver.SendOnly("status", &error)) << error;  // waits behind its own save
+  ASSERT_TRUE(WaitFor([&] { return server_->counters().slow_requests == 1; }));
+  // Meanwhile the others are answered at once.
+  double worst_ms = 0.0;
+  for (int i = 0; i < 10; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_EQ(Call(other, "velocity 0.1 0"),
+              "{\"ok\":true,\"request\":\"velocity\",\"v\":0.100000,\"w\":0.000000}");
+    worst_ms = std::max(
+        worst_ms,
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::printf("round trip beside a 1.5 s save: worst %.2f ms\n", worst_ms);
+  EXPECT_LT(worst_ms, 500.0);
+  // The saver gets its replies in order.
+  ASSERT_TRUE(saver.ReadLine(&reply, 3 * kTimeoutNs, &error)) << error;
+  EXPECT_EQ(reply, "{\"ok\":true,\"request\":\"save-map\"}");
+  ASSERT_TRUE(saver.ReadLine(&reply, kTimeoutNs, &error)) << error;
+  EXPECT_EQ(reply, "{\"ok\":true,\"request\":\"status\"}");
+}
+
+TEST_F(ControlServerTest, AClientThatLeavesDuringItsSlowRequestIsForgotten) {
+  handler_.set_save_delay_ms(300);
+  StartServer();
+  {
+    ControlClient gone;
+    std::string error;
+    ASSERT_TRUE(gone.Connect(path_, kTimeoutNs, &error)) << error;
+    ASSERT_TRUE(gone.SendOnly("save-map", &error)) << error;
+    ASSERT_TRUE(WaitFor([&] { return server_->counters().slow_requests == 1; }));
+  }
+  // Its slot goes to the next client, which must not get the old reply.
+  ControlClient next;
+  std::string error;
+  ASSERT_TRUE(next.Connect(path_, kTimeoutNs, &error)) << error;
+  std::this_thread::sleep_for(500ms);
+  EXPECT_EQ(Call(next, "status"), "{\"ok\":true,\"request\":\"status\"}");
 }
 
 TEST_F(ControlServerTest, AClientClosingMidLineIsForgotten) {

@@ -22,9 +22,11 @@
 
 #include <boost/lockfree/spsc_queue.hpp>
 
+#include "app/atomic_file.h"
 #include "app/control_socket.h"
 #include "app/demo_sim.h"
 #include "app/gpio_panel.h"
+#include "app/map_archive.h"
 #include "app/map_writer.h"
 #include "app/sim_robot.h"
 #include "app/slam_loop.h"
@@ -221,15 +223,6 @@ const char* ToString(LidarState s) {
   return "unknown";
 }
 
-std::string UtcStamp() {
-  const std::time_t now = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&now, &tm);
-  char text[32];
-  std::strftime(text, sizeof(text), "%Y%m%d-%H%M%S", &tm);
-  return text;
-}
-
 }  // namespace
 
 struct Daemon::Impl {
@@ -261,6 +254,12 @@ struct Daemon::Impl {
   std::unique_ptr<ControlServer> control;
   SystemdNotifier notifier;
   std::mutex map_mutex;  // new-map against the final save
+  mutable std::mutex previous_mutex;
+  std::string previous_map;     // where the last finished map went (archive folder)
+  int64_t last_new_map_ns = 0;  // under map_mutex
+  std::atomic<uint64_t> new_maps_refused{0};
+  // `stop` latches: velocity requests are refused until `resume` (as a robot's e-stop).
+  std::atomic<bool> motion_stopped{false};
 
   // Lidar thread.
   std::thread lidar_thread;
@@ -568,7 +567,9 @@ std::string Daemon::Impl::Faults(bool* lidar_fault, bool* degraded) const {
   std::string faults;
   auto add = [&](const std::string& text) {
     if (!faults.empty()) faults += ",";
-    faults += "\"" + JsonEscape(text) + "\"";
+    faults += '"';  // (appends: GCC 12's -Wrestrict misfires on + chains)
+    faults += JsonEscape(text);
+    faults += '"';
   };
   *lidar_fault = false;
   *degraded = false;
@@ -729,7 +730,19 @@ std::string Daemon::Impl::Status() {
        "\",\"saves\":" + std::to_string(ws.saves) + ",\"failures\":" + std::to_string(ws.failures) +
        ",\"last_save_ms\":" + JsonNumber(ws.last_save_ms) +
        ",\"width\":" + std::to_string(ws.last_width) +
-       ",\"height\":" + std::to_string(ws.last_height) + "}";
+       ",\"height\":" + std::to_string(ws.last_height);
+  {
+    std::lock_guard<std::mutex> lock(previous_mutex);
+    j += ",\"previous\":";
+    if (previous_map.empty()) {
+      j += "null";
+    } else {
+      j += '"';
+      j += JsonEscape(previous_map);
+      j += '"';
+    }
+  }
+  j += ",\"new_maps_refused\":" + std::to_string(new_maps_refused.load()) + "}";
   if (config.output.record) {
     std::lock_guard<std::mutex> lock(recorder_mutex);
     const sim::RawLogWriterCounters rc = recorder.counters();
@@ -749,7 +762,9 @@ std::string Daemon::Impl::Status() {
     j += ",\"warnings\":[";
     for (std::size_t i = 0; i < all.size(); ++i) {
       if (i > 0) j += ",";
-      j += "\"" + JsonEscape(all[i]) + "\"";
+      j += '"';
+      j += JsonEscape(all[i]);
+      j += '"';
     }
     j += "]";
   }
@@ -759,31 +774,52 @@ std::string Daemon::Impl::Status() {
 
 bool Daemon::Impl::NewMap(std::string* error, std::string* archive) {
   std::lock_guard<std::mutex> lock(map_mutex);
-  if (!writer->SaveNow(error)) return false;
-  // Keep a copy of the finished map; the output directory then holds the new one.
-  const std::string dir = config.output.directory;
-  const SlamLoopStatus s = slam->status();
-  *archive = dir + "/maps/" + UtcStamp() + "-" + std::to_string(s.map_generation);
-  std::error_code ec;
-  std::filesystem::create_directories(*archive, ec);
-  if (ec) {
-    *error = "cannot create " + *archive + ": " + ec.message();
+  archive->clear();
+  const int64_t now = clock.NowNs();
+  const int64_t min_interval = static_cast<int64_t>(config.output.new_map_min_interval_s * 1e9);
+  if (last_new_map_ns != 0 && now - last_new_map_ns < min_interval) {
+    new_maps_refused.fetch_add(1, std::memory_order_relaxed);
+    char text[160];
+    std::snprintf(text, sizeof(text),
+                  "the last new map was %.1f s ago; wait %.1f s more "
+                  "(output.new_map_min_interval_s = %g)",
+                  static_cast<double>(now - last_new_map_ns) * 1e-9,
+                  static_cast<double>(min_interval - (now - last_new_map_ns)) * 1e-9,
+                  config.output.new_map_min_interval_s);
+    *error = text;
     return false;
   }
-  for (const char* name : {"map.pgm", "map.yaml", "map.png", "trajectory.txt", "truth.txt"}) {
-    const std::filesystem::path from = std::filesystem::path(dir) / name;
-    if (!std::filesystem::exists(from, ec)) continue;
-    std::filesystem::copy_file(from, std::filesystem::path(*archive) / name,
-                               std::filesystem::copy_options::overwrite_existing, ec);
-    if (ec) {
-      *error = "cannot copy " + from.string() + " to " + *archive + ": " + ec.message();
-      return false;
-    }
-  }
-  slam->NewMap();
-  writer->Reset();
+  last_new_map_ns = now;
+  const SlamLoopStatus s = slam->status();
+  const bool empty = s.scans_with_pose == 0;
+  // The save, the archive and the fresh start happen while no other save can: the periodic
+  // save never writes the old generation after its files were archived.
+  MapArchiveResult result;
+  const bool ok = writer->SaveThen(
+      [&](std::string* why) {
+        if (!empty) {
+          if (!ArchiveMapGeneration(config.output.directory, config.output.keep_maps, &result,
+                                    why)) {
+            return false;
+          }
+        }
+        slam->NewMap();
+        return true;
+      },
+      error);
+  if (!ok) return false;
   if (config.output.record) recorder_new_session.store(true);
-  DaemonLog(kLogInfo, "new map: the previous one is kept in %s", archive->c_str());
+  if (result.folder.empty()) {
+    DaemonLog(kLogInfo, "new map: the previous one was empty; nothing archived");
+    return true;
+  }
+  *archive = result.folder;
+  {
+    std::lock_guard<std::mutex> previous_lock(previous_mutex);
+    previous_map = result.folder;
+  }
+  DaemonLog(kLogInfo, "new map: the previous one is kept in %s%s", archive->c_str(),
+            result.pruned > 0 ? " (the oldest archives beyond output.keep_maps removed)" : "");
   return true;
 }
 
@@ -826,12 +862,22 @@ bool Daemon::Start(std::string* error) {
     *error = "output.directory: cannot create " + c.output.directory + ": " + ec.message();
     return false;
   }
-  // Leftovers of an interrupted write (the previous map itself is whole).
-  for (const auto& entry : std::filesystem::directory_iterator(c.output.directory, ec)) {
-    const std::string name = entry.path().filename().string();
-    if (name.size() > 4 && name.find(".tmp") != std::string::npos) {
-      std::filesystem::remove(entry.path(), ec);
-    }
+  // Leftovers of an interrupted write: only names this program makes (the previous map
+  // itself is whole). Then the previous run's map is archived, never overwritten.
+  const int leftovers = RemoveOwnTemporaries(c.output.directory);
+  if (leftovers > 0) {
+    DaemonLog(kLogInfo, "removed %d temporary file(s) of an interrupted save in %s", leftovers,
+              c.output.directory.c_str());
+  }
+  MapArchiveResult archived;
+  if (!ArchiveMapGeneration(c.output.directory, c.output.keep_maps, &archived, error)) {
+    *error =
+        "output.directory: the previous map cannot be archived (it is left as it is): " + *error;
+    return false;
+  }
+  if (!archived.folder.empty()) {
+    d.previous_map = archived.folder;
+    DaemonLog(kLogInfo, "the previous run's map is kept in %s", archived.folder.c_str());
   }
 
   if (c.gpio.enabled) {
@@ -879,6 +925,8 @@ bool Daemon::Start(std::string* error) {
   ControlServerOptions co;
   co.socket_path = c.control.socket_path;
   co.group = c.control.group;
+  co.max_clients = c.control.max_clients;
+  co.idle_timeout_ns = static_cast<int64_t>(c.control.idle_timeout_s * 1e9);
   d.control = std::make_unique<ControlServer>(co, this);
   if (!d.control->Start(error)) {
     *error = "control socket: " + *error;
@@ -1048,16 +1096,26 @@ std::string Daemon::Handle(const ControlRequest& request) {
       std::string error;
       std::string archive;
       if (!d.NewMap(&error, &archive)) {
-        return "{\"ok\":false,\"error\":\"" + JsonEscape("new map failed: " + error) + "\"}";
+        return "{\"ok\":false,\"error\":\"" + JsonEscape("new map refused: " + error) + "\"}";
       }
-      return "{\"ok\":true,\"previous\":\"" + JsonEscape(archive) + "\"}";
+      return "{\"ok\":true,\"previous\":" +
+             (archive.empty() ? std::string("null") : "\"" + JsonEscape(archive) + "\"") + "}";
     }
+    case ControlRequest::Kind::kResume:
+      d.motion_stopped.store(false);
+      return "{\"ok\":true,\"stopped\":false}";
     case ControlRequest::Kind::kVelocity:
     case ControlRequest::Kind::kStop: {
+      const bool stop = request.kind == ControlRequest::Kind::kStop;
+      // The latch holds even without a chassis, so `stop` always answers what it did.
+      if (stop) d.motion_stopped.store(true);
       if (d.chassis == nullptr) {
         return "{\"ok\":false,\"error\":\"no chassis: chassis.enabled is false\"}";
       }
-      const bool stop = request.kind == ControlRequest::Kind::kStop;
+      if (!stop && d.motion_stopped.load()) {
+        return "{\"ok\":false,\"error\":\"stopped: velocity is refused until `resume` (sent "
+               "by teleop when it starts)\"}";
+      }
       const limo::RequestStatus r =
           d.chassis->RequestVelocity(stop ? 0.0 : request.linear_mps,
                                      stop ? 0.0 : request.angular_radps, 0.0, d.clock.NowNs());
@@ -1066,7 +1124,8 @@ std::string Daemon::Handle(const ControlRequest& request) {
                JsonEscape("the chassis refused: " + std::string(limo::ToString(r))) + "\"}";
       }
       return std::string("{\"ok\":true,\"limited\":") +
-             (r == limo::RequestStatus::kAcceptedLimited ? "true" : "false") + "}";
+             (r == limo::RequestStatus::kAcceptedLimited ? "true" : "false") +
+             (stop ? ",\"stopped\":true}" : "}");
     }
   }
   return "{\"ok\":false,\"error\":\"unknown request\"}";

@@ -139,6 +139,10 @@ const std::array kEntries = {
           LIMO_NUMBER(v >= 1.0 && v <= 4096.0), nullptr, "1..4096 MiB"},
     Entry{"output", "max_trajectory_poses", LIMO_FIELD(output.max_trajectory_poses),
           LIMO_NUMBER(v >= 1000.0 && v <= 100000000.0), nullptr, "1000..100000000 poses"},
+    Entry{"output", "keep_maps", LIMO_FIELD(output.keep_maps),
+          LIMO_NUMBER(v >= 1.0 && v <= 10000.0), nullptr, "1..10000 archived maps"},
+    Entry{"output", "new_map_min_interval_s", LIMO_FIELD(output.new_map_min_interval_s),
+          LIMO_NUMBER(v >= 0.0 && v <= 3600.0), nullptr, "0..3600 s"},
 
     Entry{"control", "socket_path", LIMO_FIELD(control.socket_path), nullptr,
           LIMO_TEXT(!s.empty() && s.size() <= kMaxSocketPathBytes),
@@ -147,6 +151,10 @@ const std::array kEntries = {
           "\"\" (the daemon's group) or a group name: up to 32 characters, no ':', ',', '/' "
           "or blanks",
           "invalid group name"},
+    Entry{"control", "max_clients", LIMO_FIELD(control.max_clients),
+          LIMO_NUMBER(v >= 1.0 && v <= 256.0), nullptr, "1..256 connections"},
+    Entry{"control", "idle_timeout_s", LIMO_FIELD(control.idle_timeout_s),
+          LIMO_NUMBER(v >= 1.0 && v <= 86400.0), nullptr, "1..86400 s"},
 
     Entry{"realtime", "slam_priority", LIMO_FIELD(realtime.slam_priority), IsPriority, nullptr,
           "0 (normal scheduling) or a SCHED_FIFO priority 1..99"},

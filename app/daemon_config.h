@@ -89,16 +89,20 @@ struct GpioConfig {  // [gpio]
 
 struct OutputConfig {  // [output]
   std::string directory = "/var/lib/limo-mapper";
-  double map_save_period_s = 30.0;     // 0: only on request, button and stop; else >= 1
-  bool png = true;                     // also map.png
-  bool record = false;                 // raw recording of lidar bytes and chassis frames
-  double record_max_file_mib = 64.0;   // rotate the recording at this size (1..4096)
-  int max_trajectory_poses = 1000000;  // capacity reserved for the trajectory (1000..100000000)
+  double map_save_period_s = 30.0;      // 0: only on request, button and stop; else >= 1
+  bool png = true;                      // also map.png
+  bool record = false;                  // raw recording of lidar bytes and chassis frames
+  double record_max_file_mib = 64.0;    // rotate the recording at this size (1..4096)
+  int max_trajectory_poses = 1000000;   // capacity reserved for the trajectory (1000..100000000)
+  int keep_maps = 20;                   // archived maps kept under maps/ (1..10000), oldest go
+  double new_map_min_interval_s = 5.0;  // new-map refused sooner than this after the last (0..3600)
 };
 
 struct ControlConfig {  // [control]
   std::string socket_path = "/run/limo-mapper/control.sock";
-  std::string group = "";  // group of the socket (mode 0660); empty: the daemon's
+  std::string group = "";        // group of the socket (mode 0660); empty: the daemon's
+  int max_clients = 8;           // connections served at once (1..256), plus one slot for one-shots
+  double idle_timeout_s = 60.0;  // a client silent this long is disconnected (1..86400)
 };
 
 struct RealtimeConfig {      // [realtime]

@@ -72,8 +72,12 @@ std::vector<std::string> Differences(const DaemonConfig& a, const DaemonConfig& 
   LIMO_DIFF(output.record, "output.record");
   LIMO_DIFF(output.record_max_file_mib, "output.record_max_file_mib");
   LIMO_DIFF(output.max_trajectory_poses, "output.max_trajectory_poses");
+  LIMO_DIFF(output.keep_maps, "output.keep_maps");
+  LIMO_DIFF(output.new_map_min_interval_s, "output.new_map_min_interval_s");
   LIMO_DIFF(control.socket_path, "control.socket_path");
   LIMO_DIFF(control.group, "control.group");
+  LIMO_DIFF(control.max_clients, "control.max_clients");
+  LIMO_DIFF(control.idle_timeout_s, "control.idle_timeout_s");
   LIMO_DIFF(realtime.slam_priority, "realtime.slam_priority");
   LIMO_DIFF(realtime.lidar_priority, "realtime.lidar_priority");
   LIMO_DIFF(realtime.chassis_priority, "realtime.chassis_priority");
@@ -217,8 +221,13 @@ const std::vector<FieldRow>& FieldRows() {
        [](DaemonConfig& c) { c.output.max_trajectory_poses = 1000; }},
       {"control", "socket_path", "\"/tmp/limo.sock\"",
        [](DaemonConfig& c) { c.control.socket_path = "/tmp/limo.sock"; }},
+      {"output", "keep_maps", "3", [](DaemonConfig& c) { c.output.keep_maps = 3; }},
+      {"output", "new_map_min_interval_s", "0",
+       [](DaemonConfig& c) { c.output.new_map_min_interval_s = 0; }},
       {"control", "group", "\"limo-mapper\"",
        [](DaemonConfig& c) { c.control.group = "limo-mapper"; }},
+      {"control", "max_clients", "2", [](DaemonConfig& c) { c.control.max_clients = 2; }},
+      {"control", "idle_timeout_s", "1.5", [](DaemonConfig& c) { c.control.idle_timeout_s = 1.5; }},
       {"realtime", "slam_priority", "50", [](DaemonConfig& c) { c.realtime.slam_priority = 50; }},
       {"realtime", "lidar_priority", "99", [](DaemonConfig& c) { c.realtime.lidar_priority = 99; }},
       {"realtime", "chassis_priority", "1",
@@ -280,8 +289,8 @@ DaemonConfig AllChanged() {
                0.7,
                9.5};
   c.gpio = {true, "gpiochip2", 3, true, 4, false, 5, true};
-  c.output = {"/srv/maps with spaces", 1.0, false, true, 1.0, 123456};
-  c.control = {"relative/ctl.sock", "dialout"};
+  c.output = {"/srv/maps with spaces", 1.0, false, true, 1.0, 123456, 7, 30.0};
+  c.control = {"relative/ctl.sock", "dialout", 3, 2.5};
   c.realtime = {10, 20, 30, true};
   c.sim = {kApartment, 123456789012345ull, 0.1, 0.0, 0.25};
   core::LocalSlamOptions2D& s = c.slam;
@@ -348,15 +357,15 @@ TEST(DaemonConfigTest, DifferencesSeesEveryField) {
   EXPECT_EQ(sizeof(app::LidarConfig), 72u);
   EXPECT_EQ(sizeof(app::ChassisConfig), 112u);
   EXPECT_EQ(sizeof(app::GpioConfig), 64u);
-  EXPECT_EQ(sizeof(app::OutputConfig), 64u);
-  EXPECT_EQ(sizeof(app::ControlConfig), 64u);
+  EXPECT_EQ(sizeof(app::OutputConfig), 72u);
+  EXPECT_EQ(sizeof(app::ControlConfig), 80u);
   EXPECT_EQ(sizeof(app::RealtimeConfig), 16u);
   EXPECT_EQ(sizeof(app::SimConfig), 64u);
   EXPECT_EQ(sizeof(core::LocalSlamOptions2D), 264u);
   EXPECT_EQ(sizeof(core::PoseGraphOptions2D), 208u);
   // And the checker itself sees a change in every field.
   const DaemonConfig all = AllChanged();
-  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 40u + 38u + 32u);  // all but lidar.baud
+  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 44u + 38u + 32u);  // all but lidar.baud
 }
 
 TEST(DaemonConfigTest, ShippedConfigEqualsTheDefaults) {
@@ -540,7 +549,7 @@ TEST(DaemonConfigTest, UnknownKeyNamesTheKeyAndWhatIsAccepted) {
             "device, baud, frequency_hz, watchdog_s, queue_capacity)");
   EXPECT_EQ(ErrorOf("\n[control]\n\"socket path\" = \"/tmp/x\"\n"),
             "test.toml:3:1: control.\"socket path\": unknown key (got \"socket path\"; expected "
-            "one of socket_path, group)");
+            "one of socket_path, group, max_clients, idle_timeout_s)");
   EXPECT_THAT(ErrorOf("device = \"/dev/ttyUSB0\"\n"),
               StartsWith("test.toml:1:1: device: unknown key (got device = \"/dev/ttyUSB0\" at the "
                          "top level; expected a table: one of [lidar], [chassis], [gpio]"));

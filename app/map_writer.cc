@@ -57,13 +57,21 @@ bool MapWriter::WaitForSave(uint64_t ticket, int64_t timeout_ns, std::string* er
   return true;
 }
 
-bool MapWriter::SaveNow(std::string* error) {
+bool MapWriter::SaveNow(std::string* error) { return SaveThen(nullptr, error); }
+
+bool MapWriter::SaveThen(const std::function<bool(std::string*)>& then, std::string* error) {
   uint64_t serving = 0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     serving = requested_;
   }
-  const bool ok = SaveLocked(error);
+  std::unique_lock<std::mutex> save_lock(save_mutex_);
+  bool ok = SaveLocked(error);
+  if (ok && then) {
+    ok = then(error);
+    snapshot_ = SlamSnapshot();
+  }
+  save_lock.unlock();
   {
     std::lock_guard<std::mutex> lock(mutex_);
     done_ = std::max(done_, serving);
@@ -105,7 +113,6 @@ void MapWriter::Run() {
 }
 
 bool MapWriter::SaveLocked(std::string* error) {
-  std::lock_guard<std::mutex> save_lock(save_mutex_);
   const auto t0 = std::chrono::steady_clock::now();
   loop_.Snapshot(&snapshot_);
   const std::string& dir = options_.directory;

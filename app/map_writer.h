@@ -18,6 +18,7 @@
 
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -61,6 +62,10 @@ class MapWriter {
   bool WaitForSave(uint64_t ticket, int64_t timeout_ns, std::string* error);
   // Saves on the calling thread.
   bool SaveNow(std::string* error);
+  // Saves on the calling thread, then runs `then` while no other save can start, and forgets
+  // the snapshot (new-map: the files saved are archived and the SLAM loop starts afresh before
+  // the next save). `then` is not run when the save fails; its result is returned otherwise.
+  bool SaveThen(const std::function<bool(std::string*)>& then, std::string* error);
   [[nodiscard]] MapWriterStatus status() const;
   // Forgets the snapshot (after SlamLoop::NewMap(), the next save starts from nothing).
   void Reset();

@@ -275,6 +275,8 @@ class TeleopTest : public CtlTest {
 TEST_F(TeleopTest, SendsAt20HzFollowsTheKeysAndStopsAtEndOfInput) {
   Teleop teleop(path_, Log(), {"--linear", "0.5", "--angular", "2"});
   ASSERT_TRUE(WaitForRequests(1)) << teleop.log();
+  // A `stop` latches in the daemon: teleop releases it before it drives.
+  EXPECT_EQ(daemon_.received().front().request.kind, ControlRequest::Kind::kResume);
   // ~20 Hz: count over one second (a wide band: the machine is shared).
   const auto start = Clock::now();
   std::this_thread::sleep_for(1000ms);
