@@ -3,9 +3,14 @@
 #include <signal.h>
 
 #include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <ctime>
 #include <memory>
 #include <string>
+#include <thread>
 
 #include "app/commands.h"
 #include "app/daemon.h"
@@ -46,10 +51,35 @@ int RunDaemon(const RunArgs& args) {
   signal(SIGPIPE, SIG_IGN);
 
   auto daemon = std::make_unique<Daemon>(config);
-  if (!daemon->Start(&error)) {
+  // Start-up (device bring-up, the world, every buffer) can take seconds; a stop signal then
+  // is honoured within a second: the daemon is asked to stop, and if start-up has not come
+  // back by then the process ends at once (every file it writes is renamed into place whole,
+  // so nothing is half-written; the previous map is archived or untouched).
+  std::atomic<bool> started{false};
+  std::thread start_watch([&] {
+    while (!started.load()) {
+      timespec tick{0, 50'000'000};
+      const int sig = sigtimedwait(&signals, nullptr, &tick);
+      if (sig != SIGTERM && sig != SIGINT) continue;
+      daemon->RequestStop();
+      DaemonLog(6, "%s during start-up: stopping", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+      for (int i = 0; i < 20 && !started.load(); ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      }
+      if (!started.load()) {
+        DaemonLog(4, "start-up did not finish within 1 s of the stop signal: exiting now");
+        std::_Exit(kExitOk);
+      }
+    }
+  });
+  const bool ok = daemon->Start(&error);
+  started.store(true);
+  start_watch.join();
+  if (!ok) {
     DaemonLog(3, "cannot start: %s", error.c_str());
     return kExitFailure;
   }
+  // After a stop signal during start-up, Run() stops at once and writes what was mapped.
   return daemon->Run();
 }
 
