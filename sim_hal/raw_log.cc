@@ -171,17 +171,24 @@ bool RawLogWriter::Open(const RawLogWriterOptions& options, std::string* error) 
   buffered_ = 0;
   buffered_records_ = 0;
   sequence_ = 0;
+  rotation_pending_ = false;
+  error_[0] = '\0';
+  header_bytes_ = header;
   counters_ = RawLogWriterCounters{};
   FormatPath();
   if (std::strlen(path_.data()) + 1 >= path_.size()) {
     *error = "recording path in " + options_.directory + " is too long";
     return false;
   }
-  if (!OpenFile()) {
-    *error = std::string("cannot create ") + path_.data() + ": " + std::strerror(errno);
+  if (!CreateFile()) {
+    *error = error_.data();
     counters_ = RawLogWriterCounters{};
     return false;
   }
+  PutHeader(buffer_.data());
+  buffered_ = header_bytes_;
+  file_bytes_ = header_bytes_;
+  file_records_ = 0;
   session_open_ = true;
   return true;
 }
@@ -192,17 +199,25 @@ void RawLogWriter::FormatPath() {
                 static_cast<int>(kRawLogExtension.size()), kRawLogExtension.data());
 }
 
-bool RawLogWriter::OpenFile() {
+bool RawLogWriter::CreateFile() {
   FormatPath();
-  fd_ = open(path_.data(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  // O_EXCL: never an existing file; O_NOFOLLOW: never through a symlink planted at the name
+  // (O_EXCL already refuses one; said twice on purpose).
+  fd_ = open(path_.data(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
   if (fd_ < 0) {
+    const int err = errno;
+    std::snprintf(error_.data(), error_.size(), "cannot create %s: %s", path_.data(),
+                  std::strerror(err));
+    errno = err;
     ++counters_.write_errors;
     return false;
   }
   ++counters_.files;
-  // The header goes first into the (empty) buffer.
-  uint8_t* p = buffer_.data() + buffered_;
-  const std::size_t length = kRawLogHeaderFixedBytes + options_.config_text.size() + 4;
+  return true;
+}
+
+void RawLogWriter::PutHeader(uint8_t* p) const {
+  const std::size_t length = header_bytes_;
   std::memcpy(p, kRawLogMagic.data(), kRawLogMagic.size());
   PutU16(p + 8, kRawLogVersion);
   PutU16(p + 10, 0);
@@ -214,14 +229,39 @@ bool RawLogWriter::OpenFile() {
   std::memcpy(p + kRawLogHeaderFixedBytes, options_.config_text.data(),
               options_.config_text.size());
   PutU32(p + length - 4, Crc32(std::span<const uint8_t>(p, length - 4)));
-  buffered_ += length;
-  file_bytes_ = length;
+}
+
+void RawLogWriter::Rotate() {
+  CloseFile();  // the buffer is empty after it
+  ++sequence_;
+  last_attempt_ns_ = ClockNs(CLOCK_MONOTONIC_COARSE);
+  buffered_records_ = 0;
+  file_bytes_ = header_bytes_;
   file_records_ = 0;
-  return true;
+  if (CreateFile()) {
+    PutHeader(buffer_.data());
+    buffered_ = header_bytes_;
+    return;
+  }
+  // Keep the number; hold the records for this file behind room for its header.
+  ++counters_.rotation_failures;
+  rotation_pending_ = true;
+  std::memset(buffer_.data(), 0, header_bytes_);
+  buffered_ = header_bytes_;
+}
+
+void RawLogWriter::RetryRotation() {
+  last_attempt_ns_ = ClockNs(CLOCK_MONOTONIC_COARSE);
+  if (!CreateFile()) {
+    ++counters_.rotation_failures;
+    return;
+  }
+  PutHeader(buffer_.data());
+  rotation_pending_ = false;
 }
 
 void RawLogWriter::WriteBuffer() {
-  if (buffered_ == 0) return;
+  if (buffered_ == 0 || rotation_pending_) return;  // pending: held for the next file
   if (fd_ < 0) {
     counters_.records_dropped += buffered_records_;
     buffered_ = 0;
@@ -258,12 +298,23 @@ void RawLogWriter::CloseFile() {
 void RawLogWriter::Append(RawRecordType type, int64_t time_ns, std::span<const uint8_t> payload) {
   if (!session_open_) return;
   const std::size_t size = kRawLogRecordOverhead + payload.size();
-  if (file_records_ > 0 && file_bytes_ + size > options_.max_file_bytes) {
-    CloseFile();
-    ++sequence_;
-    (void)OpenFile();  // on failure fd_ stays -1: records are dropped until Flush() retries
+  if (rotation_pending_) {
+    if (ClockNs(CLOCK_MONOTONIC_COARSE) - last_attempt_ns_ >= options_.rotation_retry_ns) {
+      RetryRotation();
+    }
+  } else if (file_records_ > 0 && file_bytes_ + size > options_.max_file_bytes) {
+    Rotate();
   }
-  if (buffered_ + size > buffer_.size()) WriteBuffer();
+  if (rotation_pending_) {
+    // Held records: one file's worth, within the buffer; the newest are refused beyond.
+    if (buffered_ + size > buffer_.size() ||
+        (file_records_ > 0 && file_bytes_ + size > options_.max_file_bytes)) {
+      ++counters_.records_dropped;
+      return;
+    }
+  } else if (buffered_ + size > buffer_.size()) {
+    WriteBuffer();
+  }
   uint8_t* p = buffer_.data() + buffered_;
   p[0] = static_cast<uint8_t>(type);
   PutU16(p + 1, static_cast<uint16_t>(payload.size()));
@@ -306,10 +357,9 @@ void RawLogWriter::AppendLidarReset(int64_t time_ns) {
 
 void RawLogWriter::Flush() {
   if (!session_open_) return;
-  if (fd_ < 0) {
-    // The last rotation could not create its file: try again (the records since are lost).
-    WriteBuffer();
-    if (!OpenFile()) return;
+  if (rotation_pending_) {
+    RetryRotation();
+    if (rotation_pending_) return;
   }
   WriteBuffer();
   if (options_.sync_on_flush && fd_ >= 0 && fdatasync(fd_) != 0) ++counters_.write_errors;
@@ -317,6 +367,15 @@ void RawLogWriter::Flush() {
 
 void RawLogWriter::Close() {
   if (!session_open_) return;
+  if (rotation_pending_) {
+    RetryRotation();  // a last try; the held records are lost when it fails too
+    if (rotation_pending_) {
+      counters_.records_dropped += buffered_records_;
+      buffered_ = 0;
+      buffered_records_ = 0;
+      rotation_pending_ = false;
+    }
+  }
   CloseFile();
   session_open_ = false;
 }

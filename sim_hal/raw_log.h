@@ -74,20 +74,35 @@ struct RawLogWriterOptions {
   // the UTC time in seconds.
   int64_t start_monotonic_ns = -1;
   int64_t start_utc_ns = -1;
+  // After a failed rotation, an append tries to create the next file again at most this
+  // often (CLOCK_MONOTONIC_COARSE); every Flush() tries too.
+  int64_t rotation_retry_ns = 1'000'000'000;
 };
 
 struct RawLogWriterCounters {
-  uint64_t records = 0;          // records accepted into the buffer
-  uint64_t bytes = 0;            // bytes written to files (headers included)
-  uint64_t files = 0;            // files created
-  uint64_t write_errors = 0;     // failed write(2), open(2) or fdatasync(2) calls
-  uint64_t records_dropped = 0;  // records lost to a write error, or with no file open
+  uint64_t records = 0;            // records accepted into the buffer
+  uint64_t bytes = 0;              // bytes written to files (headers included)
+  uint64_t files = 0;              // files created
+  uint64_t write_errors = 0;       // failed write(2), open(2) or fdatasync(2) calls
+  uint64_t records_dropped = 0;    // records lost: to a write error, refused while no file
+                                   // could be created, or still held when Close() gave up
+  uint64_t rotation_failures = 0;  // failed attempts to create the session's next file
 };
 
 // Writes a recording session. Threads: one (the daemon's writer thread); Open/Append*/
 // Flush/Close from it only. A full disk or another write error is counted (write_errors,
 // records_dropped) and the session goes on: later records are written when the disk
 // accepts them again, and a record cut by the failure is skipped by the reader.
+//
+// A failed rotation (the next file cannot be created: the folder is gone or unwritable,
+// the disk is full, or the name is taken) keeps the sequence number: the writer holds the
+// records that follow in its buffer (at most one file's worth and the buffer's size; the
+// newest are refused and counted in records_dropped beyond that) and tries again to create
+// the same file name at each Flush() and, at most every rotation_retry_ns, on an append;
+// each failed attempt counts in rotation_failures and write_errors. The session's file
+// numbers so stay without holes: a hole seen by a reader is a lost file. Files are created
+// with O_CREAT | O_EXCL | O_NOFOLLOW: an existing file or a planted symlink at the name is
+// never followed nor overwritten (it is a failed rotation until it goes away).
 // Allocates: Open() only (the buffer, the config copy, the path).
 class RawLogWriter {
  public:
@@ -123,10 +138,18 @@ class RawLogWriter {
   // The file being written (empty before Open()).
   [[nodiscard]] std::string_view path() const { return path_.data(); }
   [[nodiscard]] uint32_t sequence() const { return sequence_; }
+  // True while the next file could not be created (records are held or refused).
+  [[nodiscard]] bool rotation_pending() const { return rotation_pending_; }
+  // The last failure to create a file ("cannot create PATH: REASON"); empty if none.
+  [[nodiscard]] std::string_view last_error() const { return error_.data(); }
 
  private:
   void Append(RawRecordType type, int64_t time_ns, std::span<const uint8_t> payload);
-  [[nodiscard]] bool OpenFile();  // the file of sequence_, with its header in the buffer
+  // Creates the file of sequence_ (fd_); false with error_ set and write_errors counted.
+  [[nodiscard]] bool CreateFile();
+  void PutHeader(uint8_t* p) const;  // header_bytes_ bytes
+  void Rotate();                     // closes the file, begins the next one or waits for it
+  void RetryRotation();
   void WriteBuffer();
   void CloseFile();
   void FormatPath();
@@ -142,6 +165,12 @@ class RawLogWriter {
   uint32_t sequence_ = 0;
   uint64_t file_bytes_ = 0;  // header and records of the current file, buffered included
   uint64_t file_records_ = 0;
+  std::size_t header_bytes_ = 0;
+  // The next file could not be created: buffer_ holds room for its header (zeros) and then
+  // the records kept for it; fd_ is -1.
+  bool rotation_pending_ = false;
+  int64_t last_attempt_ns_ = 0;  // CLOCK_MONOTONIC_COARSE
+  std::array<char, 4352> error_{};
   RawLogWriterCounters counters_;
 };
 

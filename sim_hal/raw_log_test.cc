@@ -414,6 +414,119 @@ TEST(RawLogTest, WriterRefusesBadOptionsAndAnExistingFile) {
   EXPECT_EQ(again.counters().records, 0u);
 }
 
+// Uniform records for the session tests: a 20-byte lidar chunk at time i (35 bytes each, so
+// 7 in a file of 300 bytes with its 44-byte header).
+constexpr uint64_t kSmallFile = 300;
+constexpr int kPerFile = 7;
+
+void AppendNumbered(RawLogWriter* w, int from, int to) {
+  for (int i = from; i < to; ++i) w->AppendLidarBytes(Bytes(20, static_cast<uint8_t>(i)), i);
+}
+
+std::vector<int64_t> ReadTimes(RawLogReader* reader, RawLogStatus* status) {
+  std::vector<int64_t> times;
+  RawLogRecord r;
+  while ((*status = reader->Next(&r)) == RawLogStatus::kOk) times.push_back(r.time_ns);
+  return times;
+}
+
+std::string SessionName(const std::string& prefix, uint32_t n) {
+  char name[96];
+  std::snprintf(name, sizeof(name), "%s-20261213-010203-%03u.lmlog", prefix.c_str(), n);
+  return name;
+}
+
+// The defect: with the folder gone when file 001 was due, every later record advanced the
+// sequence number (000, then 1886), and replay read 000 alone without a word. Now the number
+// stays, the attempts are bounded, the records held for the file are written when it can be
+// created, and the session reads back whole.
+TEST(RawLogTest, FailedRotationKeepsTheSequenceHoldsRecordsAndRetries) {
+  const fs::path root = TestDir("rotation_failure");
+  const fs::path dir = root / "rec";
+  RawLogWriter w;
+  std::string error;
+  RawLogWriterOptions options = TestOptions();
+  options.max_file_bytes = kSmallFile;
+  options.rotation_retry_ns = int64_t{1} << 62;  // appends never retry: only Flush() does
+  ASSERT_TRUE(w.Open(dir.string(), "rot", "", options, &error)) << error;
+  AppendNumbered(&w, 0, kPerFile);  // file 000 is full
+  EXPECT_EQ(w.sequence(), 0u);
+  // The folder is replaced by a file: creating 001 fails with ENOTDIR (a real failure, also
+  // as root, who may write into any folder).
+  fs::rename(dir, root / "rec.moved");
+  std::ofstream(dir) << "not a folder\n";
+  AppendNumbered(&w, kPerFile, 1000);
+  EXPECT_EQ(w.sequence(), 1u);
+  EXPECT_TRUE(w.rotation_pending());
+  EXPECT_EQ(w.counters().rotation_failures, 1u);  // one attempt, not one per record
+  EXPECT_EQ(w.counters().files, 1u);
+  // One file's worth is held for 001; the rest is refused and counted.
+  EXPECT_EQ(w.counters().records_dropped, static_cast<uint64_t>(1000 - 2 * kPerFile));
+  EXPECT_NE(w.last_error().find(SessionName("rot", 1)), std::string_view::npos) << w.last_error();
+  EXPECT_NE(w.last_error().find("Not a directory"), std::string_view::npos) << w.last_error();
+  w.Flush();  // each flush tries again
+  EXPECT_EQ(w.counters().rotation_failures, 2u);
+  EXPECT_TRUE(w.rotation_pending());
+  EXPECT_EQ(w.sequence(), 1u);
+
+  // The folder comes back: the next flush creates 001 with the held records.
+  fs::remove(dir);
+  fs::rename(root / "rec.moved", dir);
+  w.Flush();
+  EXPECT_FALSE(w.rotation_pending());
+  EXPECT_EQ(w.counters().files, 2u);
+  AppendNumbered(&w, 1000, 1020);
+  w.Close();
+  EXPECT_EQ(w.counters().rotation_failures, 2u);
+  EXPECT_GE(w.sequence(), 4u);
+
+  RawLogReader reader;
+  ASSERT_EQ(reader.Open((dir / SessionName("rot", 0)).string()), RawLogStatus::kOk)
+      << reader.error_message();
+  RawLogStatus status;
+  const std::vector<int64_t> times = ReadTimes(&reader, &status);
+  ASSERT_EQ(status, RawLogStatus::kEndOfLog) << reader.error_message();
+  EXPECT_EQ(reader.files().size(), w.sequence() + 1);
+  ASSERT_EQ(times.size(), static_cast<std::size_t>(2 * kPerFile + 20));
+  for (int i = 0; i < 2 * kPerFile; ++i) EXPECT_EQ(times[i], i);  // 000 and the held ones
+  EXPECT_EQ(times[2 * kPerFile], 1000);
+  EXPECT_EQ(times.size() + w.counters().records_dropped, 1020u);  // every record accounted
+}
+
+// A planted symlink (or any file) at the next file's name is never followed nor overwritten:
+// the rotation waits for the name, and appends retry at most every rotation_retry_ns.
+TEST(RawLogTest, APlantedSymlinkAtTheNextNameIsAFailedRotationNeverFollowed) {
+  const fs::path dir = TestDir("rotation_symlink");
+  const fs::path victim = dir / "victim.txt";
+  std::ofstream(victim) << "keep me\n";
+  fs::create_symlink(victim, dir / SessionName("sym", 1));
+  RawLogWriter w;
+  std::string error;
+  RawLogWriterOptions options = TestOptions();
+  options.max_file_bytes = kSmallFile;
+  options.rotation_retry_ns = 0;  // every append retries: the name stays taken anyway
+  ASSERT_TRUE(w.Open(dir.string(), "sym", "", options, &error)) << error;
+  AppendNumbered(&w, 0, kPerFile + 3);
+  EXPECT_TRUE(w.rotation_pending());
+  EXPECT_EQ(w.sequence(), 1u);
+  EXPECT_EQ(w.counters().rotation_failures, 3u);  // the rotation and two retries
+  EXPECT_NE(w.last_error().find("File exists"), std::string_view::npos) << w.last_error();
+  w.Flush();
+  EXPECT_EQ(ReadFile(victim).size(), 8u);
+  EXPECT_TRUE(fs::is_symlink(dir / SessionName("sym", 1)));
+  // The name is freed: the next append creates a regular file there.
+  fs::remove(dir / SessionName("sym", 1));
+  AppendNumbered(&w, kPerFile + 3, kPerFile + 4);
+  EXPECT_FALSE(w.rotation_pending());
+  w.Close();
+  EXPECT_FALSE(fs::is_symlink(dir / SessionName("sym", 1)));
+  EXPECT_EQ(ReadFile(victim).size(), 8u);
+  RawLogReader reader;
+  ASSERT_EQ(reader.Open((dir / SessionName("sym", 1)).string()), RawLogStatus::kOk);
+  RawLogStatus status;
+  EXPECT_EQ(ReadTimes(&reader, &status).size(), static_cast<std::size_t>(kPerFile + 4));
+}
+
 // The child's part of AFullDiskIsCountedNeverFatal; exits 0 when the writer behaved.
 [[noreturn]] void WriteIntoAFullDisk(const fs::path& dir) {
   signal(SIGXFSZ, SIG_IGN);
