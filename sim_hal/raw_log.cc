@@ -1,5 +1,6 @@
 #include "sim_hal/raw_log.h"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -98,6 +99,41 @@ bool RegularFileSize(const std::string& path, uint64_t* size) {
   return true;
 }
 
+std::string BaseName(const std::string& path) {
+  const std::size_t slash = path.rfind('/');
+  return slash == std::string::npos ? path : path.substr(slash + 1);
+}
+
+std::string Number(int64_t n) {
+  char text[16];
+  std::snprintf(text, sizeof(text), "%03lld", static_cast<long long>(n));
+  return text;
+}
+
+// The numbers of the files in stem's folder named SessionFile(stem, n) exactly (so 3 digits
+// at least, no extra leading zeros), whatever their type; sorted.
+std::vector<uint32_t> SessionNumbers(const std::string& stem) {
+  std::vector<uint32_t> numbers;
+  const std::size_t slash = stem.rfind('/');
+  const std::string dir = slash == std::string::npos ? "." : stem.substr(0, slash + 1);
+  const std::string base = (slash == std::string::npos ? stem : stem.substr(slash + 1)) + "-";
+  DIR* d = opendir(dir.c_str());
+  if (d == nullptr) return numbers;
+  while (const dirent* e = readdir(d)) {
+    const std::string name = e->d_name;
+    if (name.size() <= base.size() || name.compare(0, base.size(), base) != 0) continue;
+    std::string file_stem;
+    uint32_t n = 0;
+    if (!SplitSessionName(name, &file_stem, &n)) continue;
+    if (file_stem + "-" != base || SessionFile(file_stem, n) != name) continue;
+    numbers.push_back(n);
+  }
+  closedir(d);
+  std::sort(numbers.begin(), numbers.end());
+  numbers.erase(std::unique(numbers.begin(), numbers.end()), numbers.end());
+  return numbers;
+}
+
 }  // namespace
 
 uint32_t Crc32(std::span<const uint8_t> bytes, uint32_t crc) {
@@ -107,7 +143,7 @@ uint32_t Crc32(std::span<const uint8_t> bytes, uint32_t crc) {
 }
 
 bool HasRawLogMagic(const std::string& path) {
-  const int fd = open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  const int fd = open(path.c_str(), O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
   if (fd < 0) return false;
   std::array<uint8_t, 8> head{};
   const ssize_t n = read(fd, head.data(), head.size());
@@ -401,8 +437,24 @@ const char* RawLogStatusName(RawLogStatus status) {
       return "unsupported format version";
     case RawLogStatus::kCorruptHeader:
       return "corrupt file header";
-    case RawLogStatus::kSessionMismatch:
-      return "file of another session";
+    case RawLogStatus::kTruncatedHeader:
+      return "truncated file header";
+    case RawLogStatus::kNotRegularFile:
+      return "not a regular file";
+  }
+  return "unknown";
+}
+
+const char* RawLogGapReasonName(RawLogGapReason reason) {
+  switch (reason) {
+    case RawLogGapReason::kMissing:
+      return "missing";
+    case RawLogGapReason::kNotRegularFile:
+      return "not a regular file";
+    case RawLogGapReason::kWrongSequence:
+      return "wrong sequence";
+    case RawLogGapReason::kOtherSession:
+      return "other session";
   }
   return "unknown";
 }
@@ -414,7 +466,7 @@ std::string FormatRawLogStats(const RawLogReaderStats& s) {
       "  recording: %llu files, %llu bytes, %llu records (%llu lidar chunks of %llu "
       "bytes, %llu CAN frames received, %llu sent, %llu lidar resets, %llu of unknown "
       "types)\n  recording faults: %llu corrupt stretches (%llu bytes skipped), %llu "
-      "torn file tails (%llu bytes)\n",
+      "torn file tails (%llu bytes), %llu gaps (%llu files missing, %llu skipped)\n",
       static_cast<unsigned long long>(s.files), static_cast<unsigned long long>(s.bytes),
       static_cast<unsigned long long>(s.records), static_cast<unsigned long long>(s.lidar_chunks),
       static_cast<unsigned long long>(s.lidar_bytes),
@@ -424,7 +476,9 @@ std::string FormatRawLogStats(const RawLogReaderStats& s) {
       static_cast<unsigned long long>(s.corrupt_records),
       static_cast<unsigned long long>(s.bytes_skipped),
       static_cast<unsigned long long>(s.truncated_tail),
-      static_cast<unsigned long long>(s.tail_bytes));
+      static_cast<unsigned long long>(s.tail_bytes), static_cast<unsigned long long>(s.gaps),
+      static_cast<unsigned long long>(s.files_missing),
+      static_cast<unsigned long long>(s.files_skipped));
   return text;
 }
 
@@ -440,6 +494,8 @@ void RawLogReader::Close() {
   CloseFile();
   files_.clear();
   file_sizes_.clear();
+  file_numbers_.clear();
+  stem_.clear();
   final_status_ = RawLogStatus::kNotOpen;
 }
 
@@ -455,41 +511,136 @@ RawLogStatus RawLogReader::Fail(RawLogStatus status, std::string message) {
   return status;
 }
 
+void RawLogReader::AddGap(RawLogGapReason reason, uint32_t first, uint32_t last, int64_t previous,
+                          int64_t next, const std::string& detail) {
+  RawLogGap gap;
+  gap.reason = reason;
+  gap.first = first;
+  gap.last = last;
+  gap.previous = previous;
+  gap.next = next;
+  const std::string first_name = BaseName(SessionFile(stem_, first));
+  std::string where;
+  if (previous >= 0 && next >= 0) {
+    where = "the replay has a gap between " + Number(previous) + " and " + Number(next);
+  } else if (next >= 0) {
+    where = "the replay begins at " + Number(next);
+  } else if (previous >= 0) {
+    where = "the replay ends at " + Number(previous);
+  } else {
+    where = "nothing of the session is replayed";
+  }
+  if (!detail.empty()) {
+    gap.message = first_name + ": " + detail + ": skipped; " + where;
+  } else if (first == last) {
+    gap.message =
+        first_name +
+        (reason == RawLogGapReason::kMissing ? " is missing: " : " is not a regular file: ") +
+        where;
+  } else {
+    gap.message = first_name + " to " + BaseName(SessionFile(stem_, last)) + " are missing (" +
+                  std::to_string(static_cast<uint64_t>(last) - first + 1) + " files): " + where;
+  }
+  gaps_.push_back(std::move(gap));
+  ++stats_.gaps;
+  if (reason == RawLogGapReason::kMissing || reason == RawLogGapReason::kNotRegularFile) {
+    stats_.files_missing += static_cast<uint64_t>(last) - first + 1;
+  } else {
+    ++stats_.files_skipped;
+  }
+}
+
 RawLogStatus RawLogReader::Open(const std::string& path, RawLogScope scope) {
   Close();
   stats_ = RawLogReaderStats{};
   error_.clear();
+  gaps_.clear();
   first_header_ = RawLogHeader{};
+  header_ = RawLogHeader{};
+  have_session_ = false;
+  last_number_ = -1;
+  gap_before_file_ = false;
   total_bytes_ = done_bytes_ = 0;
-  uint64_t size = 0;
-  if (!RegularFileSize(path, &size)) {
-    return Fail(RawLogStatus::kOpenFailed, path + ": not a readable file");
+  struct stat st {};
+  if (stat(path.c_str(), &st) != 0) {
+    return Fail(RawLogStatus::kOpenFailed, path + ": cannot open: " + std::strerror(errno));
+  }
+  if (!S_ISREG(st.st_mode)) {
+    return Fail(RawLogStatus::kNotRegularFile, path + " is not a regular file");
   }
   std::string stem;
   uint32_t number = 0;
-  if (scope == RawLogScope::kThisFileOnly || !SplitSessionName(path, &stem, &number)) {
+  if (!SplitSessionName(path, &stem, &number)) {
     files_.push_back(path);
-    file_sizes_.push_back(size);
+    file_sizes_.push_back(static_cast<uint64_t>(st.st_size));
+    file_numbers_.push_back(-1);
+  } else if (scope == RawLogScope::kThisFileOnly) {
+    stem_ = stem;
+    files_.push_back(path);
+    file_sizes_.push_back(static_cast<uint64_t>(st.st_size));
+    file_numbers_.push_back(number);
   } else {
-    uint32_t first = number;
-    if (scope == RawLogScope::kSession) {
-      uint64_t ignored = 0;
-      while (first > 0 && RegularFileSize(SessionFile(stem, first - 1), &ignored)) --first;
+    // Every file of the folder named like this one; from 000 (or this file) to the last.
+    stem_ = stem;
+    std::vector<uint32_t> numbers = SessionNumbers(stem);
+    if (!std::binary_search(numbers.begin(), numbers.end(), number)) {
+      numbers.insert(std::upper_bound(numbers.begin(), numbers.end(), number), number);
     }
-    for (uint32_t n = first;; ++n) {
+    const uint32_t first = scope == RawLogScope::kSession ? 0 : number;
+    int64_t expected = first;
+    int64_t previous = -1;
+    struct Hole {
+      RawLogGapReason reason;
+      uint32_t first;
+      uint32_t last;
+      int64_t previous;
+      std::size_t next_index;  // the index in files_ of the file after it (may be past the end)
+    };
+    std::vector<Hole> holes;
+    for (const uint32_t n : numbers) {
+      if (n < first) continue;
       const std::string name = n == number ? path : SessionFile(stem, n);
       uint64_t file_size = 0;
-      if (!RegularFileSize(name, &file_size)) break;
-      files_.push_back(name);
-      file_sizes_.push_back(file_size);
+      const bool regular = RegularFileSize(name, &file_size);
+      if (n > expected) {
+        holes.push_back({RawLogGapReason::kMissing, static_cast<uint32_t>(expected), n - 1,
+                         previous, files_.size()});
+      }
+      if (!regular) {
+        holes.push_back({RawLogGapReason::kNotRegularFile, n, n, previous, files_.size()});
+      } else {
+        files_.push_back(name);
+        file_sizes_.push_back(file_size);
+        file_numbers_.push_back(n);
+        previous = n;
+      }
+      expected = static_cast<int64_t>(n) + 1;
+    }
+    // A missing stretch and a not-regular name next to it stay two gaps: each says what it is.
+    for (const Hole& h : holes) {
+      const int64_t next = h.next_index < files_.size() ? file_numbers_[h.next_index] : -1;
+      AddGap(h.reason, h.first, h.last, h.previous, next, "");
     }
   }
   for (const uint64_t s : file_sizes_) total_bytes_ += s;
   buffer_.assign(kReadBufferBytes, 0);
   final_status_ = RawLogStatus::kOk;
-  const RawLogStatus status = OpenFile(0);
-  if (status == RawLogStatus::kOk) first_header_ = header_;
-  return status;
+  if (files_.empty()) {
+    final_status_ = RawLogStatus::kEndOfLog;
+    return RawLogStatus::kOk;
+  }
+  return OpenFrom(0);
+}
+
+RawLogStatus RawLogReader::OpenFrom(std::size_t index) {
+  for (; index < files_.size(); ++index) {
+    const Opened opened = OpenFile(index);
+    if (opened == Opened::kOk) return RawLogStatus::kOk;
+    if (opened == Opened::kFailed) return final_status_;
+    done_bytes_ += file_sizes_[index];
+  }
+  final_status_ = RawLogStatus::kEndOfLog;
+  return RawLogStatus::kOk;
 }
 
 bool RawLogReader::Ensure(std::size_t n) {
@@ -516,13 +667,20 @@ bool RawLogReader::Ensure(std::size_t n) {
   return end_ - begin_ >= n;
 }
 
-RawLogStatus RawLogReader::OpenFile(std::size_t index) {
+RawLogReader::Opened RawLogReader::OpenFile(std::size_t index) {
   CloseFile();
   file_index_ = index;
   const std::string& path = files_[index];
-  fd_ = open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  // O_NONBLOCK: a name turned into a FIFO since Open() never blocks; it is refused below.
+  fd_ = open(path.c_str(), O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
   if (fd_ < 0) {
-    return Fail(RawLogStatus::kOpenFailed, path + ": cannot open: " + std::strerror(errno));
+    Fail(RawLogStatus::kOpenFailed, path + ": cannot open: " + std::strerror(errno));
+    return Opened::kFailed;
+  }
+  struct stat st {};
+  if (fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
+    Fail(RawLogStatus::kNotRegularFile, path + " is not a regular file");
+    return Opened::kFailed;
   }
   ++stats_.files;
   begin_ = end_ = 0;
@@ -530,35 +688,48 @@ RawLogStatus RawLogReader::OpenFile(std::size_t index) {
   file_offset_ = 0;
   resyncing_ = false;
   resync_skipped_ = 0;
-  const RawLogHeader previous = header_;
   header_ = RawLogHeader{};
+  // The first file read must hold a whole header; a later one torn in it is a torn tail.
+  const bool first_read = !have_session_;
   // The fixed part. A file shorter than its header is a header torn by a power cut when
   // what is there agrees with the format; it holds no records.
   const bool have_fixed = Ensure(kRawLogHeaderFixedBytes);
   const std::size_t have = end_ - begin_;
   const uint8_t* p = buffer_.data() + begin_;
   if (std::memcmp(p, kRawLogMagic.data(), std::min(have, kRawLogMagic.size())) != 0) {
-    return Fail(RawLogStatus::kBadMagic,
-                path + ": not a limo-mapper raw recording (its first bytes are not LIMOLOG)");
+    Fail(RawLogStatus::kBadMagic, path + ": not a limo-mapper recording (bad magic)");
+    return Opened::kFailed;
   }
   if (have >= 10) {
     header_.version = GetU16(p + 8);
     if (header_.version != kRawLogVersion) {
-      return Fail(RawLogStatus::kUnsupportedVersion,
-                  path + ": format version " + std::to_string(header_.version) +
-                      " is not supported (this build reads version " +
-                      std::to_string(kRawLogVersion) + ")");
+      Fail(RawLogStatus::kUnsupportedVersion, path + ": format version " +
+                                                  std::to_string(header_.version) +
+                                                  " is not supported (this build reads version " +
+                                                  std::to_string(kRawLogVersion) + ")");
+      return Opened::kFailed;
     }
   }
-  if (read_failed_) return Fail(RawLogStatus::kReadFailed, path + ": read error in the header");
+  if (read_failed_) {
+    Fail(RawLogStatus::kReadFailed, path + ": read error in the header");
+    return Opened::kFailed;
+  }
   auto torn_header = [&] {
+    if (first_read) {
+      Fail(RawLogStatus::kTruncatedHeader, file_sizes_[index] == 0
+                                               ? path + ": truncated header: the file is empty"
+                                               : path + ": truncated header: the file ends after " +
+                                                     std::to_string(file_sizes_[index]) +
+                                                     " bytes, inside its header");
+      return Opened::kFailed;
+    }
     if (file_sizes_[index] > 0) ++stats_.truncated_tail;  // an empty file holds nothing torn
     stats_.tail_bytes += file_sizes_[index];
     stats_.bytes += file_sizes_[index];
     file_offset_ = file_sizes_[index];
     begin_ = end_;
     eof_ = true;
-    return RawLogStatus::kOk;
+    return Opened::kOk;
   };
   if (!have_fixed) return torn_header();
   header_.flags = GetU16(p + 10);
@@ -569,9 +740,10 @@ RawLogStatus RawLogReader::OpenFile(std::size_t index) {
   const uint32_t config_length = GetU32(p + 36);
   if (config_length > kMaxRawLogConfigBytes ||
       header_length != kRawLogHeaderFixedBytes + config_length + 4) {
-    return Fail(RawLogStatus::kCorruptHeader,
-                path + ": corrupt header (header length " + std::to_string(header_length) +
-                    ", config length " + std::to_string(config_length) + ")");
+    Fail(RawLogStatus::kCorruptHeader, path + ": corrupt header (header length " +
+                                           std::to_string(header_length) + ", config length " +
+                                           std::to_string(config_length) + ")");
+    return Opened::kFailed;
   }
   // The config text may be longer than the read buffer: read it through in pieces.
   uint32_t crc = Crc32(std::span<const uint8_t>(p, kRawLogHeaderFixedBytes));
@@ -582,7 +754,10 @@ RawLogStatus RawLogReader::OpenFile(std::size_t index) {
   while (left > 0) {
     const std::size_t piece = std::min<std::size_t>(left, buffer_.size() / 2);
     if (!Ensure(piece)) {
-      if (read_failed_) return Fail(RawLogStatus::kReadFailed, path + ": read error");
+      if (read_failed_) {
+        Fail(RawLogStatus::kReadFailed, path + ": read error");
+        return Opened::kFailed;
+      }
       return torn_header();
     }
     const std::span<const uint8_t> bytes(buffer_.data() + begin_, piece);
@@ -592,25 +767,45 @@ RawLogStatus RawLogReader::OpenFile(std::size_t index) {
     left -= piece;
   }
   if (!Ensure(4)) {
-    if (read_failed_) return Fail(RawLogStatus::kReadFailed, path + ": read error");
+    if (read_failed_) {
+      Fail(RawLogStatus::kReadFailed, path + ": read error");
+      return Opened::kFailed;
+    }
     return torn_header();
   }
   if (GetU32(buffer_.data() + begin_) != crc) {
-    return Fail(RawLogStatus::kCorruptHeader, path + ": the header's CRC does not match");
+    Fail(RawLogStatus::kCorruptHeader, path + ": corrupt header: its CRC does not match");
+    return Opened::kFailed;
   }
   begin_ += 4;
   file_offset_ = header_length;
   stats_.bytes += header_length;
-  if (index > 0) {
-    if (header_.start_monotonic_ns != previous.start_monotonic_ns ||
-        header_.start_utc_ns != previous.start_utc_ns ||
-        header_.sequence != previous.sequence + 1) {
-      return Fail(RawLogStatus::kSessionMismatch, path + ": not the next file of the session of " +
-                                                      files_[index - 1] + " (sequence " +
-                                                      std::to_string(header_.sequence) + ")");
-    }
+  // A file that does not belong here is skipped as a gap: its sequence must be its name's,
+  // its session times those of the session's first file read.
+  const int64_t number = file_numbers_[index];
+  const int64_t previous = last_number_;
+  const int64_t next = index + 1 < files_.size() ? file_numbers_[index + 1] : -1;
+  if (number >= 0 && header_.sequence != static_cast<uint64_t>(number)) {
+    AddGap(RawLogGapReason::kWrongSequence, static_cast<uint32_t>(number),
+           static_cast<uint32_t>(number), previous, next,
+           "its header says sequence " + Number(header_.sequence) + ", not " + Number(number));
+    CloseFile();
+    return Opened::kSkipped;
   }
-  return RawLogStatus::kOk;
+  if (have_session_ && (header_.start_monotonic_ns != first_header_.start_monotonic_ns ||
+                        header_.start_utc_ns != first_header_.start_utc_ns)) {
+    AddGap(RawLogGapReason::kOtherSession, static_cast<uint32_t>(number),
+           static_cast<uint32_t>(number), previous, next,
+           "its header carries another session's start time");
+    CloseFile();
+    return Opened::kSkipped;
+  }
+  if (!have_session_) {
+    first_header_ = header_;
+    have_session_ = true;
+  }
+  gap_before_file_ = number >= 0 && previous >= 0 && number != previous + 1;
+  return Opened::kOk;
 }
 
 RawLogReader::Parse RawLogReader::TryParse(bool resyncing, RawLogRecord* record) {
@@ -673,6 +868,9 @@ RawLogStatus RawLogReader::Next(RawLogRecord* record) {
         continue;
       }
       ++stats_.records;
+      record->after_gap = gap_before_file_;
+      gap_before_file_ = false;
+      last_number_ = file_numbers_[file_index_];
       switch (static_cast<RawRecordType>(record->type)) {
         case RawRecordType::kLidarBytes:
           ++stats_.lidar_chunks;
@@ -708,12 +906,8 @@ RawLogStatus RawLogReader::Next(RawLogRecord* record) {
     }
     done_bytes_ += file_sizes_[file_index_];
     CloseFile();
-    if (file_index_ + 1 >= files_.size()) {
-      final_status_ = RawLogStatus::kEndOfLog;
-      return final_status_;
-    }
-    const RawLogStatus opened = OpenFile(file_index_ + 1);
-    if (opened != RawLogStatus::kOk) return opened;
+    const RawLogStatus opened = OpenFrom(file_index_ + 1);
+    if (opened != RawLogStatus::kOk || final_status_ != RawLogStatus::kOk) return final_status_;
   }
 }
 

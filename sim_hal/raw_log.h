@@ -57,7 +57,8 @@ inline constexpr uint8_t kRawCanError = 0x04;
 // Chain calls by passing the previous result as `crc`.
 [[nodiscard]] uint32_t Crc32(std::span<const uint8_t> bytes, uint32_t crc = 0);
 
-// True when the file at `path` starts with kRawLogMagic.
+// True when the file at `path` starts with kRawLogMagic (opened with O_NONBLOCK: a FIFO
+// gives false at once).
 [[nodiscard]] bool HasRawLogMagic(const std::string& path);
 
 struct RawLogWriterOptions {
@@ -183,7 +184,8 @@ enum class RawLogStatus : uint8_t {
   kBadMagic,            // not a raw recording
   kUnsupportedVersion,  // a format version this reader does not know
   kCorruptHeader,       // a complete file header whose CRC or lengths are wrong
-  kSessionMismatch,     // the next file of the session belongs to another session
+  kTruncatedHeader,     // the first file read ends inside its header (or is empty)
+  kNotRegularFile,      // a FIFO, a device, a directory: never read
 };
 [[nodiscard]] const char* RawLogStatusName(RawLogStatus status);
 
@@ -210,6 +212,29 @@ struct RawLogRecord {
   std::span<const uint8_t> bytes;
   hal::CanFrame frame;  // kCanReceived, kCanSent (timestamp_ns = time_ns)
   uint32_t file_sequence = 0;
+  // The first record of a file that does not follow the file read before it (files of the
+  // session are missing or were skipped in between): the byte streams do not continue.
+  bool after_gap = false;
+};
+
+// Why part of a session is not replayed (RawLogReader::gaps()).
+enum class RawLogGapReason : uint8_t {
+  kMissing,         // no file of that name (deleted, or never written)
+  kNotRegularFile,  // the name is a FIFO, a device, a directory
+  kWrongSequence,   // the file's header carries another sequence number than its name
+  kOtherSession,    // the file's header carries another session's start times
+};
+[[nodiscard]] const char* RawLogGapReasonName(RawLogGapReason reason);
+
+struct RawLogGap {
+  RawLogGapReason reason = RawLogGapReason::kMissing;
+  uint32_t first = 0;  // the sequence numbers not replayed: first..last
+  uint32_t last = 0;
+  int64_t previous = -1;  // the number of the session's file before the gap (-1: none)
+  int64_t next = -1;      // and after it (-1: none, the gap is at the end)
+  // "recording-20261224-101500-002.lmlog is missing: the replay has a gap between 001 and
+  // 003", naming the file(s) without their folder.
+  std::string message;
 };
 
 struct RawLogReaderStats {
@@ -226,6 +251,9 @@ struct RawLogReaderStats {
   uint64_t tail_bytes = 0;       // the bytes of those torn tails
   uint64_t corrupt_records = 0;  // stretches of bad bytes before a valid record, skipped
   uint64_t bytes_skipped = 0;    // their bytes
+  uint64_t gaps = 0;             // entries of RawLogReader::gaps()
+  uint64_t files_missing = 0;    // session files not there (or not regular files)
+  uint64_t files_skipped = 0;    // files there whose header does not fit the session
 };
 
 // A few lines describing the statistics. Allocates.
@@ -240,9 +268,14 @@ class RawLogReader {
   RawLogReader(const RawLogReader&) = delete;
   RawLogReader& operator=(const RawLogReader&) = delete;
 
-  // Opens `path` (and finds the session's other files for kSession / kFromThisFile: the
-  // name's NNN replaced by the numbers before and after it). kOk, or an error status with
-  // error_message() naming the file.
+  // Opens `path` (and, for kSession / kFromThisFile, finds the session's other files: the
+  // folder's files named as `path` with another NNN). kSession reads from 000, kFromThisFile
+  // from path's number, both up to the highest number found; a number missing in between
+  // (or before the first file found, for kSession) is a gap, and so is a file whose header
+  // carries another sequence number than its name or another session's times (it is
+  // skipped when reached). Gaps never stop the read; gaps() names them. kOk, or an error
+  // status with error_message() naming the file (kTruncatedHeader when the first file ends
+  // inside its header; a later file torn there counts as a torn tail).
   [[nodiscard]] RawLogStatus Open(const std::string& path,
                                   RawLogScope scope = RawLogScope::kSession);
   // The next record in file order (records of unknown types skipped). After kEndOfLog or
@@ -258,12 +291,24 @@ class RawLogReader {
   [[nodiscard]] double fraction_read() const;
   // The files of the session that Open() found, in order.
   [[nodiscard]] const std::vector<std::string>& files() const { return files_; }
+  // The gaps found so far: the missing files from Open(), the skipped ones as they are
+  // reached (all of them once Next() has returned kEndOfLog).
+  [[nodiscard]] const std::vector<RawLogGap>& gaps() const { return gaps_; }
 
  private:
   enum class Parse : uint8_t { kRecord, kBad, kEnd };
 
+  enum class Opened : uint8_t { kOk, kSkipped, kFailed };
+
   RawLogStatus Fail(RawLogStatus status, std::string message);
-  [[nodiscard]] RawLogStatus OpenFile(std::size_t index);
+  // Opens files_[index] and reads its header; kSkipped adds a gap (the file is not part of
+  // the session), kFailed sets final_status_.
+  [[nodiscard]] Opened OpenFile(std::size_t index);
+  // OpenFile from `index` on, past skipped files; kOk (final_status_ kEndOfLog when no
+  // file is left) or the error.
+  [[nodiscard]] RawLogStatus OpenFrom(std::size_t index);
+  void AddGap(RawLogGapReason reason, uint32_t first, uint32_t last, int64_t previous, int64_t next,
+              const std::string& detail);
   void CloseFile();
   // Makes at least `n` bytes available at buffer_[begin_]; false at the end of the file
   // (or on a read error, then read_failed_ is set).
@@ -272,6 +317,13 @@ class RawLogReader {
 
   std::vector<std::string> files_;
   std::vector<uint64_t> file_sizes_;
+  // Each file's NNN (-1 for a name without one: no sequence check).
+  std::vector<int64_t> file_numbers_;
+  std::string stem_;  // the session's path without "-NNN.lmlog"
+  std::vector<RawLogGap> gaps_;
+  bool have_session_ = false;     // first_header_ holds the session's times
+  int64_t last_number_ = -1;      // the number of the last file whose records were read
+  bool gap_before_file_ = false;  // the current file does not follow the last one read
   uint64_t total_bytes_ = 0;
   uint64_t done_bytes_ = 0;  // bytes of the files finished
   std::size_t file_index_ = 0;

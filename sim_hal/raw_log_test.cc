@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <array>
@@ -293,6 +294,14 @@ TEST(RawLogTest, TruncationAtEveryOffsetReadsEveryCompleteRecordAndNothingElse) 
   for (std::size_t n = 0; n <= whole.size(); ++n) {
     WriteFile(cut, whole, n);
     RawLogReader reader;
+    if (n < header_end) {
+      // The first file must hold its whole header: nothing to read, said so.
+      ASSERT_EQ(reader.Open(cut.string()), RawLogStatus::kTruncatedHeader) << n;
+      EXPECT_NE(reader.error_message().find("truncated header"), std::string_view::npos)
+          << reader.error_message();
+      EXPECT_NE(reader.error_message().find(cut.filename().string()), std::string_view::npos);
+      continue;
+    }
     ASSERT_EQ(reader.Open(cut.string()), RawLogStatus::kOk) << n << ": " << reader.error_message();
     RawLogStatus status;
     const std::vector<Expected> got = ReadAll(&reader, &status);
@@ -306,7 +315,7 @@ TEST(RawLogTest, TruncationAtEveryOffsetReadsEveryCompleteRecordAndNothingElse) 
       ASSERT_EQ(got[i].bytes, expected[i].bytes) << n;
     }
     const bool at_boundary = n == header_end || (complete > 0 && ends[complete - 1] == n);
-    EXPECT_EQ(reader.stats().truncated_tail, (at_boundary || n == 0) ? 0u : 1u) << n;
+    EXPECT_EQ(reader.stats().truncated_tail, at_boundary ? 0u : 1u) << n;
     EXPECT_EQ(reader.stats().corrupt_records, 0u) << n;
   }
 }
@@ -375,7 +384,9 @@ TEST(RawLogTest, BadMagicAndUnsupportedVersionAreErrorsNamingTheFile) {
   WriteFile(bad, bytes, bytes.size());
   RawLogReader reader;
   EXPECT_EQ(reader.Open(bad.string()), RawLogStatus::kBadMagic);
-  EXPECT_NE(reader.error_message().find("other.lmlog"), std::string_view::npos);
+  EXPECT_NE(reader.error_message().find("other.lmlog: not a limo-mapper recording (bad magic)"),
+            std::string_view::npos)
+      << reader.error_message();
   EXPECT_FALSE(HasRawLogMagic(bad.string()));
   bytes[0] = 'L';
   bytes[8] = 7;  // version 7
@@ -486,6 +497,7 @@ TEST(RawLogTest, FailedRotationKeepsTheSequenceHoldsRecordsAndRetries) {
   RawLogStatus status;
   const std::vector<int64_t> times = ReadTimes(&reader, &status);
   ASSERT_EQ(status, RawLogStatus::kEndOfLog) << reader.error_message();
+  EXPECT_TRUE(reader.gaps().empty());
   EXPECT_EQ(reader.files().size(), w.sequence() + 1);
   ASSERT_EQ(times.size(), static_cast<std::size_t>(2 * kPerFile + 20));
   for (int i = 0; i < 2 * kPerFile; ++i) EXPECT_EQ(times[i], i);  // 000 and the held ones
@@ -525,6 +537,142 @@ TEST(RawLogTest, APlantedSymlinkAtTheNextNameIsAFailedRotationNeverFollowed) {
   ASSERT_EQ(reader.Open((dir / SessionName("sym", 1)).string()), RawLogStatus::kOk);
   RawLogStatus status;
   EXPECT_EQ(ReadTimes(&reader, &status).size(), static_cast<std::size_t>(kPerFile + 4));
+  EXPECT_TRUE(reader.gaps().empty());
+}
+
+// A session read names every file it does not replay: missing ones in the middle or at the
+// start, names that are not regular files, and files whose header does not fit the name or
+// the session; the read goes on past each gap and marks the first record after it.
+TEST(RawLogTest, ASessionReadNamesEveryGap) {
+  const fs::path dir = TestDir("gaps");
+  RawLogWriter w;
+  std::string error;
+  RawLogWriterOptions options = TestOptions();
+  options.max_file_bytes = kSmallFile;
+  ASSERT_TRUE(w.Open(dir.string(), "gap", "", options, &error)) << error;
+  AppendNumbered(&w, 0, 12 * kPerFile);  // files 000..011
+  w.Close();
+  ASSERT_EQ(w.sequence(), 11u);
+  // Another session in the same second (another monotonic start), to plant its file.
+  RawLogWriterOptions other_options = options;
+  other_options.start_monotonic_ns += 1;
+  RawLogWriter other;
+  ASSERT_TRUE(other.Open((dir / "other").string(), "gap", "", other_options, &error)) << error;
+  AppendNumbered(&other, 0, 9 * kPerFile);
+  other.Close();
+
+  fs::remove(dir / SessionName("gap", 2));
+  fs::remove(dir / SessionName("gap", 4));
+  fs::remove(dir / SessionName("gap", 5));
+  fs::copy_file(dir / SessionName("gap", 1), dir / SessionName("gap", 6),
+                fs::copy_options::overwrite_existing);  // says sequence 001
+  fs::copy_file(dir / "other" / SessionName("gap", 8), dir / SessionName("gap", 8),
+                fs::copy_options::overwrite_existing);
+  fs::remove(dir / SessionName("gap", 10));
+  fs::create_directory(dir / SessionName("gap", 10));  // a folder at the name
+
+  for (const uint32_t start : {0u, 3u, 11u}) {
+    RawLogReader reader;
+    ASSERT_EQ(reader.Open((dir / SessionName("gap", start)).string()), RawLogStatus::kOk)
+        << reader.error_message();
+    RawLogStatus status;
+    std::vector<int64_t> times;
+    std::vector<int64_t> after_gap;
+    RawLogRecord r;
+    while ((status = reader.Next(&r)) == RawLogStatus::kOk) {
+      times.push_back(r.time_ns);
+      if (r.after_gap) after_gap.push_back(r.time_ns);
+    }
+    ASSERT_EQ(status, RawLogStatus::kEndOfLog) << reader.error_message();
+    std::vector<int64_t> expected;
+    for (const int file : {0, 1, 3, 7, 9, 11}) {
+      for (int k = 0; k < kPerFile; ++k) expected.push_back(file * kPerFile + k);
+    }
+    EXPECT_EQ(times, expected) << start;
+    EXPECT_EQ(after_gap,
+              (std::vector<int64_t>{3 * kPerFile, 7 * kPerFile, 9 * kPerFile, 11 * kPerFile}));
+    const std::vector<RawLogGap>& gaps = reader.gaps();
+    ASSERT_EQ(gaps.size(), 5u) << start;
+    std::vector<std::string> messages;
+    for (const RawLogGap& g : gaps) messages.push_back(g.message);
+    std::sort(messages.begin(), messages.end());
+    EXPECT_EQ(messages[0],
+              SessionName("gap", 2) + " is missing: the replay has a gap between 001 and 003");
+    EXPECT_EQ(messages[1], SessionName("gap", 4) + " to " + SessionName("gap", 5) +
+                               " are missing (2 files): the replay has a gap between 003 and 006");
+    EXPECT_EQ(messages[2], SessionName("gap", 6) +
+                               ": its header says sequence 001, not 006: skipped; the replay has "
+                               "a gap between 003 and 007");
+    EXPECT_EQ(messages[3], SessionName("gap", 8) +
+                               ": its header carries another session's start time: skipped; the "
+                               "replay has a gap between 007 and 009");
+    EXPECT_EQ(messages[4], SessionName("gap", 10) +
+                               " is not a regular file: the replay has a gap between 009 and 011");
+    EXPECT_EQ(reader.stats().gaps, 5u);
+    EXPECT_EQ(reader.stats().files_missing, 4u);
+    EXPECT_EQ(reader.stats().files_skipped, 2u);
+    EXPECT_NE(FormatRawLogStats(reader.stats()).find("5 gaps (4 files missing, 2 skipped)"),
+              std::string::npos);
+  }
+  // From a file on: the gaps before it are not the read's.
+  RawLogReader from;
+  ASSERT_EQ(from.Open((dir / SessionName("gap", 7)).string(), RawLogScope::kFromThisFile),
+            RawLogStatus::kOk);
+  RawLogStatus status;
+  EXPECT_EQ(ReadTimes(&from, &status).size(), static_cast<std::size_t>(3 * kPerFile));
+  EXPECT_EQ(from.gaps().size(), 2u);
+  // The first file missing: the replay begins later, and says so.
+  fs::remove(dir / SessionName("gap", 0));
+  RawLogReader late;
+  ASSERT_EQ(late.Open((dir / SessionName("gap", 1)).string()), RawLogStatus::kOk);
+  ASSERT_FALSE(late.gaps().empty());
+  EXPECT_EQ(late.gaps()[0].message,
+            SessionName("gap", 0) + " is missing: the replay begins at 001");
+  EXPECT_EQ(late.gaps()[0].previous, -1);
+  EXPECT_EQ(late.gaps()[0].next, 1);
+}
+
+// The original report: file 000, then 1886 (every failed record took a number).
+TEST(RawLogTest, AFarLaterFileOfTheSessionIsFoundAndTheGapNamed) {
+  const fs::path dir = TestDir("far_gap");
+  RawLogWriter w;
+  std::string error;
+  RawLogWriterOptions options = TestOptions();
+  options.max_file_bytes = kSmallFile;
+  ASSERT_TRUE(w.Open(dir.string(), "far", "", options, &error)) << error;
+  AppendNumbered(&w, 0, 2 * kPerFile);  // 000, 001
+  w.Close();
+  std::vector<char> second = ReadFile(dir / SessionName("far", 1));
+  second[32] = static_cast<char>(1886 & 0xff);  // the header's sequence: 1886, CRC redone
+  second[33] = static_cast<char>(1886 >> 8);
+  const std::size_t crc_at = kRawLogHeaderFixedBytes;
+  const uint32_t crc =
+      Crc32(std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(second.data()), crc_at));
+  for (int i = 0; i < 4; ++i) second[crc_at + i] = static_cast<char>(crc >> (8 * i));
+  fs::remove(dir / SessionName("far", 1));
+  WriteFile(dir / SessionName("far", 1886), second, second.size());
+  RawLogReader reader;
+  ASSERT_EQ(reader.Open((dir / SessionName("far", 0)).string()), RawLogStatus::kOk);
+  RawLogStatus status;
+  EXPECT_EQ(ReadTimes(&reader, &status).size(), static_cast<std::size_t>(2 * kPerFile));
+  EXPECT_EQ(status, RawLogStatus::kEndOfLog) << reader.error_message();
+  ASSERT_EQ(reader.gaps().size(), 1u);
+  EXPECT_EQ(reader.gaps()[0].message, SessionName("far", 1) + " to " + SessionName("far", 1885) +
+                                          " are missing (1885 files): the replay has a gap "
+                                          "between 000 and 1886");
+}
+
+TEST(RawLogTest, NonRegularFilesAreRefusedAtOnce) {
+  const fs::path dir = TestDir("not_regular");
+  const fs::path fifo = dir / "fifo-20261213-010203-000.lmlog";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0644), 0);
+  RawLogReader reader;
+  EXPECT_EQ(reader.Open(fifo.string()), RawLogStatus::kNotRegularFile);
+  EXPECT_NE(reader.error_message().find("is not a regular file"), std::string_view::npos);
+  EXPECT_FALSE(HasRawLogMagic(fifo.string()));  // O_NONBLOCK: no writer, no wait
+  EXPECT_EQ(reader.Open(dir.string()), RawLogStatus::kNotRegularFile);
+  EXPECT_EQ(reader.Open("/dev/zero"), RawLogStatus::kNotRegularFile);
+  EXPECT_EQ(reader.error_message(), "/dev/zero is not a regular file");
 }
 
 // The child's part of AFullDiskIsCountedNeverFatal; exits 0 when the writer behaved.
