@@ -1,18 +1,29 @@
 // limo-mapper replay LOG: local and global SLAM over a recorded CARMEN log (app/replay.h) or a raw
-// recording of `limo-mapper run` (app/raw_replay.h; told apart by the file's first bytes),
-// writing the map, the trajectory and their images to --out, with a progress line on a
-// terminal and a JSON summary with --json.
+// recording of `limo-mapper run` (app/raw_replay.h; a file whose first bytes are the
+// recording magic or whose name ends in .lmlog), writing the map, the trajectory and their
+// images to --out, with a progress line on a terminal and a JSON summary with --json. Only a
+// regular file is read (a FIFO or a device would never end); a raw recording's gaps are
+// warnings on stderr and a list in the JSON, the exit code staying 0
+// (docs/recording_format.md).
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <array>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "app/commands.h"
+#include "app/control_protocol.h"
 #include "app/raw_replay.h"
 #include "app/replay.h"
 #include "app/replay_outputs.h"
@@ -64,8 +75,73 @@ GlobalFigures Figures(const ReplayResult& result) {
   return f;
 }
 
+const char* FileKind(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a file";
+}
+
+// Checks the input before any reader opens it: opened with O_NONBLOCK (a FIFO without a
+// writer would block), refused unless a regular file. *raw: a raw recording (its magic, or
+// its name: a damaged .lmlog must be reported as one, never parsed as a CARMEN log).
+// kExitOk, or the exit code with *error.
+int CheckReplayInput(const std::string& path, bool* raw, std::string* error) {
+  const int fd = open(path.c_str(), O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
+  if (fd < 0) {
+    const int err = errno;
+    *error = path + ": " + std::strerror(err);
+    return err == ENOENT || err == ENOTDIR ? kExitUsage : kExitFailure;
+  }
+  struct stat st {};
+  if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    *error = path + " is not a regular file (" + FileKind(st.st_mode) + ")";
+    close(fd);
+    return kExitUsage;
+  }
+  std::array<uint8_t, sim::kRawLogMagic.size()> head{};
+  ssize_t n = 0;
+  do {
+    n = read(fd, head.data(), head.size());
+  } while (n < 0 && errno == EINTR);
+  close(fd);
+  const std::string_view ext = sim::kRawLogExtension;
+  *raw =
+      (n == static_cast<ssize_t>(head.size()) && head == sim::kRawLogMagic) ||
+      (path.size() >= ext.size() && path.compare(path.size() - ext.size(), ext.size(), ext) == 0);
+  return kExitOk;
+}
+
+void WarnGaps(const std::vector<sim::RawLogGap>& gaps) {
+  for (const sim::RawLogGap& gap : gaps) {
+    std::fprintf(stderr, "limo-mapper replay: warning: %s\n", gap.message.c_str());
+  }
+}
+
+std::string GapsJson(const std::vector<sim::RawLogGap>& gaps) {
+  std::string j = "[";
+  for (const sim::RawLogGap& g : gaps) {
+    if (j.size() > 1) j += ", ";
+    j += "{\"reason\": \"" + std::string(sim::RawLogGapReasonName(g.reason)) +
+         "\", \"first\": " + std::to_string(g.first) + ", \"last\": " + std::to_string(g.last) +
+         ", \"previous\": " + std::to_string(g.previous) + ", \"next\": " + std::to_string(g.next) +
+         ", \"message\": \"" + JsonEscape(g.message) + "\"}";
+  }
+  return j + "]";
+}
+
 int RunReplayCommand(const ReplayArgs& args) {
-  const bool raw = sim::HasRawLogMagic(args.log);
+  bool raw = false;
+  {
+    std::string error;
+    const int code = CheckReplayInput(args.log, &raw, &error);
+    if (code != kExitOk) {
+      std::fprintf(stderr, "limo-mapper replay: %s\n", error.c_str());
+      return code;
+    }
+  }
   ReplayOptions options;
   RawReplayOptions raw_options;
   options.log_path = args.log;
@@ -113,6 +189,7 @@ int RunReplayCommand(const ReplayArgs& args) {
       raw ? RunRawReplay(raw_options, &result, &error) : RunReplay(options, &result, &error);
   if (!ok) {
     if (tty) std::fputc('\n', stderr);
+    WarnGaps(result.gaps);
     std::fprintf(stderr, "limo-mapper replay: %s\n", error.c_str());
     return kExitFailure;
   }
@@ -120,6 +197,7 @@ int RunReplayCommand(const ReplayArgs& args) {
     PrintProgress(stderr, "replay", 1.0, result.scans);
     std::fputc('\n', stderr);
   }
+  WarnGaps(result.gaps);
   ReplayOutputs outputs;
   if (!WriteReplayOutputs(args.out, result, !args.no_images, &outputs, &error)) {
     std::fprintf(stderr, "limo-mapper replay: %s\n", error.c_str());
@@ -142,7 +220,7 @@ int RunReplayCommand(const ReplayArgs& args) {
         "\"optimizations\": %llu, \"optimization_seconds\": %.3f, "
         "\"max_optimization_ms\": %.1f, \"matching_seconds\": %.3f, "
         "\"global_wait_seconds\": %.3f, \"global_digest\": \"%016llx\", "
-        "\"global_warnings\": \"%s\"}\n",
+        "\"global_warnings\": \"%s\", \"gaps\": %s}\n",
         static_cast<unsigned long long>(result.scans), result.data_seconds, result.wall_seconds,
         factor, result.mean_scan_us, result.p99_scan_us, submaps,
         static_cast<unsigned long long>(result.counters.inserted),
@@ -157,7 +235,8 @@ int RunReplayCommand(const ReplayArgs& args) {
         global.precision, static_cast<unsigned long long>(global.counters.optimizations),
         global.counters.optimization_seconds, global.counters.max_optimization_seconds * 1e3,
         global.counters.matching_seconds, result.global_wait_seconds,
-        static_cast<unsigned long long>(result.global_digest), global.warnings.c_str());
+        static_cast<unsigned long long>(result.global_digest), global.warnings.c_str(),
+        GapsJson(result.gaps).c_str());
   } else {
     std::printf("replayed %s\n", args.log.c_str());
     std::printf("  %llu scans, %.1f s of data in %.2f s: %.0fx real time\n",
@@ -200,6 +279,7 @@ int RunReplayCommand(const ReplayArgs& args) {
       std::printf("  global SLAM off (--no-loop-closure or pose_graph.enabled = false)\n");
     }
     std::printf("%s", result.log_summary.c_str());
+    for (const sim::RawLogGap& gap : result.gaps) std::printf("  gap: %s\n", gap.message.c_str());
     for (const std::string& file : outputs.files) std::printf("  wrote %s\n", file.c_str());
   }
   return kExitOk;
@@ -217,9 +297,8 @@ void AddReplayCommand(CLI::App& parent, int* exit_code) {
   replay
       ->add_option("LOG", args->log,
                    "a CARMEN log (FLASER/ROBOTLASER1/ODOM lines), or any file of a raw "
-                   "recording session (the whole session is replayed)")
-      ->required()
-      ->check(CLI::ExistingFile);
+                   "recording session (the whole session is replayed); a regular file")
+      ->required();
   replay
       ->add_option("--config", args->config,
                    "TOML options ([trajectory_builder_2d]); a raw recording's own config "

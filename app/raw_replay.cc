@@ -49,6 +49,7 @@ bool RunRawReplay(const RawReplayOptions& options, ReplayResult* result, std::st
     *error = std::string(reader.error_message());
     return false;
   }
+  result->gaps = reader.gaps();  // the missing files; those skipped are added at the end
   core::LocalSlamOptions2D slam_options;
   core::PoseGraphOptions2D pose_graph_options;
   if (!options.slam.has_value() || !options.pose_graph.has_value()) {
@@ -155,6 +156,8 @@ bool RunRawReplay(const RawReplayOptions& options, ReplayResult* result, std::st
     const sim::RawLogPlayer::Event event = player.Advance();
     if (event == sim::RawLogPlayer::Event::kEnd) break;
     const int64_t t = player.record().time_ns;
+    // Past a gap the lidar bytes do not continue the ones before it: decode from a fresh state.
+    if (player.record().after_gap) lidar.ResetDecoder();
     horizon_ns = std::max(horizon_ns, t);
     first_ns = std::min(first_ns, t);
     switch (event) {
@@ -181,6 +184,7 @@ bool RunRawReplay(const RawReplayOptions& options, ReplayResult* result, std::st
       options.progress(reader.fraction_read(), result->scans);
     }
   }
+  result->gaps = reader.gaps();
   if (player.status() != sim::RawLogStatus::kEndOfLog) {
     *error = std::string(reader.error_message());
     return false;

@@ -53,7 +53,9 @@ struct RawReplayOptions {
 // False with *error (naming the file and the problem) when the recording cannot be read
 // (bad magic, unsupported version, corrupt header, read error), its config does not parse,
 // the options are invalid or it holds no scan. A torn tail is not an error (the records
-// before it are replayed; the summary counts it).
+// before it are replayed; the summary counts it), nor is a gap in the session (files
+// missing or not of the session: the files around it are replayed, the lidar decoder
+// starting afresh after it, and result->gaps names it).
 [[nodiscard]] bool RunRawReplay(const RawReplayOptions& options, ReplayResult* result,
                                 std::string* error);
 

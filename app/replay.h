@@ -21,6 +21,7 @@
 #include "app/trajectory_file.h"
 #include "core/local_slam_2d.h"
 #include "core/pose_graph_2d.h"
+#include "sim_hal/raw_log.h"
 
 namespace app {
 
@@ -60,7 +61,11 @@ struct ReplayResult {
   uint64_t pose_digest = 0;
   uint64_t pose_count = 0;
   core::LocalSlam2D::Counters counters;
-  std::string log_summary;                  // the reader's statistics
+  std::string log_summary;  // the reader's statistics
+  // A raw recording's session: the files not replayed (missing, or not of the session),
+  // each with its message. Replay goes on past a gap; `limo-mapper replay` warns on stderr
+  // and lists them in --json. Filled also when the replay fails after opening the recording.
+  std::vector<sim::RawLogGap> gaps;
   std::unique_ptr<core::LocalSlam2D> slam;  // the pipeline after the last scan (submaps)
   // Global SLAM (null when off): after the replay, every trajectory entry holds its global
   // pose (the local pose corrected by the optimized graph) and these say how it went.
