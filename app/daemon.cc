@@ -587,6 +587,12 @@ std::string Daemon::Impl::Faults(bool* lidar_fault, bool* degraded) const {
   {
     std::lock_guard<std::mutex> lock(recorder_mutex);
     if (!recorder_error.empty()) add("recording: " + recorder_error);
+    if (recorder.rotation_pending()) {
+      const sim::RawLogWriterCounters rc = recorder.counters();
+      add("recording: " + std::string(recorder.last_error()) + " (retrying; " +
+          std::to_string(rc.rotation_failures) + " failed attempts, " +
+          std::to_string(rc.records_dropped) + " records lost)");
+    }
   }
   return faults;
 }
@@ -736,7 +742,11 @@ std::string Daemon::Impl::Status() {
     j += ",\"recording\":{\"enabled\":true,\"records\":" + std::to_string(rc.records) +
          ",\"bytes\":" + std::to_string(rc.bytes) + ",\"files\":" + std::to_string(rc.files) +
          ",\"write_errors\":" + std::to_string(rc.write_errors) +
-         ",\"dropped\":" + std::to_string(records_dropped.load()) + "}";
+         ",\"dropped\":" + std::to_string(records_dropped.load()) +
+         ",\"lost\":" + std::to_string(rc.records_dropped) +
+         ",\"rotation_failures\":" + std::to_string(rc.rotation_failures) +
+         ",\"sequence\":" + std::to_string(recorder.sequence()) +
+         ",\"failing\":" + (recorder.rotation_pending() ? "true" : "false") + "}";
   } else {
     j += ",\"recording\":{\"enabled\":false}";
   }
