@@ -1,0 +1,501 @@
+// The adversarial suite's recording attacks: `limo-mapper replay` (the real binary) on raw
+// recordings with files deleted from the middle of a session, a session whose folder vanished
+// at a rotation, inputs that are not regular files (/dev/zero, a FIFO, a directory), large
+// files of zeros and of random bytes, damaged headers, and a few hundred mutations of a valid
+// recording. Every run is wrapped in `timeout 20`: it must end with exit code 0, 1 or 2 and,
+// when not 0, a message; never a signal, never the timeout.
+//
+// The recording comes from `limo-mapper run` on the simulated robot (a few seconds, one
+// file), made once per build folder (under a lock: ctest runs the tests as parallel
+// processes) and split here into a session of small files through sim::RawLogWriter.
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "sim_hal/raw_log.h"
+#include "tests/support/run_limo_mapper.h"
+#include "tests/support/socket_path.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using tests::CommandOutcome;
+
+constexpr uint64_t kSessionFileBytes = 8 << 10;  // the split session's max_file_bytes
+
+std::string Root() { return std::string(LIMO_TEST_TMP_DIR) + "/recording_attack_test"; }
+
+// Each test has its own folder: ctest runs them as separate processes, in parallel.
+std::string TestDir() {
+  const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const std::string dir = Root() + "/" + info->name();
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+CommandOutcome Replay(const std::string& arguments) {
+  return tests::RunCommand("timeout -k 5 20 " + std::string(LIMO_MAPPER_BIN) + " replay " +
+                           arguments);
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void WriteBytes(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
+}
+
+double JsonNumber(const std::string& json, const std::string& key) {
+  const std::size_t at = json.find("\"" + key + "\": ");
+  if (at == std::string::npos) return std::nan("");
+  return std::stod(json.substr(at + key.size() + 4));
+}
+
+// How many times `needle` occurs in `text`.
+int Count(const std::string& text, const std::string& needle) {
+  int n = 0;
+  for (std::size_t at = text.find(needle); at != std::string::npos;
+       at = text.find(needle, at + needle.size())) {
+    ++n;
+  }
+  return n;
+}
+
+// An outcome a hostile input may have: it ended by itself (no signal, no timeout) with 0, or
+// with 1 or 2 and the command's message.
+::testing::AssertionResult EndedCleanly(const CommandOutcome& o) {
+  if (o.exit_code == 0) return ::testing::AssertionSuccess();
+  if ((o.exit_code == 1 || o.exit_code == 2) &&
+      o.output.find("limo-mapper replay: ") != std::string::npos) {
+    return ::testing::AssertionSuccess();
+  }
+  return ::testing::AssertionFailure() << "exit " << o.exit_code << " (124: timeout, "
+                                       << ">= 128: signal), output:\n"
+                                       << o.output.substr(0, 2000);
+}
+
+// The single-file recording of a few seconds of `limo-mapper run` on the simulated robot
+// (standing still), made once.
+std::string DaemonRecording() {
+  const std::string dir = Root() + "/fixture";
+  fs::create_directories(dir);
+  const std::string done = dir + "/recording.path";
+  const int lock = open((Root() + "/fixture.lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  EXPECT_GE(lock, 0);
+  flock(lock, LOCK_EX);
+  std::string path = ReadText(done);
+  if (path.empty() || !fs::exists(path)) {
+    fs::remove_all(dir + "/out");
+    const std::string config = dir + "/limo-mapper.toml";
+    std::ofstream(config)
+        << "[lidar]\nsource = \"simulated\"\ndevice = \"/dev/sim-lidar\"\n"
+           "[chassis]\nsource = \"simulated\"\ntransport = \"uart\"\ndevice = \"/dev/sim-base\"\n"
+           "[output]\ndirectory = \""
+        << dir << "/out\"\nmap_save_period_s = 60\nrecord = true\n"
+        << "[control]\nsocket_path = \"" << tests::ShortSocketPath(dir + "/ctl") << "\"\n"
+        << "[sim]\nworld = \"" << LIMO_SOURCE_DIR << "/config/worlds/apartment.world\"\nseed = 3\n"
+        << "[trajectory_builder_2d]\nmin_range = 0.05\nmax_range = 12.0\n"
+           "missing_data_ray_length = 5.0\nuse_odometry = true\n"
+           "[trajectory_builder_2d.laser_mounting]\nx = 0.10\n";
+    // SIGTERM after 7 s: the daemon stops, flushing the recording.
+    const CommandOutcome run = tests::RunCommand("timeout -k 10 7 " + std::string(LIMO_MAPPER_BIN) +
+                                                 " run --config " + config);
+    EXPECT_EQ(run.exit_code, 124) << run.output;  // stopped by timeout's SIGTERM, exit 0 inside
+    path.clear();
+    for (const auto& entry : fs::directory_iterator(dir + "/out")) {
+      if (entry.path().extension() == ".lmlog") path = entry.path().string();
+    }
+    if (!path.empty()) WriteBytes(done, path);
+  }
+  flock(lock, LOCK_UN);
+  close(lock);
+  return path;
+}
+
+struct Session {
+  std::vector<std::string> files;  // 000, 001, ...
+  std::string stem;                // the path without "-NNN.lmlog"
+};
+
+std::string SessionFileName(const std::string& stem, uint32_t n) {
+  char digits[16];
+  std::snprintf(digits, sizeof(digits), "-%03u.lmlog", n);
+  return stem + digits;
+}
+
+// Copies every record of `source` into a session of small files in `dir`, with the source's
+// session times and config. `between` runs after each record with the writer (to break it).
+template <typename Between>
+Session SplitRecording(const std::string& source, const std::string& dir, Between between) {
+  sim::RawLogReader reader;
+  EXPECT_EQ(reader.Open(source, sim::RawLogScope::kThisFileOnly), sim::RawLogStatus::kOk)
+      << reader.error_message();
+  sim::RawLogWriterOptions options;
+  options.directory = dir;
+  options.prefix = "recording";
+  options.config_text = reader.header().config;
+  options.max_file_bytes = kSessionFileBytes;
+  options.sync_on_flush = false;
+  options.start_monotonic_ns = reader.header().start_monotonic_ns;
+  options.start_utc_ns = reader.header().start_utc_ns;
+  sim::RawLogWriter writer;
+  std::string error;
+  EXPECT_TRUE(writer.Open(options, &error)) << error;
+  Session session;
+  const std::string first(writer.path());
+  session.stem = first.substr(0, first.size() - std::string("-000.lmlog").size());
+  sim::RawLogRecord r;
+  uint64_t index = 0;
+  while (reader.Next(&r) == sim::RawLogStatus::kOk) {
+    switch (static_cast<sim::RawRecordType>(r.type)) {
+      case sim::RawRecordType::kLidarBytes:
+        writer.AppendLidarBytes(r.bytes, r.time_ns);
+        break;
+      case sim::RawRecordType::kCanReceived:
+        writer.AppendCanFrame(r.frame, false, r.time_ns);
+        break;
+      case sim::RawRecordType::kCanSent:
+        writer.AppendCanFrame(r.frame, true, r.time_ns);
+        break;
+      default:
+        writer.AppendLidarReset(r.time_ns);
+        break;
+    }
+    between(writer, index++);
+  }
+  writer.Close();
+  for (uint32_t n = 0; n <= writer.sequence() + 1; ++n) {
+    if (fs::exists(SessionFileName(session.stem, n))) {
+      session.files.push_back(SessionFileName(session.stem, n));
+    }
+  }
+  return session;
+}
+
+Session SplitRecording(const std::string& source, const std::string& dir) {
+  return SplitRecording(source, dir, [](sim::RawLogWriter&, uint64_t) {});
+}
+
+std::string Base(const std::string& path) { return fs::path(path).filename().string(); }
+
+class RecordingAttackTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    recording_ = DaemonRecording();
+    ASSERT_FALSE(recording_.empty()) << "limo-mapper run left no recording";
+    dir_ = TestDir();
+  }
+  std::string recording_;
+  std::string dir_;
+};
+
+// Files deleted from the middle of a session: the replay goes on past each gap (exit 0), and
+// names each gap on stderr and in the JSON, from whichever file of the session it starts.
+TEST_F(RecordingAttackTest, DeletedMiddleFilesAreNamedAsGaps) {
+  const Session session = SplitRecording(recording_, dir_ + "/session");
+  ASSERT_GE(session.files.size(), 7u) << "the fixture recording is too short to split";
+  const CommandOutcome whole =
+      Replay(session.files[0] + " --json --no-images --no-loop-closure --out " + dir_ + "/whole");
+  ASSERT_EQ(whole.exit_code, 0) << whole.output;
+  EXPECT_NE(whole.output.find("\"gaps\": []"), std::string::npos) << whole.output;
+  EXPECT_EQ(whole.output.find("replay: warning"), std::string::npos) << whole.output;
+  const double all_scans = JsonNumber(whole.output, "scans");
+  ASSERT_GT(all_scans, 10.0) << whole.output;
+
+  fs::remove(session.files[2]);
+  fs::remove(session.files[4]);
+  fs::remove(session.files[5]);
+  const std::string one_gap =
+      Base(session.files[2]) + " is missing: the replay has a gap between 001 and 003";
+  const std::string two_files = Base(session.files[4]) + " to " + Base(session.files[5]) +
+                                " are missing (2 files): the replay has a gap between 003 and 006";
+  for (const std::size_t start : {std::size_t{0}, std::size_t{3}, session.files.size() - 1}) {
+    const CommandOutcome o = Replay(session.files[start] +
+                                    " --json --no-images --no-loop-closure --out " + dir_ + "/gap");
+    ASSERT_EQ(o.exit_code, 0) << o.output;
+    EXPECT_NE(o.output.find("limo-mapper replay: warning: " + one_gap), std::string::npos)
+        << o.output;
+    EXPECT_NE(o.output.find("limo-mapper replay: warning: " + two_files), std::string::npos)
+        << o.output;
+    EXPECT_EQ(Count(o.output, "limo-mapper replay: warning: "), 2) << o.output;
+    EXPECT_EQ(Count(o.output, "\"reason\": \"missing\""), 2) << o.output;
+    EXPECT_NE(o.output.find("\"first\": 4, \"last\": 5, \"previous\": 3, \"next\": 6"),
+              std::string::npos)
+        << o.output;
+    const double scans = JsonNumber(o.output, "scans");
+    EXPECT_LT(scans, all_scans) << o.output;
+    EXPECT_GT(scans, 0.0) << o.output;
+  }
+  // The text summary lists them too.
+  const CommandOutcome text =
+      Replay(session.files[0] + " --no-images --no-loop-closure --out " + dir_ + "/text");
+  ASSERT_EQ(text.exit_code, 0) << text.output;
+  EXPECT_NE(text.output.find("  gap: " + one_gap), std::string::npos) << text.output;
+  EXPECT_NE(text.output.find("2 gaps (3 files missing, 0 skipped)"), std::string::npos)
+      << text.output;
+}
+
+// The original defect end to end: the folder vanished when the next file was due, and the
+// writer took a new number for every record (file 000, then 1886), so that replaying 000 gave
+// part of the recording with no warning. Now the rotation waits for the folder and the session
+// replays whole: the same scans as without the outage, no gap, no hole in the numbers.
+TEST_F(RecordingAttackTest, AFolderThatVanishesAtARotationLeavesNoSilentGap) {
+  const Session reference = SplitRecording(recording_, dir_ + "/reference");
+  const CommandOutcome whole = Replay(reference.files[0] + " --json --no-images --out " + dir_ +
+                                      "/reference-out --no-loop-closure");
+  ASSERT_EQ(whole.exit_code, 0) << whole.output;
+  // How many records file 000 holds: the rotation to 001 comes with the next one.
+  sim::RawLogReader first;
+  ASSERT_EQ(first.Open(reference.files[0], sim::RawLogScope::kThisFileOnly),
+            sim::RawLogStatus::kOk);
+  sim::RawLogRecord r;
+  uint64_t in_first = 0;
+  while (first.Next(&r) == sim::RawLogStatus::kOk) ++in_first;
+  ASSERT_GT(in_first, 10u);
+  const std::string folder = dir_ + "/session";
+  const std::string moved = dir_ + "/session.moved";
+  // The folder is replaced by a file a few records before 001 is due (the open file 000 stays
+  // writable), and comes back a few records after, before the next flush.
+  bool broken = false;
+  bool restored = false;
+  const Session session =
+      SplitRecording(recording_, folder, [&](sim::RawLogWriter& w, uint64_t index) {
+        if (index + 3 == in_first) {
+          fs::rename(folder, moved);
+          std::ofstream(folder) << "not a folder\n";
+          broken = true;
+        } else if (index == in_first + 3) {
+          EXPECT_EQ(w.sequence(), 1u);
+          fs::remove(folder);
+          fs::rename(moved, folder);
+          w.Flush();
+          restored = true;
+        }
+      });
+  ASSERT_TRUE(broken);
+  ASSERT_TRUE(restored) << "the rotation to 001 never came while the folder was gone";
+  ASSERT_GE(session.files.size(), 3u);
+  ASSERT_EQ(session.files.size(), reference.files.size());
+  for (uint32_t n = 0; n < session.files.size(); ++n) {
+    EXPECT_EQ(session.files[n], SessionFileName(session.stem, n)) << "a hole in the numbers";
+    // Nothing lost: the same bytes as the session written without the outage.
+    EXPECT_TRUE(ReadText(session.files[n]) == ReadText(reference.files[n])) << session.files[n];
+  }
+  const CommandOutcome o =
+      Replay(session.files[0] + " --json --no-images --no-loop-closure --out " + dir_ + "/out");
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  EXPECT_NE(o.output.find("\"gaps\": []"), std::string::npos) << o.output;
+  EXPECT_EQ(JsonNumber(o.output, "scans"), JsonNumber(whole.output, "scans")) << o.output;
+  EXPECT_EQ(o.output.find("replay: warning"), std::string::npos) << o.output;
+}
+
+// Not regular files are refused at once with a clear message; a FIFO without a writer never
+// blocks the replay, whatever its name.
+TEST_F(RecordingAttackTest, NonRegularInputsAreRefusedPromptly) {
+  const std::string fifo_clf = dir_ + "/x.clf";
+  const std::string fifo_raw = dir_ + "/recording-20261224-101500-000.lmlog";
+  ASSERT_EQ(mkfifo(fifo_clf.c_str(), 0644), 0);
+  ASSERT_EQ(mkfifo(fifo_raw.c_str(), 0644), 0);
+  fs::create_directories(dir_ + "/folder.clf");
+  int tried = 0;
+  for (const std::string& input : {std::string("/dev/zero"), std::string("/dev/null"), fifo_clf,
+                                   fifo_raw, dir_ + "/folder.clf", dir_}) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const CommandOutcome o = Replay(input + " --out " + dir_ + "/out");
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_EQ(o.exit_code, 2) << input << ": " << o.output;
+    EXPECT_NE(o.output.find("limo-mapper replay: " + input + " is not a regular file"),
+              std::string::npos)
+        << o.output;
+    EXPECT_LT(seconds, 5.0) << input;
+    ++tried;
+  }
+  EXPECT_NE(Replay("/dev/zero").output.find("(a character device)"), std::string::npos);
+  EXPECT_NE(Replay(fifo_clf).output.find("(a FIFO)"), std::string::npos);
+  EXPECT_NE(Replay(dir_).output.find("(a directory)"), std::string::npos);
+  const CommandOutcome missing = Replay(dir_ + "/nothing.lmlog");
+  EXPECT_EQ(missing.exit_code, 2) << missing.output;
+  EXPECT_NE(missing.output.find("nothing.lmlog: No such file or directory"), std::string::npos)
+      << missing.output;
+  std::printf("non-regular inputs tried: %d\n", tried);
+}
+
+// Big files of zeros and of random bytes, as CARMEN logs and as recordings (also behind a
+// valid header): each ends promptly with an error naming the problem, or counted faults.
+TEST_F(RecordingAttackTest, ZerosAndRandomBytesEndPromptlyWithAnError) {
+  const std::string zeros(50 << 20, '\0');
+  std::mt19937 rng(7);
+  std::string random(8 << 20, '\0');
+  for (char& c : random) c = static_cast<char>(rng());
+  const std::string header = ReadText(recording_).substr(0, 4096);
+  sim::RawLogReader reader;
+  ASSERT_EQ(reader.Open(recording_, sim::RawLogScope::kThisFileOnly), sim::RawLogStatus::kOk);
+  const std::size_t header_bytes = sim::kRawLogHeaderFixedBytes + reader.header().config.size() + 4;
+  struct Case {
+    std::string name;
+    std::string bytes;
+    int exit_code;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {"zeros.clf", zeros, 1, "zeros.clf: no laser records"},
+      {"random.clf", random, 1, "random.clf: no laser records"},
+      {"zeros.lmlog", zeros, 1, "zeros.lmlog: not a limo-mapper recording (bad magic)"},
+      {"random.lmlog", random, 1, "random.lmlog: not a limo-mapper recording (bad magic)"},
+      {"header-zeros.lmlog", header.substr(0, header_bytes) + zeros, 1,
+       "header-zeros.lmlog: no lidar scan in the recording"},
+      {"header-random.lmlog", header.substr(0, header_bytes) + random, 1,
+       "header-random.lmlog: no lidar scan in the recording"},
+  };
+  for (const Case& c : cases) {
+    const std::string path = dir_ + "/" + c.name;
+    WriteBytes(path, c.bytes);
+    const auto t0 = std::chrono::steady_clock::now();
+    const CommandOutcome o = Replay(path + " --no-images --out " + dir_ + "/out");
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_TRUE(EndedCleanly(o)) << c.name;
+    EXPECT_EQ(o.exit_code, c.exit_code) << c.name << ": " << o.output;
+    EXPECT_NE(o.output.find(c.message), std::string::npos) << c.name << ": " << o.output;
+    EXPECT_LT(seconds, 15.0) << c.name;
+    fs::remove(path);
+  }
+  std::printf("zero and random inputs tried: %zu\n", cases.size());
+}
+
+// Each kind of header damage gets its own message and exit code 1; a damaged .lmlog is never
+// read as a CARMEN log ("no laser records").
+TEST_F(RecordingAttackTest, DamagedHeadersAreNamed) {
+  const std::string good = ReadText(recording_);
+  ASSERT_GT(good.size(), 1000u);
+  struct Case {
+    std::string name;
+    std::string bytes;
+    std::string message;
+  };
+  std::string bad_magic = good;
+  bad_magic.replace(0, 8, "NOTALOG!");
+  std::string one_flip = good;
+  one_flip[3] = static_cast<char>(one_flip[3] ^ 0x20);
+  std::string bad_crc = good;
+  bad_crc[20] = static_cast<char>(bad_crc[20] ^ 0x01);  // the session start: the CRC fails
+  std::string version = good;
+  version[8] = 9;
+  std::string lengths = good;
+  lengths[36] = static_cast<char>(0xff);  // the config length
+  const std::vector<Case> cases = {
+      {"magic.lmlog", bad_magic, "magic.lmlog: not a limo-mapper recording (bad magic)"},
+      {"flip.lmlog", one_flip, "flip.lmlog: not a limo-mapper recording (bad magic)"},
+      {"short.lmlog", good.substr(0, 30),
+       "short.lmlog: truncated header: the file ends after 30 bytes"},
+      {"empty.lmlog", "", "empty.lmlog: truncated header: the file is empty"},
+      {"crc.lmlog", bad_crc, "crc.lmlog: corrupt header: its CRC does not match"},
+      {"version.lmlog", version, "version.lmlog: format version 9 is not supported"},
+      {"lengths.lmlog", lengths, "lengths.lmlog: corrupt header (header length"},
+  };
+  for (const Case& c : cases) {
+    const std::string path = dir_ + "/" + c.name;
+    WriteBytes(path, c.bytes);
+    const CommandOutcome o = Replay(path + " --no-images --out " + dir_ + "/out");
+    EXPECT_EQ(o.exit_code, 1) << c.name << ": " << o.output;
+    EXPECT_NE(o.output.find("limo-mapper replay: " + path.substr(0, path.size() - c.name.size())),
+              std::string::npos)
+        << o.output;
+    EXPECT_NE(o.output.find(c.message), std::string::npos) << c.name << ": " << o.output;
+    EXPECT_EQ(o.output.find("no laser records"), std::string::npos) << c.name << ": " << o.output;
+  }
+  std::printf("damaged headers tried: %zu\n", cases.size());
+}
+
+// A few hundred mutations of a small valid recording (byte flips, truncations, splices,
+// duplicated and zeroed stretches, in the header and in the records): every replay ends by
+// itself within its timeout, with 0 or an error and a message.
+TEST_F(RecordingAttackTest, MutatedRecordingsNeverHangNorCrash) {
+  const Session session = SplitRecording(recording_, dir_ + "/session");
+  ASSERT_GE(session.files.size(), 2u);
+  const std::string good = ReadText(session.files[1]);  // one small file, a few scans
+  ASSERT_GT(good.size(), 2000u);
+  std::mt19937 rng(20261224);
+  auto pick = [&](std::size_t n) {
+    return static_cast<std::size_t>(rng() % std::max<std::size_t>(n, 1));
+  };
+  const std::string path = dir_ + "/mutant.lmlog";
+  int tried = 0;
+  int ok = 0;
+  int refused = 0;
+  constexpr int kMutations = 300;
+  for (int i = 0; i < kMutations; ++i) {
+    std::string m = good;
+    switch (i % 6) {
+      case 0:  // a few flipped bytes anywhere
+        for (int k = 0, n = 1 + static_cast<int>(pick(8)); k < n; ++k) {
+          m[pick(m.size())] ^= static_cast<char>(1 + pick(255));
+        }
+        break;
+      case 1:  // a flipped byte in the header
+        m[pick(64)] ^= static_cast<char>(1 << pick(8));
+        break;
+      case 2:  // truncated
+        m.resize(pick(m.size()));
+        break;
+      case 3: {  // a stretch moved elsewhere (splice)
+        const std::size_t from = pick(m.size());
+        const std::size_t length = pick(std::min<std::size_t>(512, m.size() - from));
+        const std::string piece = m.substr(from, length);
+        m.erase(from, length);
+        m.insert(pick(m.size()), piece);
+        break;
+      }
+      case 4: {  // a stretch duplicated
+        const std::size_t from = pick(m.size());
+        const std::string piece = m.substr(from, pick(1024));
+        m.insert(pick(m.size()), piece);
+        break;
+      }
+      default: {  // a stretch zeroed
+        const std::size_t from = pick(m.size());
+        const std::size_t length = std::min(m.size() - from, pick(2048));
+        std::fill(m.begin() + static_cast<std::ptrdiff_t>(from),
+                  m.begin() + static_cast<std::ptrdiff_t>(from + length), '\0');
+        break;
+      }
+    }
+    WriteBytes(path, m);
+    const CommandOutcome o =
+        Replay(path + " --json --no-images --no-loop-closure --out " + dir_ + "/out");
+    ASSERT_TRUE(EndedCleanly(o)) << "mutation " << i;
+    ++tried;
+    if (o.exit_code == 0) {
+      ++ok;
+    } else {
+      ++refused;
+    }
+  }
+  std::printf("mutated recordings tried: %d (%d replayed, %d refused with a message)\n", tried, ok,
+              refused);
+  EXPECT_EQ(tried, kMutations);
+  EXPECT_GT(ok, 0);       // most damage is survivable: counted and skipped
+  EXPECT_GT(refused, 0);  // and some is not (headers, truncation inside the header)
+}
+
+}  // namespace
