@@ -11,8 +11,11 @@
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
 #include <sys/file.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -24,11 +27,15 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
+#include "app/control_socket.h"
 #include "sim_hal/raw_log.h"
 #include "tests/support/run_limo_mapper.h"
 #include "tests/support/socket_path.h"
+
+extern char** environ;
 
 namespace {
 
@@ -93,6 +100,23 @@ int Count(const std::string& text, const std::string& needle) {
                                        << o.output.substr(0, 2000);
 }
 
+// The daemon's config for the simulated robot (standing still), recording into dir/out.
+std::string WriteRunConfig(const std::string& dir, const std::string& socket,
+                           const std::string& output_extra) {
+  const std::string config = dir + "/limo-mapper.toml";
+  std::ofstream(config)
+      << "[lidar]\nsource = \"simulated\"\ndevice = \"/dev/sim-lidar\"\n"
+         "[chassis]\nsource = \"simulated\"\ntransport = \"uart\"\ndevice = \"/dev/sim-base\"\n"
+         "[output]\ndirectory = \""
+      << dir << "/out\"\nmap_save_period_s = 60\nrecord = true\n"
+      << output_extra << "[control]\nsocket_path = \"" << socket << "\"\n"
+      << "[sim]\nworld = \"" << LIMO_SOURCE_DIR << "/config/worlds/apartment.world\"\nseed = 3\n"
+      << "[trajectory_builder_2d]\nmin_range = 0.05\nmax_range = 12.0\n"
+         "missing_data_ray_length = 5.0\nuse_odometry = true\n"
+         "[trajectory_builder_2d.laser_mounting]\nx = 0.10\n";
+  return config;
+}
+
 // The single-file recording of a few seconds of `limo-mapper run` on the simulated robot
 // (standing still), made once.
 std::string DaemonRecording() {
@@ -105,17 +129,7 @@ std::string DaemonRecording() {
   std::string path = ReadText(done);
   if (path.empty() || !fs::exists(path)) {
     fs::remove_all(dir + "/out");
-    const std::string config = dir + "/limo-mapper.toml";
-    std::ofstream(config)
-        << "[lidar]\nsource = \"simulated\"\ndevice = \"/dev/sim-lidar\"\n"
-           "[chassis]\nsource = \"simulated\"\ntransport = \"uart\"\ndevice = \"/dev/sim-base\"\n"
-           "[output]\ndirectory = \""
-        << dir << "/out\"\nmap_save_period_s = 60\nrecord = true\n"
-        << "[control]\nsocket_path = \"" << tests::ShortSocketPath(dir + "/ctl") << "\"\n"
-        << "[sim]\nworld = \"" << LIMO_SOURCE_DIR << "/config/worlds/apartment.world\"\nseed = 3\n"
-        << "[trajectory_builder_2d]\nmin_range = 0.05\nmax_range = 12.0\n"
-           "missing_data_ray_length = 5.0\nuse_odometry = true\n"
-           "[trajectory_builder_2d.laser_mounting]\nx = 0.10\n";
+    const std::string config = WriteRunConfig(dir, tests::ShortSocketPath(dir + "/ctl"), "");
     // SIGTERM after 7 s: the daemon stops, flushing the recording.
     const CommandOutcome run = tests::RunCommand("timeout -k 10 7 " + std::string(LIMO_MAPPER_BIN) +
                                                  " run --config " + config);
@@ -496,6 +510,145 @@ TEST_F(RecordingAttackTest, MutatedRecordingsNeverHangNorCrash) {
   EXPECT_EQ(tried, kMutations);
   EXPECT_GT(ok, 0);       // most damage is survivable: counted and skipped
   EXPECT_GT(refused, 0);  // and some is not (headers, truncation inside the header)
+}
+
+// `limo-mapper run` in the background (output to a file), SIGKILLed if the test ends first.
+class Daemon {
+ public:
+  ~Daemon() {
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  bool Start(const std::string& config, const std::string& log) {
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    std::vector<std::string> args = {LIMO_MAPPER_BIN, "run", "--config", config};
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    const int rc = posix_spawn(&pid_, LIMO_MAPPER_BIN, &actions, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    if (rc != 0) pid_ = -1;
+    return rc == 0;
+  }
+  // SIGTERM, then the exit code (-1 on a signal or after 30 s).
+  int Stop() {
+    if (pid_ <= 0) return -1;
+    kill(pid_, SIGTERM);
+    for (int i = 0; i < 3000; ++i) {
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+std::string Status(const std::string& socket) {
+  app::ControlClient client;
+  std::string reply;
+  std::string error;
+  if (!client.Connect(socket, 2'000'000'000, &error) ||
+      !client.Call("status", &reply, 5'000'000'000, &error)) {
+    return "";
+  }
+  return reply;
+}
+
+// A field of the status reply's recording object ("key":value, no spaces); NaN if absent.
+double RecordingField(const std::string& status, const std::string& key) {
+  const std::size_t object = status.find("\"recording\":{");
+  if (object == std::string::npos) return std::nan("");
+  const std::size_t at = status.find("\"" + key + "\":", object);
+  if (at == std::string::npos) return std::nan("");
+  const std::string value = status.substr(at + key.size() + 3, 5);
+  if (value.rfind("true", 0) == 0) return 1.0;
+  if (value.rfind("false", 0) == 0) return 0.0;
+  return std::stod(status.substr(at + key.size() + 3));
+}
+
+// The daemon's recorder when the next file's name is taken (a symlink planted there): the
+// status reply reports the failing rotation (a fault naming the file, rotation_failures
+// bounded to about one a second, lost records once the held ones fill the buffer) and the
+// sequence stays 1; when the name is freed the rotation succeeds, nothing is followed or
+// overwritten, and the session replays with no gap. Takes about a minute: the daemon
+// rotates after 1 MiB (its smallest record_max_file_mib).
+TEST_F(RecordingAttackTest, TheDaemonReportsAFailingRotationAndRecovers) {
+  const std::string socket = tests::ShortSocketPath(dir_ + "/ctl");
+  const std::string config = WriteRunConfig(dir_, socket, "record_max_file_mib = 1\n");
+  Daemon daemon;
+  ASSERT_TRUE(daemon.Start(config, dir_ + "/daemon.log"));
+  std::string first;
+  for (int i = 0; i < 200 && first.empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (!fs::exists(dir_ + "/out")) continue;
+    for (const auto& entry : fs::directory_iterator(dir_ + "/out")) {
+      if (entry.path().extension() == ".lmlog") first = entry.path().string();
+    }
+  }
+  ASSERT_FALSE(first.empty()) << ReadText(dir_ + "/daemon.log");
+  const std::string stem = first.substr(0, first.size() - std::string("-000.lmlog").size());
+  const std::string next = SessionFileName(stem, 1);
+  const std::string victim = dir_ + "/victim.txt";
+  WriteBytes(victim, "keep me\n");
+  fs::create_symlink(victim, next);
+
+  // Wait for the rotation (1 MiB) to fail, then for the held records to fill the buffer.
+  std::string status;
+  const auto t0 = std::chrono::steady_clock::now();
+  double records_at_failure = 0;
+  for (int i = 0; i < 120; ++i) {
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    status = Status(socket);
+    if (records_at_failure == 0 && RecordingField(status, "failing") == 1.0) {
+      records_at_failure = RecordingField(status, "records");
+    }
+    if (RecordingField(status, "lost") > 0) break;
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(RecordingField(status, "failing"), 1.0) << status;
+  EXPECT_EQ(RecordingField(status, "sequence"), 1.0) << status;
+  EXPECT_GT(RecordingField(status, "lost"), 0.0) << status;
+  EXPECT_GE(RecordingField(status, "rotation_failures"), 1.0) << status;
+  EXPECT_LE(RecordingField(status, "rotation_failures"), seconds + 2) << status;
+  EXPECT_GT(RecordingField(status, "records"), records_at_failure) << status;
+  EXPECT_NE(status.find("recording: cannot create " + next + ": File exists (retrying; "),
+            std::string::npos)
+      << status;
+  EXPECT_NE(status.find(" records lost)"), std::string::npos) << status;
+  EXPECT_EQ(RecordingField(status, "files"), 1.0) << status;
+
+  // The name is freed: the next flush (within a second) creates 001.
+  fs::remove(next);
+  for (int i = 0; i < 50; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    status = Status(socket);
+    if (RecordingField(status, "failing") == 0.0) break;
+  }
+  EXPECT_EQ(RecordingField(status, "failing"), 0.0) << status;
+  EXPECT_EQ(RecordingField(status, "sequence"), 1.0) << status;
+  EXPECT_EQ(RecordingField(status, "files"), 2.0) << status;
+  EXPECT_EQ(status.find("cannot create"), std::string::npos) << status;
+  EXPECT_EQ(daemon.Stop(), 0) << ReadText(dir_ + "/daemon.log");
+
+  EXPECT_EQ(ReadText(victim), "keep me\n");
+  EXPECT_TRUE(fs::is_regular_file(fs::symlink_status(next))) << next;
+  const CommandOutcome o =
+      Replay(first + " --json --no-images --no-loop-closure --out " + dir_ + "/replay");
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  EXPECT_NE(o.output.find("\"gaps\": []"), std::string::npos) << o.output;
+  EXPECT_GT(JsonNumber(o.output, "scans"), 100.0) << o.output;
 }
 
 }  // namespace
