@@ -334,11 +334,12 @@ void RawLogWriter::CloseFile() {
 void RawLogWriter::Append(RawRecordType type, int64_t time_ns, std::span<const uint8_t> payload) {
   if (!session_open_) return;
   const std::size_t size = kRawLogRecordOverhead + payload.size();
-  if (rotation_pending_) {
-    if (ClockNs(CLOCK_MONOTONIC_COARSE) - last_attempt_ns_ >= options_.rotation_retry_ns) {
-      RetryRotation();
-    }
-  } else if (file_records_ > 0 && file_bytes_ + size > options_.max_file_bytes) {
+  if (rotation_pending_ &&
+      ClockNs(CLOCK_MONOTONIC_COARSE) - last_attempt_ns_ >= options_.rotation_retry_ns) {
+    RetryRotation();
+  }
+  // Also right after a retry created a file already full of held records.
+  if (!rotation_pending_ && file_records_ > 0 && file_bytes_ + size > options_.max_file_bytes) {
     Rotate();
   }
   if (rotation_pending_) {

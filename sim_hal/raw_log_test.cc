@@ -526,17 +526,27 @@ TEST(RawLogTest, APlantedSymlinkAtTheNextNameIsAFailedRotationNeverFollowed) {
   w.Flush();
   EXPECT_EQ(ReadFile(victim).size(), 8u);
   EXPECT_TRUE(fs::is_symlink(dir / SessionName("sym", 1)));
-  // The name is freed: the next append creates a regular file there.
+  AppendNumbered(&w, kPerFile + 3, 2 * kPerFile);  // 001's worth held: 7..13
+  EXPECT_EQ(w.counters().records_dropped, 0u);
+  // The name is freed: the next append creates a regular file there with the held records,
+  // and itself goes to 002 (001 is full).
   fs::remove(dir / SessionName("sym", 1));
-  AppendNumbered(&w, kPerFile + 3, kPerFile + 4);
+  AppendNumbered(&w, 2 * kPerFile, 2 * kPerFile + 1);
   EXPECT_FALSE(w.rotation_pending());
+  EXPECT_EQ(w.sequence(), 2u);
   w.Close();
   EXPECT_FALSE(fs::is_symlink(dir / SessionName("sym", 1)));
   EXPECT_EQ(ReadFile(victim).size(), 8u);
+  for (const uint32_t n : {0u, 1u, 2u}) {
+    EXPECT_LE(fs::file_size(dir / SessionName("sym", n)), kSmallFile) << n;
+  }
   RawLogReader reader;
   ASSERT_EQ(reader.Open((dir / SessionName("sym", 1)).string()), RawLogStatus::kOk);
   RawLogStatus status;
-  EXPECT_EQ(ReadTimes(&reader, &status).size(), static_cast<std::size_t>(kPerFile + 4));
+  const std::vector<int64_t> times = ReadTimes(&reader, &status);
+  ASSERT_EQ(times.size(), static_cast<std::size_t>(2 * kPerFile + 1));
+  for (std::size_t i = 0; i < times.size(); ++i) EXPECT_EQ(times[i], static_cast<int64_t>(i));
+  EXPECT_EQ(w.counters().records_dropped, 0u);
   EXPECT_TRUE(reader.gaps().empty());
 }
 
