@@ -1,5 +1,6 @@
 #include "sim_hal/raw_log.h"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -98,6 +99,41 @@ bool RegularFileSize(const std::string& path, uint64_t* size) {
   return true;
 }
 
+std::string BaseName(const std::string& path) {
+  const std::size_t slash = path.rfind('/');
+  return slash == std::string::npos ? path : path.substr(slash + 1);
+}
+
+std::string Number(int64_t n) {
+  char text[16];
+  std::snprintf(text, sizeof(text), "%03lld", static_cast<long long>(n));
+  return text;
+}
+
+// The numbers of the files in stem's folder named SessionFile(stem, n) exactly (so 3 digits
+// at least, no extra leading zeros), whatever their type; sorted.
+std::vector<uint32_t> SessionNumbers(const std::string& stem) {
+  std::vector<uint32_t> numbers;
+  const std::size_t slash = stem.rfind('/');
+  const std::string dir = slash == std::string::npos ? "." : stem.substr(0, slash + 1);
+  const std::string base = (slash == std::string::npos ? stem : stem.substr(slash + 1)) + "-";
+  DIR* d = opendir(dir.c_str());
+  if (d == nullptr) return numbers;
+  while (const dirent* e = readdir(d)) {
+    const std::string name = e->d_name;
+    if (name.size() <= base.size() || name.compare(0, base.size(), base) != 0) continue;
+    std::string file_stem;
+    uint32_t n = 0;
+    if (!SplitSessionName(name, &file_stem, &n)) continue;
+    if (file_stem + "-" != base || SessionFile(file_stem, n) != name) continue;
+    numbers.push_back(n);
+  }
+  closedir(d);
+  std::sort(numbers.begin(), numbers.end());
+  numbers.erase(std::unique(numbers.begin(), numbers.end()), numbers.end());
+  return numbers;
+}
+
 }  // namespace
 
 uint32_t Crc32(std::span<const uint8_t> bytes, uint32_t crc) {
@@ -107,7 +143,7 @@ uint32_t Crc32(std::span<const uint8_t> bytes, uint32_t crc) {
 }
 
 bool HasRawLogMagic(const std::string& path) {
-  const int fd = open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  const int fd = open(path.c_str(), O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
   if (fd < 0) return false;
   std::array<uint8_t, 8> head{};
   const ssize_t n = read(fd, head.data(), head.size());
@@ -171,17 +207,24 @@ bool RawLogWriter::Open(const RawLogWriterOptions& options, std::string* error) 
   buffered_ = 0;
   buffered_records_ = 0;
   sequence_ = 0;
+  rotation_pending_ = false;
+  error_[0] = '\0';
+  header_bytes_ = header;
   counters_ = RawLogWriterCounters{};
   FormatPath();
   if (std::strlen(path_.data()) + 1 >= path_.size()) {
     *error = "recording path in " + options_.directory + " is too long";
     return false;
   }
-  if (!OpenFile()) {
-    *error = std::string("cannot create ") + path_.data() + ": " + std::strerror(errno);
+  if (!CreateFile()) {
+    *error = error_.data();
     counters_ = RawLogWriterCounters{};
     return false;
   }
+  PutHeader(buffer_.data());
+  buffered_ = header_bytes_;
+  file_bytes_ = header_bytes_;
+  file_records_ = 0;
   session_open_ = true;
   return true;
 }
@@ -192,17 +235,25 @@ void RawLogWriter::FormatPath() {
                 static_cast<int>(kRawLogExtension.size()), kRawLogExtension.data());
 }
 
-bool RawLogWriter::OpenFile() {
+bool RawLogWriter::CreateFile() {
   FormatPath();
-  fd_ = open(path_.data(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  // O_EXCL: never an existing file; O_NOFOLLOW: never through a symlink planted at the name
+  // (O_EXCL already refuses one; said twice on purpose).
+  fd_ = open(path_.data(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
   if (fd_ < 0) {
+    const int err = errno;
+    std::snprintf(error_.data(), error_.size(), "cannot create %s: %s", path_.data(),
+                  std::strerror(err));
+    errno = err;
     ++counters_.write_errors;
     return false;
   }
   ++counters_.files;
-  // The header goes first into the (empty) buffer.
-  uint8_t* p = buffer_.data() + buffered_;
-  const std::size_t length = kRawLogHeaderFixedBytes + options_.config_text.size() + 4;
+  return true;
+}
+
+void RawLogWriter::PutHeader(uint8_t* p) const {
+  const std::size_t length = header_bytes_;
   std::memcpy(p, kRawLogMagic.data(), kRawLogMagic.size());
   PutU16(p + 8, kRawLogVersion);
   PutU16(p + 10, 0);
@@ -214,14 +265,39 @@ bool RawLogWriter::OpenFile() {
   std::memcpy(p + kRawLogHeaderFixedBytes, options_.config_text.data(),
               options_.config_text.size());
   PutU32(p + length - 4, Crc32(std::span<const uint8_t>(p, length - 4)));
-  buffered_ += length;
-  file_bytes_ = length;
+}
+
+void RawLogWriter::Rotate() {
+  CloseFile();  // the buffer is empty after it
+  ++sequence_;
+  last_attempt_ns_ = ClockNs(CLOCK_MONOTONIC_COARSE);
+  buffered_records_ = 0;
+  file_bytes_ = header_bytes_;
   file_records_ = 0;
-  return true;
+  if (CreateFile()) {
+    PutHeader(buffer_.data());
+    buffered_ = header_bytes_;
+    return;
+  }
+  // Keep the number; hold the records for this file behind room for its header.
+  ++counters_.rotation_failures;
+  rotation_pending_ = true;
+  std::memset(buffer_.data(), 0, header_bytes_);
+  buffered_ = header_bytes_;
+}
+
+void RawLogWriter::RetryRotation() {
+  last_attempt_ns_ = ClockNs(CLOCK_MONOTONIC_COARSE);
+  if (!CreateFile()) {
+    ++counters_.rotation_failures;
+    return;
+  }
+  PutHeader(buffer_.data());
+  rotation_pending_ = false;
 }
 
 void RawLogWriter::WriteBuffer() {
-  if (buffered_ == 0) return;
+  if (buffered_ == 0 || rotation_pending_) return;  // pending: held for the next file
   if (fd_ < 0) {
     counters_.records_dropped += buffered_records_;
     buffered_ = 0;
@@ -258,12 +334,24 @@ void RawLogWriter::CloseFile() {
 void RawLogWriter::Append(RawRecordType type, int64_t time_ns, std::span<const uint8_t> payload) {
   if (!session_open_) return;
   const std::size_t size = kRawLogRecordOverhead + payload.size();
-  if (file_records_ > 0 && file_bytes_ + size > options_.max_file_bytes) {
-    CloseFile();
-    ++sequence_;
-    (void)OpenFile();  // on failure fd_ stays -1: records are dropped until Flush() retries
+  if (rotation_pending_ &&
+      ClockNs(CLOCK_MONOTONIC_COARSE) - last_attempt_ns_ >= options_.rotation_retry_ns) {
+    RetryRotation();
   }
-  if (buffered_ + size > buffer_.size()) WriteBuffer();
+  // Also right after a retry created a file already full of held records.
+  if (!rotation_pending_ && file_records_ > 0 && file_bytes_ + size > options_.max_file_bytes) {
+    Rotate();
+  }
+  if (rotation_pending_) {
+    // Held records: one file's worth, within the buffer; the newest are refused beyond.
+    if (buffered_ + size > buffer_.size() ||
+        (file_records_ > 0 && file_bytes_ + size > options_.max_file_bytes)) {
+      ++counters_.records_dropped;
+      return;
+    }
+  } else if (buffered_ + size > buffer_.size()) {
+    WriteBuffer();
+  }
   uint8_t* p = buffer_.data() + buffered_;
   p[0] = static_cast<uint8_t>(type);
   PutU16(p + 1, static_cast<uint16_t>(payload.size()));
@@ -306,10 +394,9 @@ void RawLogWriter::AppendLidarReset(int64_t time_ns) {
 
 void RawLogWriter::Flush() {
   if (!session_open_) return;
-  if (fd_ < 0) {
-    // The last rotation could not create its file: try again (the records since are lost).
-    WriteBuffer();
-    if (!OpenFile()) return;
+  if (rotation_pending_) {
+    RetryRotation();
+    if (rotation_pending_) return;
   }
   WriteBuffer();
   if (options_.sync_on_flush && fd_ >= 0 && fdatasync(fd_) != 0) ++counters_.write_errors;
@@ -317,6 +404,15 @@ void RawLogWriter::Flush() {
 
 void RawLogWriter::Close() {
   if (!session_open_) return;
+  if (rotation_pending_) {
+    RetryRotation();  // a last try; the held records are lost when it fails too
+    if (rotation_pending_) {
+      counters_.records_dropped += buffered_records_;
+      buffered_ = 0;
+      buffered_records_ = 0;
+      rotation_pending_ = false;
+    }
+  }
   CloseFile();
   session_open_ = false;
 }
@@ -342,8 +438,24 @@ const char* RawLogStatusName(RawLogStatus status) {
       return "unsupported format version";
     case RawLogStatus::kCorruptHeader:
       return "corrupt file header";
-    case RawLogStatus::kSessionMismatch:
-      return "file of another session";
+    case RawLogStatus::kTruncatedHeader:
+      return "truncated file header";
+    case RawLogStatus::kNotRegularFile:
+      return "not a regular file";
+  }
+  return "unknown";
+}
+
+const char* RawLogGapReasonName(RawLogGapReason reason) {
+  switch (reason) {
+    case RawLogGapReason::kMissing:
+      return "missing";
+    case RawLogGapReason::kNotRegularFile:
+      return "not a regular file";
+    case RawLogGapReason::kWrongSequence:
+      return "wrong sequence";
+    case RawLogGapReason::kOtherSession:
+      return "other session";
   }
   return "unknown";
 }
@@ -355,7 +467,7 @@ std::string FormatRawLogStats(const RawLogReaderStats& s) {
       "  recording: %llu files, %llu bytes, %llu records (%llu lidar chunks of %llu "
       "bytes, %llu CAN frames received, %llu sent, %llu lidar resets, %llu of unknown "
       "types)\n  recording faults: %llu corrupt stretches (%llu bytes skipped), %llu "
-      "torn file tails (%llu bytes)\n",
+      "torn file tails (%llu bytes), %llu gaps (%llu files missing, %llu skipped)\n",
       static_cast<unsigned long long>(s.files), static_cast<unsigned long long>(s.bytes),
       static_cast<unsigned long long>(s.records), static_cast<unsigned long long>(s.lidar_chunks),
       static_cast<unsigned long long>(s.lidar_bytes),
@@ -365,7 +477,9 @@ std::string FormatRawLogStats(const RawLogReaderStats& s) {
       static_cast<unsigned long long>(s.corrupt_records),
       static_cast<unsigned long long>(s.bytes_skipped),
       static_cast<unsigned long long>(s.truncated_tail),
-      static_cast<unsigned long long>(s.tail_bytes));
+      static_cast<unsigned long long>(s.tail_bytes), static_cast<unsigned long long>(s.gaps),
+      static_cast<unsigned long long>(s.files_missing),
+      static_cast<unsigned long long>(s.files_skipped));
   return text;
 }
 
@@ -381,6 +495,8 @@ void RawLogReader::Close() {
   CloseFile();
   files_.clear();
   file_sizes_.clear();
+  file_numbers_.clear();
+  stem_.clear();
   final_status_ = RawLogStatus::kNotOpen;
 }
 
@@ -396,41 +512,136 @@ RawLogStatus RawLogReader::Fail(RawLogStatus status, std::string message) {
   return status;
 }
 
+void RawLogReader::AddGap(RawLogGapReason reason, uint32_t first, uint32_t last, int64_t previous,
+                          int64_t next, const std::string& detail) {
+  RawLogGap gap;
+  gap.reason = reason;
+  gap.first = first;
+  gap.last = last;
+  gap.previous = previous;
+  gap.next = next;
+  const std::string first_name = BaseName(SessionFile(stem_, first));
+  std::string where;
+  if (previous >= 0 && next >= 0) {
+    where = "the replay has a gap between " + Number(previous) + " and " + Number(next);
+  } else if (next >= 0) {
+    where = "the replay begins at " + Number(next);
+  } else if (previous >= 0) {
+    where = "the replay ends at " + Number(previous);
+  } else {
+    where = "nothing of the session is replayed";
+  }
+  if (!detail.empty()) {
+    gap.message = first_name + ": " + detail + ": skipped; " + where;
+  } else if (first == last) {
+    gap.message =
+        first_name +
+        (reason == RawLogGapReason::kMissing ? " is missing: " : " is not a regular file: ") +
+        where;
+  } else {
+    gap.message = first_name + " to " + BaseName(SessionFile(stem_, last)) + " are missing (" +
+                  std::to_string(static_cast<uint64_t>(last) - first + 1) + " files): " + where;
+  }
+  gaps_.push_back(std::move(gap));
+  ++stats_.gaps;
+  if (reason == RawLogGapReason::kMissing || reason == RawLogGapReason::kNotRegularFile) {
+    stats_.files_missing += static_cast<uint64_t>(last) - first + 1;
+  } else {
+    ++stats_.files_skipped;
+  }
+}
+
 RawLogStatus RawLogReader::Open(const std::string& path, RawLogScope scope) {
   Close();
   stats_ = RawLogReaderStats{};
   error_.clear();
+  gaps_.clear();
   first_header_ = RawLogHeader{};
+  header_ = RawLogHeader{};
+  have_session_ = false;
+  last_number_ = -1;
+  gap_before_file_ = false;
   total_bytes_ = done_bytes_ = 0;
-  uint64_t size = 0;
-  if (!RegularFileSize(path, &size)) {
-    return Fail(RawLogStatus::kOpenFailed, path + ": not a readable file");
+  struct stat st {};
+  if (stat(path.c_str(), &st) != 0) {
+    return Fail(RawLogStatus::kOpenFailed, path + ": cannot open: " + std::strerror(errno));
+  }
+  if (!S_ISREG(st.st_mode)) {
+    return Fail(RawLogStatus::kNotRegularFile, path + " is not a regular file");
   }
   std::string stem;
   uint32_t number = 0;
-  if (scope == RawLogScope::kThisFileOnly || !SplitSessionName(path, &stem, &number)) {
+  if (!SplitSessionName(path, &stem, &number)) {
     files_.push_back(path);
-    file_sizes_.push_back(size);
+    file_sizes_.push_back(static_cast<uint64_t>(st.st_size));
+    file_numbers_.push_back(-1);
+  } else if (scope == RawLogScope::kThisFileOnly) {
+    stem_ = stem;
+    files_.push_back(path);
+    file_sizes_.push_back(static_cast<uint64_t>(st.st_size));
+    file_numbers_.push_back(number);
   } else {
-    uint32_t first = number;
-    if (scope == RawLogScope::kSession) {
-      uint64_t ignored = 0;
-      while (first > 0 && RegularFileSize(SessionFile(stem, first - 1), &ignored)) --first;
+    // Every file of the folder named like this one; from 000 (or this file) to the last.
+    stem_ = stem;
+    std::vector<uint32_t> numbers = SessionNumbers(stem);
+    if (!std::binary_search(numbers.begin(), numbers.end(), number)) {
+      numbers.insert(std::upper_bound(numbers.begin(), numbers.end(), number), number);
     }
-    for (uint32_t n = first;; ++n) {
+    const uint32_t first = scope == RawLogScope::kSession ? 0 : number;
+    int64_t expected = first;
+    int64_t previous = -1;
+    struct Hole {
+      RawLogGapReason reason;
+      uint32_t first;
+      uint32_t last;
+      int64_t previous;
+      std::size_t next_index;  // the index in files_ of the file after it (may be past the end)
+    };
+    std::vector<Hole> holes;
+    for (const uint32_t n : numbers) {
+      if (n < first) continue;
       const std::string name = n == number ? path : SessionFile(stem, n);
       uint64_t file_size = 0;
-      if (!RegularFileSize(name, &file_size)) break;
-      files_.push_back(name);
-      file_sizes_.push_back(file_size);
+      const bool regular = RegularFileSize(name, &file_size);
+      if (n > expected) {
+        holes.push_back({RawLogGapReason::kMissing, static_cast<uint32_t>(expected), n - 1,
+                         previous, files_.size()});
+      }
+      if (!regular) {
+        holes.push_back({RawLogGapReason::kNotRegularFile, n, n, previous, files_.size()});
+      } else {
+        files_.push_back(name);
+        file_sizes_.push_back(file_size);
+        file_numbers_.push_back(n);
+        previous = n;
+      }
+      expected = static_cast<int64_t>(n) + 1;
+    }
+    // A missing stretch and a not-regular name next to it stay two gaps: each says what it is.
+    for (const Hole& h : holes) {
+      const int64_t next = h.next_index < files_.size() ? file_numbers_[h.next_index] : -1;
+      AddGap(h.reason, h.first, h.last, h.previous, next, "");
     }
   }
   for (const uint64_t s : file_sizes_) total_bytes_ += s;
   buffer_.assign(kReadBufferBytes, 0);
   final_status_ = RawLogStatus::kOk;
-  const RawLogStatus status = OpenFile(0);
-  if (status == RawLogStatus::kOk) first_header_ = header_;
-  return status;
+  if (files_.empty()) {
+    final_status_ = RawLogStatus::kEndOfLog;
+    return RawLogStatus::kOk;
+  }
+  return OpenFrom(0);
+}
+
+RawLogStatus RawLogReader::OpenFrom(std::size_t index) {
+  for (; index < files_.size(); ++index) {
+    const Opened opened = OpenFile(index);
+    if (opened == Opened::kOk) return RawLogStatus::kOk;
+    if (opened == Opened::kFailed) return final_status_;
+    done_bytes_ += file_sizes_[index];
+  }
+  final_status_ = RawLogStatus::kEndOfLog;
+  return RawLogStatus::kOk;
 }
 
 bool RawLogReader::Ensure(std::size_t n) {
@@ -457,13 +668,20 @@ bool RawLogReader::Ensure(std::size_t n) {
   return end_ - begin_ >= n;
 }
 
-RawLogStatus RawLogReader::OpenFile(std::size_t index) {
+RawLogReader::Opened RawLogReader::OpenFile(std::size_t index) {
   CloseFile();
   file_index_ = index;
   const std::string& path = files_[index];
-  fd_ = open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  // O_NONBLOCK: a name turned into a FIFO since Open() never blocks; it is refused below.
+  fd_ = open(path.c_str(), O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
   if (fd_ < 0) {
-    return Fail(RawLogStatus::kOpenFailed, path + ": cannot open: " + std::strerror(errno));
+    Fail(RawLogStatus::kOpenFailed, path + ": cannot open: " + std::strerror(errno));
+    return Opened::kFailed;
+  }
+  struct stat st {};
+  if (fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
+    Fail(RawLogStatus::kNotRegularFile, path + " is not a regular file");
+    return Opened::kFailed;
   }
   ++stats_.files;
   begin_ = end_ = 0;
@@ -471,35 +689,48 @@ RawLogStatus RawLogReader::OpenFile(std::size_t index) {
   file_offset_ = 0;
   resyncing_ = false;
   resync_skipped_ = 0;
-  const RawLogHeader previous = header_;
   header_ = RawLogHeader{};
+  // The first file read must hold a whole header; a later one torn in it is a torn tail.
+  const bool first_read = !have_session_;
   // The fixed part. A file shorter than its header is a header torn by a power cut when
   // what is there agrees with the format; it holds no records.
   const bool have_fixed = Ensure(kRawLogHeaderFixedBytes);
   const std::size_t have = end_ - begin_;
   const uint8_t* p = buffer_.data() + begin_;
   if (std::memcmp(p, kRawLogMagic.data(), std::min(have, kRawLogMagic.size())) != 0) {
-    return Fail(RawLogStatus::kBadMagic,
-                path + ": not a limo-mapper raw recording (its first bytes are not LIMOLOG)");
+    Fail(RawLogStatus::kBadMagic, path + ": not a limo-mapper recording (bad magic)");
+    return Opened::kFailed;
   }
   if (have >= 10) {
     header_.version = GetU16(p + 8);
     if (header_.version != kRawLogVersion) {
-      return Fail(RawLogStatus::kUnsupportedVersion,
-                  path + ": format version " + std::to_string(header_.version) +
-                      " is not supported (this build reads version " +
-                      std::to_string(kRawLogVersion) + ")");
+      Fail(RawLogStatus::kUnsupportedVersion, path + ": format version " +
+                                                  std::to_string(header_.version) +
+                                                  " is not supported (this build reads version " +
+                                                  std::to_string(kRawLogVersion) + ")");
+      return Opened::kFailed;
     }
   }
-  if (read_failed_) return Fail(RawLogStatus::kReadFailed, path + ": read error in the header");
+  if (read_failed_) {
+    Fail(RawLogStatus::kReadFailed, path + ": read error in the header");
+    return Opened::kFailed;
+  }
   auto torn_header = [&] {
+    if (first_read) {
+      Fail(RawLogStatus::kTruncatedHeader, file_sizes_[index] == 0
+                                               ? path + ": truncated header: the file is empty"
+                                               : path + ": truncated header: the file ends after " +
+                                                     std::to_string(file_sizes_[index]) +
+                                                     " bytes, inside its header");
+      return Opened::kFailed;
+    }
     if (file_sizes_[index] > 0) ++stats_.truncated_tail;  // an empty file holds nothing torn
     stats_.tail_bytes += file_sizes_[index];
     stats_.bytes += file_sizes_[index];
     file_offset_ = file_sizes_[index];
     begin_ = end_;
     eof_ = true;
-    return RawLogStatus::kOk;
+    return Opened::kOk;
   };
   if (!have_fixed) return torn_header();
   header_.flags = GetU16(p + 10);
@@ -510,9 +741,10 @@ RawLogStatus RawLogReader::OpenFile(std::size_t index) {
   const uint32_t config_length = GetU32(p + 36);
   if (config_length > kMaxRawLogConfigBytes ||
       header_length != kRawLogHeaderFixedBytes + config_length + 4) {
-    return Fail(RawLogStatus::kCorruptHeader,
-                path + ": corrupt header (header length " + std::to_string(header_length) +
-                    ", config length " + std::to_string(config_length) + ")");
+    Fail(RawLogStatus::kCorruptHeader, path + ": corrupt header (header length " +
+                                           std::to_string(header_length) + ", config length " +
+                                           std::to_string(config_length) + ")");
+    return Opened::kFailed;
   }
   // The config text may be longer than the read buffer: read it through in pieces.
   uint32_t crc = Crc32(std::span<const uint8_t>(p, kRawLogHeaderFixedBytes));
@@ -523,7 +755,10 @@ RawLogStatus RawLogReader::OpenFile(std::size_t index) {
   while (left > 0) {
     const std::size_t piece = std::min<std::size_t>(left, buffer_.size() / 2);
     if (!Ensure(piece)) {
-      if (read_failed_) return Fail(RawLogStatus::kReadFailed, path + ": read error");
+      if (read_failed_) {
+        Fail(RawLogStatus::kReadFailed, path + ": read error");
+        return Opened::kFailed;
+      }
       return torn_header();
     }
     const std::span<const uint8_t> bytes(buffer_.data() + begin_, piece);
@@ -533,25 +768,45 @@ RawLogStatus RawLogReader::OpenFile(std::size_t index) {
     left -= piece;
   }
   if (!Ensure(4)) {
-    if (read_failed_) return Fail(RawLogStatus::kReadFailed, path + ": read error");
+    if (read_failed_) {
+      Fail(RawLogStatus::kReadFailed, path + ": read error");
+      return Opened::kFailed;
+    }
     return torn_header();
   }
   if (GetU32(buffer_.data() + begin_) != crc) {
-    return Fail(RawLogStatus::kCorruptHeader, path + ": the header's CRC does not match");
+    Fail(RawLogStatus::kCorruptHeader, path + ": corrupt header: its CRC does not match");
+    return Opened::kFailed;
   }
   begin_ += 4;
   file_offset_ = header_length;
   stats_.bytes += header_length;
-  if (index > 0) {
-    if (header_.start_monotonic_ns != previous.start_monotonic_ns ||
-        header_.start_utc_ns != previous.start_utc_ns ||
-        header_.sequence != previous.sequence + 1) {
-      return Fail(RawLogStatus::kSessionMismatch, path + ": not the next file of the session of " +
-                                                      files_[index - 1] + " (sequence " +
-                                                      std::to_string(header_.sequence) + ")");
-    }
+  // A file that does not belong here is skipped as a gap: its sequence must be its name's,
+  // its session times those of the session's first file read.
+  const int64_t number = file_numbers_[index];
+  const int64_t previous = last_number_;
+  const int64_t next = index + 1 < files_.size() ? file_numbers_[index + 1] : -1;
+  if (number >= 0 && header_.sequence != static_cast<uint64_t>(number)) {
+    AddGap(RawLogGapReason::kWrongSequence, static_cast<uint32_t>(number),
+           static_cast<uint32_t>(number), previous, next,
+           "its header says sequence " + Number(header_.sequence) + ", not " + Number(number));
+    CloseFile();
+    return Opened::kSkipped;
   }
-  return RawLogStatus::kOk;
+  if (have_session_ && (header_.start_monotonic_ns != first_header_.start_monotonic_ns ||
+                        header_.start_utc_ns != first_header_.start_utc_ns)) {
+    AddGap(RawLogGapReason::kOtherSession, static_cast<uint32_t>(number),
+           static_cast<uint32_t>(number), previous, next,
+           "its header carries another session's start time");
+    CloseFile();
+    return Opened::kSkipped;
+  }
+  if (!have_session_) {
+    first_header_ = header_;
+    have_session_ = true;
+  }
+  gap_before_file_ = number >= 0 && previous >= 0 && number != previous + 1;
+  return Opened::kOk;
 }
 
 RawLogReader::Parse RawLogReader::TryParse(bool resyncing, RawLogRecord* record) {
@@ -614,6 +869,9 @@ RawLogStatus RawLogReader::Next(RawLogRecord* record) {
         continue;
       }
       ++stats_.records;
+      record->after_gap = gap_before_file_;
+      gap_before_file_ = false;
+      last_number_ = file_numbers_[file_index_];
       switch (static_cast<RawRecordType>(record->type)) {
         case RawRecordType::kLidarBytes:
           ++stats_.lidar_chunks;
@@ -649,12 +907,8 @@ RawLogStatus RawLogReader::Next(RawLogRecord* record) {
     }
     done_bytes_ += file_sizes_[file_index_];
     CloseFile();
-    if (file_index_ + 1 >= files_.size()) {
-      final_status_ = RawLogStatus::kEndOfLog;
-      return final_status_;
-    }
-    const RawLogStatus opened = OpenFile(file_index_ + 1);
-    if (opened != RawLogStatus::kOk) return opened;
+    const RawLogStatus opened = OpenFrom(file_index_ + 1);
+    if (opened != RawLogStatus::kOk || final_status_ != RawLogStatus::kOk) return final_status_;
   }
 }
 

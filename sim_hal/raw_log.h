@@ -57,7 +57,8 @@ inline constexpr uint8_t kRawCanError = 0x04;
 // Chain calls by passing the previous result as `crc`.
 [[nodiscard]] uint32_t Crc32(std::span<const uint8_t> bytes, uint32_t crc = 0);
 
-// True when the file at `path` starts with kRawLogMagic.
+// True when the file at `path` starts with kRawLogMagic (opened with O_NONBLOCK: a FIFO
+// gives false at once).
 [[nodiscard]] bool HasRawLogMagic(const std::string& path);
 
 struct RawLogWriterOptions {
@@ -74,20 +75,35 @@ struct RawLogWriterOptions {
   // the UTC time in seconds.
   int64_t start_monotonic_ns = -1;
   int64_t start_utc_ns = -1;
+  // After a failed rotation, an append tries to create the next file again at most this
+  // often (CLOCK_MONOTONIC_COARSE); every Flush() tries too.
+  int64_t rotation_retry_ns = 1'000'000'000;
 };
 
 struct RawLogWriterCounters {
-  uint64_t records = 0;          // records accepted into the buffer
-  uint64_t bytes = 0;            // bytes written to files (headers included)
-  uint64_t files = 0;            // files created
-  uint64_t write_errors = 0;     // failed write(2), open(2) or fdatasync(2) calls
-  uint64_t records_dropped = 0;  // records lost to a write error, or with no file open
+  uint64_t records = 0;            // records accepted into the buffer
+  uint64_t bytes = 0;              // bytes written to files (headers included)
+  uint64_t files = 0;              // files created
+  uint64_t write_errors = 0;       // failed write(2), open(2) or fdatasync(2) calls
+  uint64_t records_dropped = 0;    // records lost: to a write error, refused while no file
+                                   // could be created, or still held when Close() gave up
+  uint64_t rotation_failures = 0;  // failed attempts to create the session's next file
 };
 
 // Writes a recording session. Threads: one (the daemon's writer thread); Open/Append*/
 // Flush/Close from it only. A full disk or another write error is counted (write_errors,
 // records_dropped) and the session goes on: later records are written when the disk
 // accepts them again, and a record cut by the failure is skipped by the reader.
+//
+// A failed rotation (the next file cannot be created: the folder is gone or unwritable,
+// the disk is full, or the name is taken) keeps the sequence number: the writer holds the
+// records that follow in its buffer (at most one file's worth and the buffer's size; the
+// newest are refused and counted in records_dropped beyond that) and tries again to create
+// the same file name at each Flush() and, at most every rotation_retry_ns, on an append;
+// each failed attempt counts in rotation_failures and write_errors. The session's file
+// numbers so stay without holes: a hole seen by a reader is a lost file. Files are created
+// with O_CREAT | O_EXCL | O_NOFOLLOW: an existing file or a planted symlink at the name is
+// never followed nor overwritten (it is a failed rotation until it goes away).
 // Allocates: Open() only (the buffer, the config copy, the path).
 class RawLogWriter {
  public:
@@ -123,10 +139,18 @@ class RawLogWriter {
   // The file being written (empty before Open()).
   [[nodiscard]] std::string_view path() const { return path_.data(); }
   [[nodiscard]] uint32_t sequence() const { return sequence_; }
+  // True while the next file could not be created (records are held or refused).
+  [[nodiscard]] bool rotation_pending() const { return rotation_pending_; }
+  // The last failure to create a file ("cannot create PATH: REASON"); empty if none.
+  [[nodiscard]] std::string_view last_error() const { return error_.data(); }
 
  private:
   void Append(RawRecordType type, int64_t time_ns, std::span<const uint8_t> payload);
-  [[nodiscard]] bool OpenFile();  // the file of sequence_, with its header in the buffer
+  // Creates the file of sequence_ (fd_); false with error_ set and write_errors counted.
+  [[nodiscard]] bool CreateFile();
+  void PutHeader(uint8_t* p) const;  // header_bytes_ bytes
+  void Rotate();                     // closes the file, begins the next one or waits for it
+  void RetryRotation();
   void WriteBuffer();
   void CloseFile();
   void FormatPath();
@@ -142,6 +166,12 @@ class RawLogWriter {
   uint32_t sequence_ = 0;
   uint64_t file_bytes_ = 0;  // header and records of the current file, buffered included
   uint64_t file_records_ = 0;
+  std::size_t header_bytes_ = 0;
+  // The next file could not be created: buffer_ holds room for its header (zeros) and then
+  // the records kept for it; fd_ is -1.
+  bool rotation_pending_ = false;
+  int64_t last_attempt_ns_ = 0;  // CLOCK_MONOTONIC_COARSE
+  std::array<char, 4352> error_{};
   RawLogWriterCounters counters_;
 };
 
@@ -154,7 +184,8 @@ enum class RawLogStatus : uint8_t {
   kBadMagic,            // not a raw recording
   kUnsupportedVersion,  // a format version this reader does not know
   kCorruptHeader,       // a complete file header whose CRC or lengths are wrong
-  kSessionMismatch,     // the next file of the session belongs to another session
+  kTruncatedHeader,     // the first file read ends inside its header (or is empty)
+  kNotRegularFile,      // a FIFO, a device, a directory: never read
 };
 [[nodiscard]] const char* RawLogStatusName(RawLogStatus status);
 
@@ -181,6 +212,29 @@ struct RawLogRecord {
   std::span<const uint8_t> bytes;
   hal::CanFrame frame;  // kCanReceived, kCanSent (timestamp_ns = time_ns)
   uint32_t file_sequence = 0;
+  // The first record of a file that does not follow the file read before it (files of the
+  // session are missing or were skipped in between): the byte streams do not continue.
+  bool after_gap = false;
+};
+
+// Why part of a session is not replayed (RawLogReader::gaps()).
+enum class RawLogGapReason : uint8_t {
+  kMissing,         // no file of that name (deleted, or never written)
+  kNotRegularFile,  // the name is a FIFO, a device, a directory
+  kWrongSequence,   // the file's header carries another sequence number than its name
+  kOtherSession,    // the file's header carries another session's start times
+};
+[[nodiscard]] const char* RawLogGapReasonName(RawLogGapReason reason);
+
+struct RawLogGap {
+  RawLogGapReason reason = RawLogGapReason::kMissing;
+  uint32_t first = 0;  // the sequence numbers not replayed: first..last
+  uint32_t last = 0;
+  int64_t previous = -1;  // the number of the session's file before the gap (-1: none)
+  int64_t next = -1;      // and after it (-1: none, the gap is at the end)
+  // "recording-20261224-101500-002.lmlog is missing: the replay has a gap between 001 and
+  // 003", naming the file(s) without their folder.
+  std::string message;
 };
 
 struct RawLogReaderStats {
@@ -197,6 +251,9 @@ struct RawLogReaderStats {
   uint64_t tail_bytes = 0;       // the bytes of those torn tails
   uint64_t corrupt_records = 0;  // stretches of bad bytes before a valid record, skipped
   uint64_t bytes_skipped = 0;    // their bytes
+  uint64_t gaps = 0;             // entries of RawLogReader::gaps()
+  uint64_t files_missing = 0;    // session files not there (or not regular files)
+  uint64_t files_skipped = 0;    // files there whose header does not fit the session
 };
 
 // A few lines describing the statistics. Allocates.
@@ -211,9 +268,14 @@ class RawLogReader {
   RawLogReader(const RawLogReader&) = delete;
   RawLogReader& operator=(const RawLogReader&) = delete;
 
-  // Opens `path` (and finds the session's other files for kSession / kFromThisFile: the
-  // name's NNN replaced by the numbers before and after it). kOk, or an error status with
-  // error_message() naming the file.
+  // Opens `path` (and, for kSession / kFromThisFile, finds the session's other files: the
+  // folder's files named as `path` with another NNN). kSession reads from 000, kFromThisFile
+  // from path's number, both up to the highest number found; a number missing in between
+  // (or before the first file found, for kSession) is a gap, and so is a file whose header
+  // carries another sequence number than its name or another session's times (it is
+  // skipped when reached). Gaps never stop the read; gaps() names them. kOk, or an error
+  // status with error_message() naming the file (kTruncatedHeader when the first file ends
+  // inside its header; a later file torn there counts as a torn tail).
   [[nodiscard]] RawLogStatus Open(const std::string& path,
                                   RawLogScope scope = RawLogScope::kSession);
   // The next record in file order (records of unknown types skipped). After kEndOfLog or
@@ -229,12 +291,24 @@ class RawLogReader {
   [[nodiscard]] double fraction_read() const;
   // The files of the session that Open() found, in order.
   [[nodiscard]] const std::vector<std::string>& files() const { return files_; }
+  // The gaps found so far: the missing files from Open(), the skipped ones as they are
+  // reached (all of them once Next() has returned kEndOfLog).
+  [[nodiscard]] const std::vector<RawLogGap>& gaps() const { return gaps_; }
 
  private:
   enum class Parse : uint8_t { kRecord, kBad, kEnd };
 
+  enum class Opened : uint8_t { kOk, kSkipped, kFailed };
+
   RawLogStatus Fail(RawLogStatus status, std::string message);
-  [[nodiscard]] RawLogStatus OpenFile(std::size_t index);
+  // Opens files_[index] and reads its header; kSkipped adds a gap (the file is not part of
+  // the session), kFailed sets final_status_.
+  [[nodiscard]] Opened OpenFile(std::size_t index);
+  // OpenFile from `index` on, past skipped files; kOk (final_status_ kEndOfLog when no
+  // file is left) or the error.
+  [[nodiscard]] RawLogStatus OpenFrom(std::size_t index);
+  void AddGap(RawLogGapReason reason, uint32_t first, uint32_t last, int64_t previous, int64_t next,
+              const std::string& detail);
   void CloseFile();
   // Makes at least `n` bytes available at buffer_[begin_]; false at the end of the file
   // (or on a read error, then read_failed_ is set).
@@ -243,6 +317,13 @@ class RawLogReader {
 
   std::vector<std::string> files_;
   std::vector<uint64_t> file_sizes_;
+  // Each file's NNN (-1 for a name without one: no sequence check).
+  std::vector<int64_t> file_numbers_;
+  std::string stem_;  // the session's path without "-NNN.lmlog"
+  std::vector<RawLogGap> gaps_;
+  bool have_session_ = false;     // first_header_ holds the session's times
+  int64_t last_number_ = -1;      // the number of the last file whose records were read
+  bool gap_before_file_ = false;  // the current file does not follow the last one read
   uint64_t total_bytes_ = 0;
   uint64_t done_bytes_ = 0;  // bytes of the files finished
   std::size_t file_index_ = 0;

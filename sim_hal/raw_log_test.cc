@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <array>
@@ -293,6 +294,14 @@ TEST(RawLogTest, TruncationAtEveryOffsetReadsEveryCompleteRecordAndNothingElse) 
   for (std::size_t n = 0; n <= whole.size(); ++n) {
     WriteFile(cut, whole, n);
     RawLogReader reader;
+    if (n < header_end) {
+      // The first file must hold its whole header: nothing to read, said so.
+      ASSERT_EQ(reader.Open(cut.string()), RawLogStatus::kTruncatedHeader) << n;
+      EXPECT_NE(reader.error_message().find("truncated header"), std::string_view::npos)
+          << reader.error_message();
+      EXPECT_NE(reader.error_message().find(cut.filename().string()), std::string_view::npos);
+      continue;
+    }
     ASSERT_EQ(reader.Open(cut.string()), RawLogStatus::kOk) << n << ": " << reader.error_message();
     RawLogStatus status;
     const std::vector<Expected> got = ReadAll(&reader, &status);
@@ -306,7 +315,7 @@ TEST(RawLogTest, TruncationAtEveryOffsetReadsEveryCompleteRecordAndNothingElse) 
       ASSERT_EQ(got[i].bytes, expected[i].bytes) << n;
     }
     const bool at_boundary = n == header_end || (complete > 0 && ends[complete - 1] == n);
-    EXPECT_EQ(reader.stats().truncated_tail, (at_boundary || n == 0) ? 0u : 1u) << n;
+    EXPECT_EQ(reader.stats().truncated_tail, at_boundary ? 0u : 1u) << n;
     EXPECT_EQ(reader.stats().corrupt_records, 0u) << n;
   }
 }
@@ -375,7 +384,9 @@ TEST(RawLogTest, BadMagicAndUnsupportedVersionAreErrorsNamingTheFile) {
   WriteFile(bad, bytes, bytes.size());
   RawLogReader reader;
   EXPECT_EQ(reader.Open(bad.string()), RawLogStatus::kBadMagic);
-  EXPECT_NE(reader.error_message().find("other.lmlog"), std::string_view::npos);
+  EXPECT_NE(reader.error_message().find("other.lmlog: not a limo-mapper recording (bad magic)"),
+            std::string_view::npos)
+      << reader.error_message();
   EXPECT_FALSE(HasRawLogMagic(bad.string()));
   bytes[0] = 'L';
   bytes[8] = 7;  // version 7
@@ -412,6 +423,266 @@ TEST(RawLogTest, WriterRefusesBadOptionsAndAnExistingFile) {
   // Appends to a writer that is not open are ignored.
   again.AppendLidarReset(1);
   EXPECT_EQ(again.counters().records, 0u);
+}
+
+// Uniform records for the session tests: a 20-byte lidar chunk at time i (35 bytes each, so
+// 7 in a file of 300 bytes with its 44-byte header).
+constexpr uint64_t kSmallFile = 300;
+constexpr int kPerFile = 7;
+
+void AppendNumbered(RawLogWriter* w, int from, int to) {
+  for (int i = from; i < to; ++i) w->AppendLidarBytes(Bytes(20, static_cast<uint8_t>(i)), i);
+}
+
+std::vector<int64_t> ReadTimes(RawLogReader* reader, RawLogStatus* status) {
+  std::vector<int64_t> times;
+  RawLogRecord r;
+  while ((*status = reader->Next(&r)) == RawLogStatus::kOk) times.push_back(r.time_ns);
+  return times;
+}
+
+std::string SessionName(const std::string& prefix, uint32_t n) {
+  char name[96];
+  std::snprintf(name, sizeof(name), "%s-20261213-010203-%03u.lmlog", prefix.c_str(), n);
+  return name;
+}
+
+// The defect: with the folder gone when file 001 was due, every later record advanced the
+// sequence number (000, then 1886), and replay read 000 alone without a word. Now the number
+// stays, the attempts are bounded, the records held for the file are written when it can be
+// created, and the session reads back whole.
+TEST(RawLogTest, FailedRotationKeepsTheSequenceHoldsRecordsAndRetries) {
+  const fs::path root = TestDir("rotation_failure");
+  const fs::path dir = root / "rec";
+  RawLogWriter w;
+  std::string error;
+  RawLogWriterOptions options = TestOptions();
+  options.max_file_bytes = kSmallFile;
+  options.rotation_retry_ns = int64_t{1} << 62;  // appends never retry: only Flush() does
+  ASSERT_TRUE(w.Open(dir.string(), "rot", "", options, &error)) << error;
+  AppendNumbered(&w, 0, kPerFile);  // file 000 is full
+  EXPECT_EQ(w.sequence(), 0u);
+  // The folder is replaced by a file: creating 001 fails with ENOTDIR (a real failure, also
+  // as root, who may write into any folder).
+  fs::rename(dir, root / "rec.moved");
+  std::ofstream(dir) << "not a folder\n";
+  AppendNumbered(&w, kPerFile, 1000);
+  EXPECT_EQ(w.sequence(), 1u);
+  EXPECT_TRUE(w.rotation_pending());
+  EXPECT_EQ(w.counters().rotation_failures, 1u);  // one attempt, not one per record
+  EXPECT_EQ(w.counters().files, 1u);
+  // One file's worth is held for 001; the rest is refused and counted.
+  EXPECT_EQ(w.counters().records_dropped, static_cast<uint64_t>(1000 - 2 * kPerFile));
+  EXPECT_NE(w.last_error().find(SessionName("rot", 1)), std::string_view::npos) << w.last_error();
+  EXPECT_NE(w.last_error().find("Not a directory"), std::string_view::npos) << w.last_error();
+  w.Flush();  // each flush tries again
+  EXPECT_EQ(w.counters().rotation_failures, 2u);
+  EXPECT_TRUE(w.rotation_pending());
+  EXPECT_EQ(w.sequence(), 1u);
+
+  // The folder comes back: the next flush creates 001 with the held records.
+  fs::remove(dir);
+  fs::rename(root / "rec.moved", dir);
+  w.Flush();
+  EXPECT_FALSE(w.rotation_pending());
+  EXPECT_EQ(w.counters().files, 2u);
+  AppendNumbered(&w, 1000, 1020);
+  w.Close();
+  EXPECT_EQ(w.counters().rotation_failures, 2u);
+  EXPECT_GE(w.sequence(), 4u);
+
+  RawLogReader reader;
+  ASSERT_EQ(reader.Open((dir / SessionName("rot", 0)).string()), RawLogStatus::kOk)
+      << reader.error_message();
+  RawLogStatus status;
+  const std::vector<int64_t> times = ReadTimes(&reader, &status);
+  ASSERT_EQ(status, RawLogStatus::kEndOfLog) << reader.error_message();
+  EXPECT_TRUE(reader.gaps().empty());
+  EXPECT_EQ(reader.files().size(), w.sequence() + 1);
+  ASSERT_EQ(times.size(), static_cast<std::size_t>(2 * kPerFile + 20));
+  for (int i = 0; i < 2 * kPerFile; ++i) EXPECT_EQ(times[i], i);  // 000 and the held ones
+  EXPECT_EQ(times[2 * kPerFile], 1000);
+  EXPECT_EQ(times.size() + w.counters().records_dropped, 1020u);  // every record accounted
+}
+
+// A planted symlink (or any file) at the next file's name is never followed nor overwritten:
+// the rotation waits for the name, and appends retry at most every rotation_retry_ns.
+TEST(RawLogTest, APlantedSymlinkAtTheNextNameIsAFailedRotationNeverFollowed) {
+  const fs::path dir = TestDir("rotation_symlink");
+  const fs::path victim = dir / "victim.txt";
+  std::ofstream(victim) << "keep me\n";
+  fs::create_symlink(victim, dir / SessionName("sym", 1));
+  RawLogWriter w;
+  std::string error;
+  RawLogWriterOptions options = TestOptions();
+  options.max_file_bytes = kSmallFile;
+  options.rotation_retry_ns = 0;  // every append retries: the name stays taken anyway
+  ASSERT_TRUE(w.Open(dir.string(), "sym", "", options, &error)) << error;
+  AppendNumbered(&w, 0, kPerFile + 3);
+  EXPECT_TRUE(w.rotation_pending());
+  EXPECT_EQ(w.sequence(), 1u);
+  EXPECT_EQ(w.counters().rotation_failures, 3u);  // the rotation and two retries
+  EXPECT_NE(w.last_error().find("File exists"), std::string_view::npos) << w.last_error();
+  w.Flush();
+  EXPECT_EQ(ReadFile(victim).size(), 8u);
+  EXPECT_TRUE(fs::is_symlink(dir / SessionName("sym", 1)));
+  AppendNumbered(&w, kPerFile + 3, 2 * kPerFile);  // 001's worth held: 7..13
+  EXPECT_EQ(w.counters().records_dropped, 0u);
+  // The name is freed: the next append creates a regular file there with the held records,
+  // and itself goes to 002 (001 is full).
+  fs::remove(dir / SessionName("sym", 1));
+  AppendNumbered(&w, 2 * kPerFile, 2 * kPerFile + 1);
+  EXPECT_FALSE(w.rotation_pending());
+  EXPECT_EQ(w.sequence(), 2u);
+  w.Close();
+  EXPECT_FALSE(fs::is_symlink(dir / SessionName("sym", 1)));
+  EXPECT_EQ(ReadFile(victim).size(), 8u);
+  for (const uint32_t n : {0u, 1u, 2u}) {
+    EXPECT_LE(fs::file_size(dir / SessionName("sym", n)), kSmallFile) << n;
+  }
+  RawLogReader reader;
+  ASSERT_EQ(reader.Open((dir / SessionName("sym", 1)).string()), RawLogStatus::kOk);
+  RawLogStatus status;
+  const std::vector<int64_t> times = ReadTimes(&reader, &status);
+  ASSERT_EQ(times.size(), static_cast<std::size_t>(2 * kPerFile + 1));
+  for (std::size_t i = 0; i < times.size(); ++i) EXPECT_EQ(times[i], static_cast<int64_t>(i));
+  EXPECT_EQ(w.counters().records_dropped, 0u);
+  EXPECT_TRUE(reader.gaps().empty());
+}
+
+// A session read names every file it does not replay: missing ones in the middle or at the
+// start, names that are not regular files, and files whose header does not fit the name or
+// the session; the read goes on past each gap and marks the first record after it.
+TEST(RawLogTest, ASessionReadNamesEveryGap) {
+  const fs::path dir = TestDir("gaps");
+  RawLogWriter w;
+  std::string error;
+  RawLogWriterOptions options = TestOptions();
+  options.max_file_bytes = kSmallFile;
+  ASSERT_TRUE(w.Open(dir.string(), "gap", "", options, &error)) << error;
+  AppendNumbered(&w, 0, 12 * kPerFile);  // files 000..011
+  w.Close();
+  ASSERT_EQ(w.sequence(), 11u);
+  // Another session in the same second (another monotonic start), to plant its file.
+  RawLogWriterOptions other_options = options;
+  other_options.start_monotonic_ns += 1;
+  RawLogWriter other;
+  ASSERT_TRUE(other.Open((dir / "other").string(), "gap", "", other_options, &error)) << error;
+  AppendNumbered(&other, 0, 9 * kPerFile);
+  other.Close();
+
+  fs::remove(dir / SessionName("gap", 2));
+  fs::remove(dir / SessionName("gap", 4));
+  fs::remove(dir / SessionName("gap", 5));
+  fs::copy_file(dir / SessionName("gap", 1), dir / SessionName("gap", 6),
+                fs::copy_options::overwrite_existing);  // says sequence 001
+  fs::copy_file(dir / "other" / SessionName("gap", 8), dir / SessionName("gap", 8),
+                fs::copy_options::overwrite_existing);
+  fs::remove(dir / SessionName("gap", 10));
+  fs::create_directory(dir / SessionName("gap", 10));  // a folder at the name
+
+  for (const uint32_t start : {0u, 3u, 11u}) {
+    RawLogReader reader;
+    ASSERT_EQ(reader.Open((dir / SessionName("gap", start)).string()), RawLogStatus::kOk)
+        << reader.error_message();
+    RawLogStatus status;
+    std::vector<int64_t> times;
+    std::vector<int64_t> after_gap;
+    RawLogRecord r;
+    while ((status = reader.Next(&r)) == RawLogStatus::kOk) {
+      times.push_back(r.time_ns);
+      if (r.after_gap) after_gap.push_back(r.time_ns);
+    }
+    ASSERT_EQ(status, RawLogStatus::kEndOfLog) << reader.error_message();
+    std::vector<int64_t> expected;
+    for (const int file : {0, 1, 3, 7, 9, 11}) {
+      for (int k = 0; k < kPerFile; ++k) expected.push_back(file * kPerFile + k);
+    }
+    EXPECT_EQ(times, expected) << start;
+    EXPECT_EQ(after_gap,
+              (std::vector<int64_t>{3 * kPerFile, 7 * kPerFile, 9 * kPerFile, 11 * kPerFile}));
+    const std::vector<RawLogGap>& gaps = reader.gaps();
+    ASSERT_EQ(gaps.size(), 5u) << start;
+    std::vector<std::string> messages;
+    for (const RawLogGap& g : gaps) messages.push_back(g.message);
+    std::sort(messages.begin(), messages.end());
+    EXPECT_EQ(messages[0],
+              SessionName("gap", 2) + " is missing: the replay has a gap between 001 and 003");
+    EXPECT_EQ(messages[1], SessionName("gap", 4) + " to " + SessionName("gap", 5) +
+                               " are missing (2 files): the replay has a gap between 003 and 006");
+    EXPECT_EQ(messages[2], SessionName("gap", 6) +
+                               ": its header says sequence 001, not 006: skipped; the replay has "
+                               "a gap between 003 and 007");
+    EXPECT_EQ(messages[3], SessionName("gap", 8) +
+                               ": its header carries another session's start time: skipped; the "
+                               "replay has a gap between 007 and 009");
+    EXPECT_EQ(messages[4], SessionName("gap", 10) +
+                               " is not a regular file: the replay has a gap between 009 and 011");
+    EXPECT_EQ(reader.stats().gaps, 5u);
+    EXPECT_EQ(reader.stats().files_missing, 4u);
+    EXPECT_EQ(reader.stats().files_skipped, 2u);
+    EXPECT_NE(FormatRawLogStats(reader.stats()).find("5 gaps (4 files missing, 2 skipped)"),
+              std::string::npos);
+  }
+  // From a file on: the gaps before it are not the read's.
+  RawLogReader from;
+  ASSERT_EQ(from.Open((dir / SessionName("gap", 7)).string(), RawLogScope::kFromThisFile),
+            RawLogStatus::kOk);
+  RawLogStatus status;
+  EXPECT_EQ(ReadTimes(&from, &status).size(), static_cast<std::size_t>(3 * kPerFile));
+  EXPECT_EQ(from.gaps().size(), 2u);
+  // The first file missing: the replay begins later, and says so.
+  fs::remove(dir / SessionName("gap", 0));
+  RawLogReader late;
+  ASSERT_EQ(late.Open((dir / SessionName("gap", 1)).string()), RawLogStatus::kOk);
+  ASSERT_FALSE(late.gaps().empty());
+  EXPECT_EQ(late.gaps()[0].message,
+            SessionName("gap", 0) + " is missing: the replay begins at 001");
+  EXPECT_EQ(late.gaps()[0].previous, -1);
+  EXPECT_EQ(late.gaps()[0].next, 1);
+}
+
+// The original report: file 000, then 1886 (every failed record took a number).
+TEST(RawLogTest, AFarLaterFileOfTheSessionIsFoundAndTheGapNamed) {
+  const fs::path dir = TestDir("far_gap");
+  RawLogWriter w;
+  std::string error;
+  RawLogWriterOptions options = TestOptions();
+  options.max_file_bytes = kSmallFile;
+  ASSERT_TRUE(w.Open(dir.string(), "far", "", options, &error)) << error;
+  AppendNumbered(&w, 0, 2 * kPerFile);  // 000, 001
+  w.Close();
+  std::vector<char> second = ReadFile(dir / SessionName("far", 1));
+  second[32] = static_cast<char>(1886 & 0xff);  // the header's sequence: 1886, CRC redone
+  second[33] = static_cast<char>(1886 >> 8);
+  const std::size_t crc_at = kRawLogHeaderFixedBytes;
+  const uint32_t crc =
+      Crc32(std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(second.data()), crc_at));
+  for (int i = 0; i < 4; ++i) second[crc_at + i] = static_cast<char>(crc >> (8 * i));
+  fs::remove(dir / SessionName("far", 1));
+  WriteFile(dir / SessionName("far", 1886), second, second.size());
+  RawLogReader reader;
+  ASSERT_EQ(reader.Open((dir / SessionName("far", 0)).string()), RawLogStatus::kOk);
+  RawLogStatus status;
+  EXPECT_EQ(ReadTimes(&reader, &status).size(), static_cast<std::size_t>(2 * kPerFile));
+  EXPECT_EQ(status, RawLogStatus::kEndOfLog) << reader.error_message();
+  ASSERT_EQ(reader.gaps().size(), 1u);
+  EXPECT_EQ(reader.gaps()[0].message, SessionName("far", 1) + " to " + SessionName("far", 1885) +
+                                          " are missing (1885 files): the replay has a gap "
+                                          "between 000 and 1886");
+}
+
+TEST(RawLogTest, NonRegularFilesAreRefusedAtOnce) {
+  const fs::path dir = TestDir("not_regular");
+  const fs::path fifo = dir / "fifo-20261213-010203-000.lmlog";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0644), 0);
+  RawLogReader reader;
+  EXPECT_EQ(reader.Open(fifo.string()), RawLogStatus::kNotRegularFile);
+  EXPECT_NE(reader.error_message().find("is not a regular file"), std::string_view::npos);
+  EXPECT_FALSE(HasRawLogMagic(fifo.string()));  // O_NONBLOCK: no writer, no wait
+  EXPECT_EQ(reader.Open(dir.string()), RawLogStatus::kNotRegularFile);
+  EXPECT_EQ(reader.Open("/dev/zero"), RawLogStatus::kNotRegularFile);
+  EXPECT_EQ(reader.error_message(), "/dev/zero is not a regular file");
 }
 
 // The child's part of AFullDiskIsCountedNeverFatal; exits 0 when the writer behaved.
