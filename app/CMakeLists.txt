@@ -4,7 +4,7 @@ limo_library(NAME limo_app FOLDER app
               CLI11::CLI11 PkgConfig::TOMLPP PkgConfig::SYSTEMD)
 add_executable(limo-mapper main.cc
   cmd_bench.cc bench_plot.cc bench_solvers.cc bench_workloads.cc
-  slam_config.cc daemon_config.cc
+  slam_config.cc daemon_config.cc toml_limits.cc
   cmd_lidar.cc
   cmd_chassis.cc
   cmd_demo.cc demo_sim.cc ${CMAKE_CURRENT_BINARY_DIR}/demo_world_embedded.cc
@@ -35,15 +35,19 @@ install(TARGETS limo-mapper RUNTIME DESTINATION bin)
 
 # A raw recording of the real drivers on the simulated robot replays to the same poses.
 limo_test(NAME raw_replay_test
-          SOURCES raw_replay_test.cc raw_replay.cc replay.cc slam_config.cc demo_sim.cc
+          SOURCES raw_replay_test.cc raw_replay.cc replay.cc slam_config.cc toml_limits.cc
+                  demo_sim.cc
           LIBS limo_app LABELS recording slam)
 
 # The [trajectory_builder_2d] config loader, compiled in beside its test (as limo-mapper does).
-limo_test(NAME slam_config_test SOURCES slam_config_test.cc slam_config.cc LIBS limo_app
-          LABELS config)
+limo_test(NAME slam_config_test SOURCES slam_config_test.cc slam_config.cc toml_limits.cc
+          LIBS limo_app LABELS config)
 # The daemon's config (app/daemon_config.h) and the shipped config files.
 limo_test(NAME daemon_config_test SOURCES daemon_config_test.cc daemon_config.cc slam_config.cc
-          LIBS limo_app LABELS config)
+          toml_limits.cc LIBS limo_app LABELS config)
+# The bounded pre-check of TOML text (depth, line length, size) before toml++ parses it.
+limo_test(NAME toml_limits_test SOURCES toml_limits_test.cc toml_limits.cc slam_config.cc
+          daemon_config.cc LIBS limo_app LABELS config)
 # The simulated LIMO in real time (the daemon's simulated devices) under the real drivers.
 limo_test(NAME sim_robot_test SOURCES sim_robot_test.cc sim_robot.cc demo_sim.cc LIBS limo_app
           LABELS sim_hal lidar chassis)
@@ -86,3 +90,4 @@ add_library(limo_daemon STATIC daemon.cc slam_loop.cc map_writer.cc)
 target_link_libraries(limo_daemon PUBLIC limo_app limo_control limo_hal_linux)
 target_sources(limo-mapper PRIVATE cmd_run.cc)
 target_link_libraries(limo-mapper PRIVATE limo_daemon)
+

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "app/slam_config.h"
+#include "app/toml_limits.h"
 #include "app/toml_text.h"
 #include "core/scan_matcher_2d.h"
 
@@ -571,6 +572,8 @@ void AddSlamErrors(std::string_view source, const std::string& message,
 
 bool ParseImpl(std::string_view toml_text, std::string_view source_name,
                const std::string& base_dir, DaemonConfig* config, std::string* error) {
+  // toml++ recurses per key part and nesting level: refuse deep text before it sees it.
+  if (!CheckTomlLimits(toml_text, source_name, error)) return false;
   toml::table root;
   try {
     root = toml::parse(toml_text, source_name);

@@ -18,8 +18,9 @@
 //     sockaddr_un's sun_path (kMaxSocketPathBytes);
 //   * every error reads "<source>:<line>:<column>: <dotted.key>: <what> (got <value>;
 //     expected <accepted>)"; the [trajectory_builder_2d] and [pose_graph] errors are
-//     slam_config's; malformed TOML gives toml++'s message with its line and column; several
-//     errors go on separate lines, in file order. No exception escapes.
+//     slam_config's; text beyond app/toml_limits.h's bounds gives that check's message
+//     before toml++ sees it; malformed TOML gives toml++'s message with its line and column;
+//     several errors go on separate lines, in file order. No exception escapes.
 //
 // Paths: sim.world, when relative, is resolved against `base_dir` (LoadDaemonConfig: the
 // config file's folder) and stored resolved, made absolute and lexically normal, so

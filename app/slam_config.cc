@@ -22,6 +22,7 @@
 #include <variant>
 #include <vector>
 
+#include "app/toml_limits.h"
 #include "app/toml_text.h"
 #include "core/scan_matcher_2d.h"
 #include "core/voxel_filter_2d.h"
@@ -598,6 +599,8 @@ void Revert(const Entry& entry, Settings* settings) {
 
 bool ParseImpl(std::string_view toml_text, std::string_view source_name, SlamOptions* options,
                std::string* error, std::span<const std::string_view> reserved_tables) {
+  // toml++ recurses per key part and nesting level: refuse deep text before it sees it.
+  if (!CheckTomlLimits(toml_text, source_name, error)) return false;
   toml::table root;
   try {
     root = toml::parse(toml_text, source_name);

@@ -10,6 +10,7 @@ if(NOT LIMO_SANITIZE)
             LIBS limo_alloc_guard limo_core LABELS alloc)
   limo_test(NAME local_slam_alloc_test
             SOURCES local_slam_alloc_test.cc ${PROJECT_SOURCE_DIR}/app/slam_config.cc
+                    ${PROJECT_SOURCE_DIR}/app/toml_limits.cc
             LIBS limo_alloc_guard limo_app LABELS alloc slam)
   target_include_directories(local_slam_alloc_test PRIVATE "${PROJECT_SOURCE_DIR}/tests/slam")
   # The daemon's SLAM loop (app/slam_loop.h) on its own thread.

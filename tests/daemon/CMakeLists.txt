@@ -2,6 +2,7 @@
 # (daemon_test), and in this process with faults injected into the robot (daemon_faults_test).
 set(LIMO_DAEMON_APP_SOURCES
     ${PROJECT_SOURCE_DIR}/app/daemon_config.cc ${PROJECT_SOURCE_DIR}/app/slam_config.cc
+    ${PROJECT_SOURCE_DIR}/app/toml_limits.cc
     ${PROJECT_SOURCE_DIR}/app/sim_robot.cc ${PROJECT_SOURCE_DIR}/app/demo_sim.cc
     ${PROJECT_SOURCE_DIR}/app/gpio_panel.cc ${PROJECT_SOURCE_DIR}/app/systemd_notify.cc
     ${PROJECT_SOURCE_DIR}/app/map_files.cc ${PROJECT_SOURCE_DIR}/app/trajectory_file.cc)
