@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
 #include <toml++/toml.h>
 #include <filesystem>
 #include <fstream>
@@ -848,6 +849,16 @@ TEST(DaemonConfigTest, FilesThatCannotBeRead) {
   }
   EXPECT_FALSE(app::LoadDaemonConfig(big, &config, &error));
   EXPECT_THAT(error, HasSubstr("larger than"));
+
+  // A FIFO or a device is refused at once, without waiting for a writer or reading forever.
+  const std::string fifo = std::string(LIMO_TEST_TMP_DIR) + "/daemon_config.fifo";
+  std::filesystem::remove(fifo);
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_FALSE(app::LoadDaemonConfig(fifo, &config, &error));
+  EXPECT_EQ(error, fifo + " is not a regular file (a FIFO); expected a config file");
+  std::filesystem::remove(fifo);
+  EXPECT_FALSE(app::LoadDaemonConfig("/dev/zero", &config, &error));
+  EXPECT_EQ(error, "/dev/zero is not a regular file (a character device); expected a config file");
 
   // A file in another folder resolves its world there.
   const std::string dir = std::string(LIMO_TEST_TMP_DIR) + "/daemon_config_dir";

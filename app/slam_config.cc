@@ -1,5 +1,9 @@
 #include "app/slam_config.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <toml++/toml.h>
 #include <algorithm>
 #include <array>
@@ -667,33 +671,69 @@ bool ParseLocalSlamOptions(std::string_view toml_text, std::string_view source_n
   return true;
 }
 
+namespace {
+
+// "a FIFO", "a character device", ... for a file that is not a regular one.
+const char* FileTypeName(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a regular file";
+}
+
+struct FdCloser {
+  int fd;
+  ~FdCloser() { close(fd); }
+};
+
+}  // namespace
+
 bool ReadConfigFile(const std::string& path, std::string* text, std::string* error) {
   try {
-    std::error_code ec;
-    if (std::filesystem::is_directory(path, ec)) {
+    // O_NONBLOCK: a FIFO opens at once instead of waiting for a writer; fstat then refuses it.
+    const int fd = open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) {
+      *error = path + ": cannot open: " + std::strerror(errno);
+      return false;
+    }
+    const FdCloser closer{fd};
+    struct stat st {};
+    if (fstat(fd, &st) != 0) {
+      *error = path + ": cannot stat: " + std::strerror(errno);
+      return false;
+    }
+    if (S_ISDIR(st.st_mode)) {
       *error = path + ": is a directory, not a config file";
       return false;
     }
-    const std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(path.c_str(), "rb"),
-                                                               &std::fclose);
-    if (!file) {
-      *error = path + ": cannot open: " + std::strerror(errno);
+    if (!S_ISREG(st.st_mode)) {
+      *error = path + " is not a regular file (" + FileTypeName(st.st_mode) +
+               "); expected a config file";
+      return false;
+    }
+    if (static_cast<uint64_t>(st.st_size) > kMaxConfigBytes) {
+      *error =
+          path + ": larger than " + std::to_string(kMaxConfigBytes) + " bytes; not a config file";
       return false;
     }
     text->clear();
     char buffer[4096];
-    std::size_t n = 0;
-    while ((n = std::fread(buffer, 1, sizeof(buffer), file.get())) > 0) {
-      text->append(buffer, n);
-      if (text->size() > kMaxConfigBytes) {
+    for (;;) {
+      const ssize_t n = read(fd, buffer, sizeof(buffer));
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        *error = path + ": read error: " + std::strerror(errno);
+        return false;
+      }
+      if (n == 0) break;
+      text->append(buffer, static_cast<std::size_t>(n));
+      if (text->size() > kMaxConfigBytes) {  // the file grew while read
         *error =
             path + ": larger than " + std::to_string(kMaxConfigBytes) + " bytes; not a config file";
         return false;
       }
-    }
-    if (std::ferror(file.get())) {
-      *error = path + ": read error: " + std::strerror(errno);
-      return false;
     }
     return true;
   } catch (const std::exception& e) {

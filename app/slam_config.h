@@ -71,7 +71,9 @@ struct SlamOptions {
     std::span<const std::string_view> reserved_tables = kDaemonTables);
 
 // Reads the config file at `path` (at most kMaxConfigBytes) into *text. False with *error
-// naming the path and the reason (missing, a directory, too large, a read error).
+// naming the path and the reason (missing, a directory, too large, a read error, or not a
+// regular file: "f is not a regular file (a FIFO)"). Never blocks on a FIFO or a device (the
+// file is opened O_NONBLOCK and must be a regular file before it is read).
 [[nodiscard]] bool ReadConfigFile(const std::string& path, std::string* text, std::string* error);
 // Larger files are refused (a config is a few kilobytes; this keeps a wrong path to a
 // huge file from being read whole).
