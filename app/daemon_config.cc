@@ -25,6 +25,7 @@
 #include "app/toml_limits.h"
 #include "app/toml_text.h"
 #include "core/scan_matcher_2d.h"
+#include "sim_hal/world_file.h"
 
 namespace app {
 namespace {
@@ -404,6 +405,15 @@ class Reader {
       } else if (status.type() == std::filesystem::file_type::directory) {
         ErrorAt("sim.world", "is a directory: " + resolved,
                 Quote(c.sim.world) + "; expected a world file");
+      } else if (status.type() != std::filesystem::file_type::regular) {
+        // A FIFO or a device (/dev/zero) would block the reader or never end.
+        ErrorAt("sim.world", resolved + " is not a regular file",
+                Quote(c.sim.world) + "; expected a world file");
+      } else if (const std::uintmax_t size = std::filesystem::file_size(resolved, ec);
+                 !ec && size > sim::kMaxWorldFileBytes) {
+        ErrorAt("sim.world",
+                resolved + " is larger than " + std::to_string(sim::kMaxWorldFileBytes) + " bytes",
+                Quote(c.sim.world) + "; expected a world file (a few kilobytes)");
       }
       config_->sim.world = resolved;
     }

@@ -14,7 +14,8 @@
 //     accepted where a number is expected; a float where an integer is expected is not);
 //   * every value is range-checked, then the cross-field rules: gpio.enabled needs at least
 //     one line; two GPIO lines may not be equal; a simulated device needs sim.world; a
-//     sim.world that is set must name an existing file; control.socket_path fits
+//     sim.world that is set must name an existing regular file of at most
+//     sim::kMaxWorldFileBytes (not a FIFO or a device); control.socket_path fits
 //     sockaddr_un's sun_path (kMaxSocketPathBytes);
 //   * every error reads "<source>:<line>:<column>: <dotted.key>: <what> (got <value>;
 //     expected <accepted>)"; the [trajectory_builder_2d] and [pose_graph] errors are

@@ -720,6 +720,18 @@ TEST(DaemonConfigTest, AWorldThatDoesNotExistNamesTheResolvedPath) {
   EXPECT_THAT(p.error, HasSubstr("no such file: /worlds/apartment.world"));
 }
 
+// A world that is not a regular file (/dev/zero would be read forever) or is too large.
+TEST(DaemonConfigTest, AWorldThatIsNotARegularFile) {
+  DaemonConfig config;
+  std::string error;
+  EXPECT_FALSE(
+      app::ParseDaemonConfig("[lidar]\nsource = \"simulated\"\n[sim]\nworld = \"/dev/zero\"\n",
+                             "t.toml", "", &config, &error));
+  EXPECT_EQ(error,
+            "t.toml:4:1: sim.world: /dev/zero is not a regular file (got \"/dev/zero\"; expected "
+            "a world file)");
+}
+
 TEST(DaemonConfigTest, GpioEnabledWithoutLines) {
   EXPECT_EQ(ErrorOf("[gpio]\nchip = \"gpiochip1\"\nenabled = true\n"),
             "test.toml:3:1: gpio.enabled: no GPIO line is set (got true; expected at least one "

@@ -1,9 +1,14 @@
 #include "sim_hal/world_file.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <array>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <numbers>
@@ -164,19 +169,43 @@ std::optional<WorldFile> ParseWorldText(std::string_view text, std::string_view 
 }
 
 std::optional<WorldFile> LoadWorldFile(const std::string& path, std::string* error) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (f == nullptr) {
+  // O_NONBLOCK: a FIFO opens at once (and is then refused) instead of waiting for a writer.
+  const int fd = open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) {
     *error = path + ": " + std::strerror(errno);
     return std::nullopt;
   }
   std::string text;
-  std::array<char, 4096> buffer;
-  std::size_t n = 0;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), f)) > 0) text.append(buffer.data(), n);
-  const bool read_error = std::ferror(f) != 0;
-  std::fclose(f);
-  if (read_error) {
-    *error = path + ": read error";
+  std::string failure;
+  struct stat st {};
+  if (fstat(fd, &st) != 0) {
+    failure = path + ": " + std::strerror(errno);
+  } else if (S_ISDIR(st.st_mode)) {
+    failure = path + ": is a directory";
+  } else if (!S_ISREG(st.st_mode)) {
+    failure = path + " is not a regular file";
+  } else if (static_cast<uint64_t>(st.st_size) > kMaxWorldFileBytes) {
+    failure = path + ": larger than " + std::to_string(kMaxWorldFileBytes) + " bytes";
+  } else {
+    std::array<char, 4096> buffer;
+    for (;;) {
+      const ssize_t n = read(fd, buffer.data(), buffer.size());
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0) {
+        failure = path + ": read error: " + std::strerror(errno);
+        break;
+      }
+      if (n == 0) break;
+      text.append(buffer.data(), static_cast<std::size_t>(n));
+      if (text.size() > kMaxWorldFileBytes) {  // it grew while read: never read without bound
+        failure = path + ": larger than " + std::to_string(kMaxWorldFileBytes) + " bytes";
+        break;
+      }
+    }
+  }
+  close(fd);
+  if (!failure.empty()) {
+    *error = failure;
     return std::nullopt;
   }
   if (text.find('\0') != std::string::npos) {

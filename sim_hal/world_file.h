@@ -21,6 +21,7 @@
 // Units: metres, radians in the parsed result. Threads: any (no shared state).
 // Allocates: freely (set-up only, never in a simulation loop).
 
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -48,7 +49,12 @@ struct WorldFile {
 [[nodiscard]] std::optional<WorldFile> ParseWorldText(std::string_view text, std::string_view name,
                                                       std::string* error);
 
-// Reads and parses the file at `path`; an unreadable file gives "<path>: <reason>".
+// World files larger than this are refused (the shipped worlds are a few kilobytes).
+inline constexpr std::size_t kMaxWorldFileBytes = std::size_t{64} << 20;
+
+// Reads and parses the file at `path`; an unreadable file gives "<path>: <reason>". The file
+// must be a regular file ("<path> is not a regular file": a FIFO or a device is refused
+// without blocking on it) of at most kMaxWorldFileBytes; never more is read.
 [[nodiscard]] std::optional<WorldFile> LoadWorldFile(const std::string& path, std::string* error);
 
 }  // namespace sim

@@ -1,9 +1,11 @@
 #include "sim_hal/world_file.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <numbers>
 #include <string>
@@ -111,6 +113,21 @@ TEST(WorldFileTest, MissingFileIsNamed) {
   EXPECT_EQ(error, "/nonexistent/x.world: No such file or directory");
   EXPECT_FALSE(LoadWorldFile("/", &error).has_value());
   EXPECT_NE(error.find("/: "), std::string::npos) << error;
+}
+
+// A device or a FIFO is refused without reading (or waiting on) it: /dev/zero never ends.
+TEST(WorldFileTest, OnlyARegularFileIsRead) {
+  std::string error;
+  EXPECT_FALSE(LoadWorldFile("/dev/zero", &error).has_value());
+  EXPECT_EQ(error, "/dev/zero is not a regular file");
+  const std::string fifo = std::string(LIMO_TEST_TMP_DIR) + "/world_file_test.fifo";
+  std::filesystem::create_directories(LIMO_TEST_TMP_DIR);
+  std::filesystem::remove(fifo);
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_FALSE(LoadWorldFile(fifo, &error).has_value());
+  EXPECT_EQ(error, fifo + " is not a regular file");
+  std::filesystem::remove(fifo);
+  EXPECT_EQ(kMaxWorldFileBytes, std::size_t{64} << 20);
 }
 
 // The world that ships with the demo: a closed flat of 12 x 9 m, furnished, with a path that
