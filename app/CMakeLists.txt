@@ -4,7 +4,7 @@ limo_library(NAME limo_app FOLDER app
               CLI11::CLI11 PkgConfig::TOMLPP PkgConfig::SYSTEMD)
 add_executable(limo-mapper main.cc
   cmd_bench.cc bench_plot.cc bench_solvers.cc bench_workloads.cc
-  slam_config.cc daemon_config.cc toml_limits.cc
+  slam_config.cc daemon_config.cc toml_limits.cc preflight.cc
   cmd_lidar.cc
   cmd_chassis.cc
   cmd_demo.cc demo_sim.cc ${CMAKE_CURRENT_BINARY_DIR}/demo_world_embedded.cc
@@ -48,6 +48,9 @@ limo_test(NAME daemon_config_test SOURCES daemon_config_test.cc daemon_config.cc
 # The bounded pre-check of TOML text (depth, line length, size) before toml++ parses it.
 limo_test(NAME toml_limits_test SOURCES toml_limits_test.cc toml_limits.cc slam_config.cc
           daemon_config.cc LIBS limo_app LABELS config)
+# Whether a valid config can run here (memory of the capacities, output folder).
+limo_test(NAME preflight_test SOURCES preflight_test.cc preflight.cc daemon_config.cc
+          slam_config.cc toml_limits.cc LIBS limo_app LABELS config)
 # The simulated LIMO in real time (the daemon's simulated devices) under the real drivers.
 limo_test(NAME sim_robot_test SOURCES sim_robot_test.cc sim_robot.cc demo_sim.cc LIBS limo_app
           LABELS sim_hal lidar chassis)

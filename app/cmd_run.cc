@@ -10,6 +10,7 @@
 #include "app/commands.h"
 #include "app/daemon.h"
 #include "app/daemon_config.h"
+#include "app/preflight.h"
 
 namespace app {
 namespace {
@@ -30,6 +31,12 @@ int RunDaemon(const RunArgs& args) {
   if (args.print_config) {
     std::fputs(FormatDaemonConfig(config).c_str(), stdout);
     return kExitOk;
+  }
+  // A valid config can still not run here: more memory than allowed or present, an output
+  // folder that cannot be written. Refused before the daemon reserves anything.
+  if (!CheckDaemonCanRun(config, &error)) {
+    std::fprintf(stderr, "limo-mapper run: %s: %s\n", args.config_path.c_str(), error.c_str());
+    return kExitUsage;
   }
   if (args.check) {
     std::printf("%s: ok\n", args.config_path.c_str());
@@ -64,7 +71,9 @@ void AddRunCommand(CLI::App& parent, int* exit_code) {
       "directory periodically, on request and at SIGTERM. systemd Type=notify.");
   run->add_option("--config,-c", args->config_path, "TOML config (see config/limo-mapper.toml)")
       ->capture_default_str();
-  run->add_flag("--check", args->check, "only load and check the config, then exit");
+  run->add_flag("--check", args->check,
+                "only load and check the config (and that it can run here: memory, output "
+                "folder), then exit");
   run->add_flag("--print-config", args->print_config,
                 "print the config with every value (defaults filled in), then exit");
   run->callback([args, exit_code] { *exit_code = RunDaemon(*args); });

@@ -158,6 +158,8 @@ const std::array kEntries = {
           nullptr, "0 (normal scheduling) or a SCHED_FIFO priority 1..99"},
     Entry{"realtime", "lock_memory", LIMO_FIELD(realtime.lock_memory), nullptr, nullptr,
           "true or false"},
+    Entry{"realtime", "memory_budget_mib", LIMO_FIELD(realtime.memory_budget_mib),
+          LIMO_NUMBER(v >= 64.0 && v <= 1048576.0), nullptr, "64..1048576 MiB"},
 
     Entry{"sim", "world", LIMO_FIELD(sim.world), nullptr, nullptr,
           "\"\" (no simulated device) or a world file, relative to the config file's folder"},

@@ -108,6 +108,9 @@ struct RealtimeConfig {      // [realtime]
   int lidar_priority = 0;    // the same for the lidar thread
   int chassis_priority = 0;  // and for the chassis thread
   bool lock_memory = false;  // mlockall(MCL_CURRENT | MCL_FUTURE)
+  // The memory the capacities may take (app/preflight.h estimates it); more: refused at start
+  // and by --check (64..1048576).
+  double memory_budget_mib = 4096.0;
 };
 
 struct SimConfig {         // [sim]

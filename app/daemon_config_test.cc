@@ -79,6 +79,7 @@ std::vector<std::string> Differences(const DaemonConfig& a, const DaemonConfig& 
   LIMO_DIFF(realtime.lidar_priority, "realtime.lidar_priority");
   LIMO_DIFF(realtime.chassis_priority, "realtime.chassis_priority");
   LIMO_DIFF(realtime.lock_memory, "realtime.lock_memory");
+  LIMO_DIFF(realtime.memory_budget_mib, "realtime.memory_budget_mib");
   LIMO_DIFF(sim.world, "sim.world");
   LIMO_DIFF(sim.seed, "sim.seed");
   LIMO_DIFF(sim.lidar_range_noise_m, "sim.lidar_range_noise_m");
@@ -225,6 +226,8 @@ const std::vector<FieldRow>& FieldRows() {
       {"realtime", "chassis_priority", "1",
        [](DaemonConfig& c) { c.realtime.chassis_priority = 1; }},
       {"realtime", "lock_memory", "true", [](DaemonConfig& c) { c.realtime.lock_memory = true; }},
+      {"realtime", "memory_budget_mib", "128.5",
+       [](DaemonConfig& c) { c.realtime.memory_budget_mib = 128.5; }},
       {"sim", "world", "\"worlds/apartment.world\"",
        [](DaemonConfig& c) { c.sim.world = kApartment; }},
       {"sim", "seed", "9223372036854775807",
@@ -283,7 +286,7 @@ DaemonConfig AllChanged() {
   c.gpio = {true, "gpiochip2", 3, true, 4, false, 5, true};
   c.output = {"/srv/maps with spaces", 1.0, false, true, 1.0, 123456};
   c.control = {"relative/ctl.sock", "dialout"};
-  c.realtime = {10, 20, 30, true};
+  c.realtime = {10, 20, 30, true, 100.0};
   c.sim = {kApartment, 123456789012345ull, 0.1, 0.0, 0.25};
   core::LocalSlamOptions2D& s = c.slam;
   s.use_imu_data = true;
@@ -351,13 +354,13 @@ TEST(DaemonConfigTest, DifferencesSeesEveryField) {
   EXPECT_EQ(sizeof(app::GpioConfig), 64u);
   EXPECT_EQ(sizeof(app::OutputConfig), 64u);
   EXPECT_EQ(sizeof(app::ControlConfig), 64u);
-  EXPECT_EQ(sizeof(app::RealtimeConfig), 16u);
+  EXPECT_EQ(sizeof(app::RealtimeConfig), 24u);
   EXPECT_EQ(sizeof(app::SimConfig), 64u);
   EXPECT_EQ(sizeof(core::LocalSlamOptions2D), 264u);
   EXPECT_EQ(sizeof(core::PoseGraphOptions2D), 208u);
   // And the checker itself sees a change in every field.
   const DaemonConfig all = AllChanged();
-  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 40u + 38u + 32u);  // all but lidar.baud
+  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 41u + 38u + 32u);  // all but lidar.baud
 }
 
 TEST(DaemonConfigTest, ShippedConfigEqualsTheDefaults) {
@@ -638,6 +641,8 @@ TEST(DaemonConfigTest, OutOfRangeNamesTheKeyValueAcceptedAndLine) {
        "0 (normal scheduling) or a SCHED_FIFO priority 1..99"},
       {"realtime", "lidar_priority", "-1", "-1", "1..99"},
       {"realtime", "chassis_priority", "1000", "1000", "1..99"},
+      {"realtime", "memory_budget_mib", "63.9", "63.9", "64..1048576 MiB"},
+      {"realtime", "memory_budget_mib", "1048577", "1048577", "64..1048576 MiB"},
       {"sim", "seed", "-1", "-1", "an integer 0..2^63-1"},
       {"sim", "lidar_range_noise_m", "0.11", "0.11", "0..0.1 m"},
       {"sim", "lidar_range_noise_m", "-0.01", "-0.01", "0..0.1 m"},
