@@ -94,3 +94,19 @@ target_link_libraries(limo_daemon PUBLIC limo_app limo_control limo_hal_linux)
 target_sources(limo-mapper PRIVATE cmd_run.cc)
 target_link_libraries(limo-mapper PRIVATE limo_daemon)
 
+if(LIMO_FUZZ)
+  # The config loaders and a recording's header (as replay parses it), with their sources
+  # compiled into the targets so that they carry the instrumentation.
+  add_executable(config_fuzz config_fuzz.cc daemon_config.cc slam_config.cc toml_limits.cc)
+  add_executable(lmlog_header_fuzz lmlog_header_fuzz.cc slam_config.cc toml_limits.cc
+                 ../sim_hal/raw_log.cc)
+  foreach(fuzzer config_fuzz lmlog_header_fuzz)
+    target_compile_options(${fuzzer} PRIVATE -fsanitize=fuzzer,address,undefined
+                                             -fno-omit-frame-pointer)
+    target_link_options(${fuzzer} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_include_directories(${fuzzer} PRIVATE
+        $<TARGET_PROPERTY:limo_app,INTERFACE_INCLUDE_DIRECTORIES>
+        $<TARGET_PROPERTY:limo_sim_hal,INTERFACE_INCLUDE_DIRECTORIES>)
+    target_link_libraries(${fuzzer} PRIVATE limo_core limo_hal PkgConfig::TOMLPP)
+  endforeach()
+endif()
