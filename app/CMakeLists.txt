@@ -4,7 +4,7 @@ limo_library(NAME limo_app FOLDER app SOURCES atomic_file.cc
               CLI11::CLI11 PkgConfig::TOMLPP PkgConfig::SYSTEMD)
 add_executable(limo-mapper main.cc
   cmd_bench.cc bench_plot.cc bench_solvers.cc bench_workloads.cc
-  slam_config.cc daemon_config.cc
+  slam_config.cc daemon_config.cc toml_limits.cc preflight.cc
   cmd_lidar.cc
   cmd_chassis.cc
   cmd_demo.cc demo_sim.cc ${CMAKE_CURRENT_BINARY_DIR}/demo_world_embedded.cc
@@ -35,15 +35,22 @@ install(TARGETS limo-mapper RUNTIME DESTINATION bin)
 
 # A raw recording of the real drivers on the simulated robot replays to the same poses.
 limo_test(NAME raw_replay_test
-          SOURCES raw_replay_test.cc raw_replay.cc replay.cc slam_config.cc demo_sim.cc
+          SOURCES raw_replay_test.cc raw_replay.cc replay.cc slam_config.cc toml_limits.cc
+                  demo_sim.cc
           LIBS limo_app LABELS recording slam)
 
 # The [trajectory_builder_2d] config loader, compiled in beside its test (as limo-mapper does).
-limo_test(NAME slam_config_test SOURCES slam_config_test.cc slam_config.cc LIBS limo_app
-          LABELS config)
+limo_test(NAME slam_config_test SOURCES slam_config_test.cc slam_config.cc toml_limits.cc
+          LIBS limo_app LABELS config)
 # The daemon's config (app/daemon_config.h) and the shipped config files.
 limo_test(NAME daemon_config_test SOURCES daemon_config_test.cc daemon_config.cc slam_config.cc
-          LIBS limo_app LABELS config)
+          toml_limits.cc LIBS limo_app LABELS config)
+# The bounded pre-check of TOML text (depth, line length, size) before toml++ parses it.
+limo_test(NAME toml_limits_test SOURCES toml_limits_test.cc toml_limits.cc slam_config.cc
+          daemon_config.cc LIBS limo_app LABELS config)
+# Whether a valid config can run here (memory of the capacities, output folder).
+limo_test(NAME preflight_test SOURCES preflight_test.cc preflight.cc daemon_config.cc
+          slam_config.cc toml_limits.cc LIBS limo_app LABELS config)
 # The simulated LIMO in real time (the daemon's simulated devices) under the real drivers.
 limo_test(NAME sim_robot_test SOURCES sim_robot_test.cc sim_robot.cc demo_sim.cc LIBS limo_app
           LABELS sim_hal lidar chassis)
@@ -91,3 +98,20 @@ target_link_libraries(limo-mapper PRIVATE limo_daemon)
 limo_test(NAME atomic_file_test SOURCES atomic_file_test.cc LIBS limo_app LABELS files)
 # Map generations archived under maps/ (app/map_archive.h).
 limo_test(NAME map_archive_test SOURCES map_archive_test.cc LIBS limo_daemon LABELS files)
+
+if(LIMO_FUZZ)
+  # The config loaders and a recording's header (as replay parses it), with their sources
+  # compiled into the targets so that they carry the instrumentation.
+  add_executable(config_fuzz config_fuzz.cc daemon_config.cc slam_config.cc toml_limits.cc)
+  add_executable(lmlog_header_fuzz lmlog_header_fuzz.cc slam_config.cc toml_limits.cc
+                 ../sim_hal/raw_log.cc)
+  foreach(fuzzer config_fuzz lmlog_header_fuzz)
+    target_compile_options(${fuzzer} PRIVATE -fsanitize=fuzzer,address,undefined
+                                             -fno-omit-frame-pointer)
+    target_link_options(${fuzzer} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_include_directories(${fuzzer} PRIVATE
+        $<TARGET_PROPERTY:limo_app,INTERFACE_INCLUDE_DIRECTORIES>
+        $<TARGET_PROPERTY:limo_sim_hal,INTERFACE_INCLUDE_DIRECTORIES>)
+    target_link_libraries(${fuzzer} PRIVATE limo_core limo_hal PkgConfig::TOMLPP)
+  endforeach()
+endif()

@@ -22,8 +22,10 @@
 #include <vector>
 
 #include "app/slam_config.h"
+#include "app/toml_limits.h"
 #include "app/toml_text.h"
 #include "core/scan_matcher_2d.h"
+#include "sim_hal/world_file.h"
 
 namespace app {
 namespace {
@@ -164,6 +166,8 @@ const std::array kEntries = {
           nullptr, "0 (normal scheduling) or a SCHED_FIFO priority 1..99"},
     Entry{"realtime", "lock_memory", LIMO_FIELD(realtime.lock_memory), nullptr, nullptr,
           "true or false"},
+    Entry{"realtime", "memory_budget_mib", LIMO_FIELD(realtime.memory_budget_mib),
+          LIMO_NUMBER(v >= 64.0 && v <= 1048576.0), nullptr, "64..1048576 MiB"},
 
     Entry{"sim", "world", LIMO_FIELD(sim.world), nullptr, nullptr,
           "\"\" (no simulated device) or a world file, relative to the config file's folder"},
@@ -411,6 +415,15 @@ class Reader {
       } else if (status.type() == std::filesystem::file_type::directory) {
         ErrorAt("sim.world", "is a directory: " + resolved,
                 Quote(c.sim.world) + "; expected a world file");
+      } else if (status.type() != std::filesystem::file_type::regular) {
+        // A FIFO or a device (/dev/zero) would block the reader or never end.
+        ErrorAt("sim.world", resolved + " is not a regular file",
+                Quote(c.sim.world) + "; expected a world file");
+      } else if (const std::uintmax_t size = std::filesystem::file_size(resolved, ec);
+                 !ec && size > sim::kMaxWorldFileBytes) {
+        ErrorAt("sim.world",
+                resolved + " is larger than " + std::to_string(sim::kMaxWorldFileBytes) + " bytes",
+                Quote(c.sim.world) + "; expected a world file (a few kilobytes)");
       }
       config_->sim.world = resolved;
     }
@@ -579,6 +592,8 @@ void AddSlamErrors(std::string_view source, const std::string& message,
 
 bool ParseImpl(std::string_view toml_text, std::string_view source_name,
                const std::string& base_dir, DaemonConfig* config, std::string* error) {
+  // toml++ recurses per key part and nesting level: refuse deep text before it sees it.
+  if (!CheckTomlLimits(toml_text, source_name, error)) return false;
   toml::table root;
   try {
     root = toml::parse(toml_text, source_name);

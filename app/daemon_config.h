@@ -14,12 +14,14 @@
 //     accepted where a number is expected; a float where an integer is expected is not);
 //   * every value is range-checked, then the cross-field rules: gpio.enabled needs at least
 //     one line; two GPIO lines may not be equal; a simulated device needs sim.world; a
-//     sim.world that is set must name an existing file; control.socket_path fits
+//     sim.world that is set must name an existing regular file of at most
+//     sim::kMaxWorldFileBytes (not a FIFO or a device); control.socket_path fits
 //     sockaddr_un's sun_path (kMaxSocketPathBytes);
 //   * every error reads "<source>:<line>:<column>: <dotted.key>: <what> (got <value>;
 //     expected <accepted>)"; the [trajectory_builder_2d] and [pose_graph] errors are
-//     slam_config's; malformed TOML gives toml++'s message with its line and column; several
-//     errors go on separate lines, in file order. No exception escapes.
+//     slam_config's; text beyond app/toml_limits.h's bounds gives that check's message
+//     before toml++ sees it; malformed TOML gives toml++'s message with its line and column;
+//     several errors go on separate lines, in file order. No exception escapes.
 //
 // Paths: sim.world, when relative, is resolved against `base_dir` (LoadDaemonConfig: the
 // config file's folder) and stored resolved, made absolute and lexically normal, so
@@ -110,6 +112,9 @@ struct RealtimeConfig {      // [realtime]
   int lidar_priority = 0;    // the same for the lidar thread
   int chassis_priority = 0;  // and for the chassis thread
   bool lock_memory = false;  // mlockall(MCL_CURRENT | MCL_FUTURE)
+  // The memory the capacities may take (app/preflight.h estimates it); more: refused at start
+  // and by --check (64..1048576).
+  double memory_budget_mib = 4096.0;
 };
 
 struct SimConfig {         // [sim]
