@@ -10,8 +10,9 @@
 // The scanner knows TOML's lexical structure: comments, basic and literal strings (single-
 // and multi-line, with escapes in basic strings), quoted keys, table headers ([a.b] and
 // [[a.b]]), key/value lines and the arrays and inline tables of values. Dots and brackets
-// inside strings and comments do not count; dots in values (1.5) are not key parts. It does
-// not validate TOML otherwise (toml++ does that afterwards): malformed text that stays within
+// inside strings and comments do not count. Runs of dot-joined tokens are counted in values
+// too (a number such as 1.5 is a run of two), which no valid value comes near the limit with. It
+// does not validate TOML otherwise (toml++ does that afterwards): malformed text that stays within
 // the limits passes.
 //
 // Errors read "<source>:<line>: <what>, more than <limit>" ("deep.toml:1: key has 40001
