@@ -36,6 +36,7 @@ install(TARGETS limo-mapper RUNTIME DESTINATION bin)
 # A raw recording of the real drivers on the simulated robot replays to the same poses.
 limo_test(NAME raw_replay_test
           SOURCES raw_replay_test.cc raw_replay.cc replay.cc slam_config.cc toml_limits.cc
+                  preflight.cc daemon_config.cc
                   demo_sim.cc
           LIBS limo_app LABELS recording slam)
 

@@ -24,6 +24,7 @@
 
 #include "app/commands.h"
 #include "app/control_protocol.h"
+#include "app/preflight.h"
 #include "app/raw_replay.h"
 #include "app/replay.h"
 #include "app/replay_outputs.h"
@@ -151,6 +152,13 @@ int RunReplayCommand(const ReplayArgs& args) {
     SlamOptions slam;
     if (!LoadSlamOptions(args.config, &slam, &error)) {
       std::fprintf(stderr, "limo-mapper replay: %s\n", error.c_str());
+      return kExitUsage;
+    }
+    core::PoseGraphOptions2D checked_graph = slam.pose_graph;
+    checked_graph.enabled = checked_graph.enabled && !args.no_loop_closure;
+    if (!CheckSlamMemory(slam.local, checked_graph, &error)) {
+      std::fprintf(stderr, "limo-mapper replay: %s: the options cannot run here: %s\n",
+                   args.config.c_str(), error.c_str());
       return kExitUsage;
     }
     options.slam = slam.local;

@@ -143,6 +143,26 @@ bool CheckDaemonMemory(const DaemonConfig& config, uint64_t physical_bytes, std:
   return false;
 }
 
+bool CheckSlamMemory(const core::LocalSlamOptions2D& slam,
+                     const core::PoseGraphOptions2D& pose_graph, std::string* error) {
+  DaemonConfig config;
+  config.slam = slam;
+  config.pose_graph = pose_graph;
+  config.lidar.source = DeviceSource::kReal;  // no simulated truth
+  const uint64_t physical = PhysicalMemoryBytes();
+  // No budget of its own: the machine is the limit.
+  config.realtime.memory_budget_mib =
+      physical != 0 ? static_cast<double>(physical) / (1024.0 * 1024.0) : 1e300;
+  if (CheckDaemonMemory(config, physical, error)) return true;
+  // The daemon's budget does not apply here; say what does.
+  const std::size_t budget = error->find("; over realtime.memory_budget_mib");
+  if (budget != std::string::npos) {
+    const std::size_t end = error->find(';', budget + 2);
+    error->erase(budget, end == std::string::npos ? std::string::npos : end - budget);
+  }
+  return false;
+}
+
 bool CheckOutputDirectory(const std::string& directory, std::string* error) {
   const std::string prefix = "output.directory: " + directory + " is not writable: ";
   std::error_code ec;

@@ -64,6 +64,12 @@ struct MemoryEstimate {
 [[nodiscard]] bool CheckDaemonMemory(const DaemonConfig& config, uint64_t physical_bytes,
                                      std::string* error);
 
+// For the offline tools (replay): the memory the SLAM options' capacities reserve, against the
+// machine's physical memory only (a recording's header is untrusted text: a capacity in it must
+// give this message, not std::bad_alloc).
+[[nodiscard]] bool CheckSlamMemory(const core::LocalSlamOptions2D& slam,
+                                   const core::PoseGraphOptions2D& pose_graph, std::string* error);
+
 // The output folder rule alone: `directory` exists or is created, and a file can be created in
 // it.
 [[nodiscard]] bool CheckOutputDirectory(const std::string& directory, std::string* error);

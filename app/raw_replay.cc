@@ -1,5 +1,7 @@
 #include "app/raw_replay.h"
 
+#include "app/preflight.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -72,6 +74,12 @@ bool RunRawReplay(const RawReplayOptions& options, ReplayResult* result, std::st
   }
   if (const std::string_view bad = core::ValidateLocalSlamOptions2D(slam_options); !bad.empty()) {
     *error = "invalid options: " + std::string(bad);
+    return false;
+  }
+  core::PoseGraphOptions2D checked_graph = pose_graph_options;
+  checked_graph.enabled = checked_graph.enabled && !options.no_loop_closure;
+  if (!CheckSlamMemory(slam_options, checked_graph, error)) {
+    *error = options.log_path + ": the options cannot run here: " + *error;
     return false;
   }
   if (const std::string_view bad = tmini::Validate(options.lidar); !bad.empty()) {

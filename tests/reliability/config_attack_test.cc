@@ -235,6 +235,27 @@ TEST_F(ConfigAttackTest, CapacitiesBeyondTheBudget) {
       << o.output;
 }
 
+// A recording's header is untrusted: a capacity in it gets a message, never std::bad_alloc.
+TEST_F(ConfigAttackTest, CapacitiesBeyondTheMachineInAReplay) {
+  const std::string grid_text =
+      "[trajectory_builder_2d.submaps.grid_options_2d]\nnum_x_cells = 16384\nnum_y_cells = "
+      "16384\n";
+  const std::string log = WriteRecording("huge_grid_log", grid_text);
+  CommandOutcome o = RunMapper("replay '" + log + "' --out '" + kDir + "/huge_grid_out'");
+  EXPECT_EQ(o.exit_code, kExitFailure) << o.output.substr(0, 500);
+  EXPECT_NE(o.output.find(log + ": the options cannot run here: needs "), std::string::npos)
+      << o.output.substr(0, 500);
+  EXPECT_NE(o.output.find("of physical memory"), std::string::npos) << o.output.substr(0, 500);
+  EXPECT_EQ(o.output.find("bad_alloc"), std::string::npos) << o.output.substr(0, 500);
+  // The same options given with --config.
+  const std::string config = Write("huge_grid.toml", grid_text);
+  o = RunMapper("replay '" + log + "' --config '" + config + "' --out '" + kDir +
+                "/huge_grid_out'");
+  EXPECT_EQ(o.exit_code, kExitUsage) << o.output.substr(0, 500);
+  EXPECT_NE(o.output.find(config + ": the options cannot run here: needs "), std::string::npos)
+      << o.output.substr(0, 500);
+}
+
 TEST_F(ConfigAttackTest, OutputFolderThatCannotBeWritten) {
   // Tests run as root, which permission bits do not stop: a folder under a regular file.
   const std::string file = Write("a_file", "x");
