@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "app/trajectory_file.h"
+#include "core/internal/shared_data_test_support.h"
 
 namespace app {
 namespace {
@@ -431,12 +432,13 @@ const Dataset* LoadDataset(const std::string& name) {
   return &cache.emplace(name, std::move(d)).first->second;
 }
 
-#define LOAD_OR_SKIP(var, name)                                                        \
-  const Dataset* var = LoadDataset(name);                                              \
-  if (var == nullptr) {                                                                \
-    if (HasFailure()) return;                                                          \
-    /* The recorded logs are not part of the repository (../shared/data). */           \
-    GTEST_SKIP() << name << " log or relations not found under " LIMO_SHARED_DATA_DIR; \
+#define LOAD_OR_SKIP(var, name)                                                                  \
+  const Dataset* var = LoadDataset(name);                                                        \
+  if (var == nullptr) {                                                                          \
+    if (HasFailure()) return;                                                                    \
+    /* The recorded logs are not part of the repository (../shared/data). */                     \
+    LIMO_SKIP_WITHOUT_SHARED_DATA(name                                                           \
+                                  << " log or relations not found under " LIMO_SHARED_DATA_DIR); \
   }
 
 // README: raw odometry on Intel scores 7.370 +- 14.349 m, 39.17 deg.

@@ -21,6 +21,9 @@ limo_test(NAME probability_values_test SOURCES probability_values_test.cc
           LIBS limo_core BZip2::BZip2)
 limo_test(NAME probability_grid_2d_test SOURCES probability_grid_2d_test.cc LIBS limo_core)
 limo_test(NAME ray_to_pixel_mask_test SOURCES internal/ray_to_pixel_mask_test.cc LIBS limo_core)
+# The shared-data skip that CI turns into a failure (LIMO_REQUIRE_SHARED_DATA).
+limo_test(NAME shared_data_test_support_test SOURCES internal/shared_data_test_support_test.cc
+          LIBS limo_core)
 limo_test(NAME range_data_inserter_2d_test SOURCES range_data_inserter_2d_test.cc
           LIBS limo_core)
 limo_test(NAME voxel_filter_2d_test SOURCES voxel_filter_2d_test.cc LIBS limo_core)

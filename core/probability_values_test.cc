@@ -13,6 +13,8 @@
 #include <unordered_set>
 #include <vector>
 
+#include "core/internal/shared_data_test_support.h"
+
 namespace core {
 namespace {
 
@@ -151,9 +153,10 @@ TEST(ProbabilityValuesTest, MatchesCartographerSubmapBitForBit) {
   const std::string path =
       std::string(LIMO_SHARED_DATA_DIR) + "/cartographer-scan-matcher/workload_b_grid.txt.bz2";
   // The dumped workloads live in ../shared/data beside the checkout, not in the repository;
-  // without them there is nothing to compare against, so the test says so and skips.
+  // without them there is nothing to compare against, so the test says so and skips
+  // (or fails, where LIMO_REQUIRE_SHARED_DATA is set, as in CI).
   if (!std::filesystem::exists(path))
-    GTEST_SKIP() << "Cartographer workload grid not found at " << path;
+    LIMO_SKIP_WITHOUT_SHARED_DATA("Cartographer workload grid not found at " << path);
   const std::optional<std::string> text = ReadBz2(path);
   ASSERT_TRUE(text.has_value()) << "cannot decompress " << path;  // present but unreadable
   std::istringstream in(*text);

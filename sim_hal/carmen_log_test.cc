@@ -15,6 +15,8 @@
 #include <utility>
 #include <vector>
 
+#include "core/internal/shared_data_test_support.h"
+
 namespace sim {
 namespace {
 
@@ -763,7 +765,8 @@ class CarmenDataTest : public ::testing::Test {
 TEST_F(CarmenDataTest, Intel) {
   if (!Present("intel/intel.clf.bz2")) {
     // The recorded logs are not part of the repository (../shared/data beside the checkout).
-    GTEST_SKIP() << "no " << DataPath("intel/intel.clf.bz2") << " (LIMO_SHARED_DATA_DIR)";
+    LIMO_SKIP_WITHOUT_SHARED_DATA("no " << DataPath("intel/intel.clf.bz2")
+                                        << " (LIMO_SHARED_DATA_DIR)");
   }
   const LogSummary s = Summarize(DataPath("intel/intel.clf.bz2"), 180, 0.0);
   ASSERT_EQ(s.status, CarmenStatus::kEndOfLog) << s.error;
@@ -792,7 +795,8 @@ TEST_F(CarmenDataTest, Intel) {
 TEST_F(CarmenDataTest, Aces) {
   if (!Present("aces/aces.clf.bz2")) {
     // The recorded logs are not part of the repository (../shared/data beside the checkout).
-    GTEST_SKIP() << "no " << DataPath("aces/aces.clf.bz2") << " (LIMO_SHARED_DATA_DIR)";
+    LIMO_SKIP_WITHOUT_SHARED_DATA("no " << DataPath("aces/aces.clf.bz2")
+                                        << " (LIMO_SHARED_DATA_DIR)");
   }
   const LogSummary s = Summarize(DataPath("aces/aces.clf.bz2"), 180, 0.0);
   ASSERT_EQ(s.status, CarmenStatus::kEndOfLog) << s.error;
@@ -808,7 +812,8 @@ TEST_F(CarmenDataTest, Aces) {
 TEST_F(CarmenDataTest, MitCsail) {
   if (!Present("mit-csail/mit-csail.clf.bz2")) {
     // The recorded logs are not part of the repository (../shared/data beside the checkout).
-    GTEST_SKIP() << "no " << DataPath("mit-csail/mit-csail.clf.bz2") << " (LIMO_SHARED_DATA_DIR)";
+    LIMO_SKIP_WITHOUT_SHARED_DATA("no " << DataPath("mit-csail/mit-csail.clf.bz2")
+                                        << " (LIMO_SHARED_DATA_DIR)");
   }
   const LogSummary s = Summarize(DataPath("mit-csail/mit-csail.clf.bz2"), 361, 0.0);
   ASSERT_EQ(s.status, CarmenStatus::kEndOfLog) << s.error;
@@ -823,8 +828,8 @@ TEST_F(CarmenDataTest, MitCsail) {
 TEST_F(CarmenDataTest, FrClinic) {
   if (!Present("fr-clinic/fr-clinic_robotlaser.clf.bz2")) {
     // The recorded logs are not part of the repository (../shared/data beside the checkout).
-    GTEST_SKIP() << "no " << DataPath("fr-clinic/fr-clinic_robotlaser.clf.bz2")
-                 << " (LIMO_SHARED_DATA_DIR)";
+    LIMO_SKIP_WITHOUT_SHARED_DATA("no " << DataPath("fr-clinic/fr-clinic_robotlaser.clf.bz2")
+                                        << " (LIMO_SHARED_DATA_DIR)");
   }
   const LogSummary s = Summarize(DataPath("fr-clinic/fr-clinic_robotlaser.clf.bz2"), 0, 0.22);
   ASSERT_EQ(s.status, CarmenStatus::kEndOfLog) << s.error;

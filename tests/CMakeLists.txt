@@ -29,7 +29,7 @@ target_include_directories(cli_test PRIVATE "${PROJECT_SOURCE_DIR}")
 
 # The Ceres backend against Cartographer's dumped results (skips when the data is absent).
 limo_test(NAME ceres_workload_test SOURCES ceres_workload_test.cc
-          LIBS limo_ceres_scan_matcher limo_test_workloads LABELS solvers)
+          LIBS limo_core limo_ceres_scan_matcher limo_test_workloads LABELS solvers)
 
 # The static LM against Ceres on random problems (fewer of them under the sanitizers).
 limo_test(NAME solver_agreement_test SOURCES solver_agreement_test.cc
@@ -40,7 +40,7 @@ if(LIMO_SANITIZE AND TARGET solver_agreement_test)
 endif()
 
 # limo-mapper bench solvers end to end (a few cases; speeds are not asserted).
-limo_test(NAME bench_solvers_test SOURCES bench_solvers_test.cc LABELS bench_smoke)
+limo_test(NAME bench_solvers_test SOURCES bench_solvers_test.cc LIBS limo_core LABELS bench_smoke)
 target_compile_definitions(bench_solvers_test PRIVATE
                            LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
 add_dependencies(bench_solvers_test limo-mapper)

@@ -17,6 +17,8 @@
 #include <string>
 #include <variant>
 
+#include "core/internal/shared_data_test_support.h"
+
 namespace {
 
 struct Outcome {
@@ -199,9 +201,10 @@ TEST(BenchSolversTest, JsonReportOfBothSyntheticWorkloads) {
 TEST(BenchSolversTest, CartographerDumpsAgreeWithTheCeresBackend) {
   const std::string dir = std::string(LIMO_SHARED_DATA_DIR) + "/cartographer-scan-matcher";
   // The dumped workloads live in ../shared/data beside the checkout, not in the repository;
-  // without them there is nothing to compare against, so the test says so and skips.
+  // without them there is nothing to compare against, so the test says so and skips
+  // (or fails, where LIMO_REQUIRE_SHARED_DATA is set, as in CI).
   if (!std::filesystem::exists(dir + "/workload_a_cases.txt.bz2")) {
-    GTEST_SKIP() << "Cartographer workloads not found in " << dir;
+    LIMO_SKIP_WITHOUT_SHARED_DATA("Cartographer workloads not found in " << dir);
   }
   const Outcome o = RunLimoMapper(
       "bench solvers --json --paper-repetitions 1 --realistic-repetitions 1 "

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <string>
 
+#include "core/internal/shared_data_test_support.h"
 #include "solvers/ceres/ceres_scan_matcher_2d.h"
 #include "tests/support/cartographer_workload.h"
 
@@ -31,9 +32,11 @@ TEST_P(CeresWorkloadTest, ReproducesCartographerOnEveryCase) {
   const std::string cases = std::string(LIMO_SHARED_DATA_DIR) +
                             "/cartographer-scan-matcher/workload_" + GetParam() + "_cases.txt.bz2";
   // The dumped workloads live in ../shared/data beside the checkout, not in the repository;
-  // without them there is nothing to compare against, so the test says so and skips.
+  // without them there is nothing to compare against, so the test says so and skips
+  // (or fails, where LIMO_REQUIRE_SHARED_DATA is set, as in CI).
   if (!std::filesystem::exists(cases)) {
-    GTEST_SKIP() << "Cartographer workload '" << GetParam() << "' not found at " << cases;
+    LIMO_SKIP_WITHOUT_SHARED_DATA("Cartographer workload '" << GetParam() << "' not found at "
+                                                            << cases);
   }
   // Present but unreadable is a failure, never a skip.
   std::string error;

@@ -15,6 +15,7 @@
 #include <sstream>
 #include <string>
 
+#include "core/internal/shared_data_test_support.h"
 #include "tests/support/run_limo_mapper.h"
 
 namespace {
@@ -80,7 +81,7 @@ TEST_P(FreiburgTargetsTest, MeetsTheAccuracyTargets) {
   const std::string relations = dir + "/" + target.name + ".relations";
   if (!fs::exists(log) || !fs::exists(relations)) {
     // The recorded logs are not part of the repository (../shared/data beside the checkout).
-    GTEST_SKIP() << "skipped: " << log << " or its relations are not here";
+    LIMO_SKIP_WITHOUT_SHARED_DATA(log << " or its relations are not here");
   }
   const std::string out = TestDir();
   const tests::CommandOutcome replay = RunLimoMapper(
@@ -116,7 +117,7 @@ TEST(FreiburgReplayTest, IntelReplaysToTheSameTrajectoryFile) {
   const std::string log = kData + "/intel/intel.clf.bz2";
   if (!fs::exists(log)) {
     // The recorded logs are not part of the repository (../shared/data beside the checkout).
-    GTEST_SKIP() << "skipped: " << log << " is not here";
+    LIMO_SKIP_WITHOUT_SHARED_DATA(log << " is not here");
   }
   const std::string dir = TestDir();
   std::string trajectories[2];
@@ -139,7 +140,7 @@ TEST(FreiburgReplayTest, IntelReplaysToTheSameTrajectoryFile) {
 TEST(FreiburgReplayTest, DemoReplaysIntelWhereTheLogIsAtHand) {
   if (!fs::exists(kData + "/intel/intel.clf.bz2")) {
     // The recorded logs are not part of the repository (../shared/data beside the checkout).
-    GTEST_SKIP() << "skipped: " << kData << "/intel/intel.clf.bz2 is not here";
+    LIMO_SKIP_WITHOUT_SHARED_DATA(kData << "/intel/intel.clf.bz2 is not here");
   }
   const std::string out = TestDir();
   const tests::CommandOutcome o =

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "app/slam_config.h"
+#include "core/internal/shared_data_test_support.h"
 #include "core/local_slam_2d.h"
 #include "sim_hal/carmen_log.h"
 #include "sim_scans.h"
@@ -59,7 +60,7 @@ TEST(LocalSlamAllocTest, IntelLogAfterWarmUp) {
   sim::CarmenLogReader reader;
   if (reader.Open(log) != sim::CarmenStatus::kOk) {
     // The recorded logs are not part of the repository (../shared/data beside the checkout).
-    GTEST_SKIP() << "skipped: " << log << " is not here (" << reader.error_message() << ")";
+    LIMO_SKIP_WITHOUT_SHARED_DATA(log << " is not here (" << reader.error_message() << ")");
   }
   core::LocalSlamOptions2D options;
   std::string error;

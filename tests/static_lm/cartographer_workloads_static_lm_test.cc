@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <string>
 
+#include "core/internal/shared_data_test_support.h"
 #include "solvers/static_lm/static_lm_scan_matcher_2d.h"
 #include "tests/support/cartographer_workload.h"
 
@@ -19,11 +20,12 @@ using solvers::static_lm::StaticLmScanMatcher2D;
 void CheckWorkload(const std::string& name) {
   const std::string dir = LIMO_SHARED_DATA_DIR;
   // The dumped workloads live in ../shared/data beside the checkout, not in the repository;
-  // without them there is nothing to compare against, so the test says so and skips.
+  // without them there is nothing to compare against, so the test says so and skips
+  // (or fails, where LIMO_REQUIRE_SHARED_DATA is set, as in CI).
   if (!std::filesystem::exists(dir + "/cartographer-scan-matcher/workload_" + name +
                                "_cases.txt.bz2")) {
-    GTEST_SKIP() << "no Cartographer workload in " << dir
-                 << "/cartographer-scan-matcher (LIMO_SHARED_DATA_DIR)";
+    LIMO_SKIP_WITHOUT_SHARED_DATA("no Cartographer workload in "
+                                  << dir << "/cartographer-scan-matcher (LIMO_SHARED_DATA_DIR)");
   }
   std::string error;
   const auto workload = tests::LoadCartographerWorkload(dir, name, &error);

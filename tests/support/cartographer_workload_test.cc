@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/internal/shared_data_test_support.h"
+
 namespace tests {
 namespace {
 
@@ -16,7 +18,8 @@ bool HaveData() {
 }
 
 TEST(CartographerWorkloadTest, LoadsWorkloadA) {
-  if (!HaveData()) GTEST_SKIP() << "no " LIMO_SHARED_DATA_DIR "/cartographer-scan-matcher";
+  if (!HaveData())
+    LIMO_SKIP_WITHOUT_SHARED_DATA("no " LIMO_SHARED_DATA_DIR "/cartographer-scan-matcher");
   std::string error;
   const auto workload = LoadCartographerWorkload(LIMO_SHARED_DATA_DIR, "a", &error);
   ASSERT_TRUE(workload.has_value()) << error;
