@@ -38,7 +38,23 @@ std::string Fixed(double v, int decimals) {
   return buf;
 }
 
-void PrintJson(const EvalArgs& args, const RelationsMetricResult& r, std::FILE* out) {
+// The translation and rotation figures of one composition, as a JSON object.
+std::string FiguresJson(const RelationsMetricResult& r) {
+  return "{\"trans_abs_mean\": " + JsonNumber(r.trans_abs_m.mean) +
+         ", \"trans_abs_std\": " + JsonNumber(r.trans_abs_m.std) +
+         ", \"trans_sq_mean\": " + JsonNumber(r.trans_sq_m2.mean) +
+         ", \"rot_abs_mean_deg\": " + JsonNumber(r.rot_abs_deg.mean) +
+         ", \"rot_abs_std_deg\": " + JsonNumber(r.rot_abs_deg.std) +
+         ", \"rot_sq_mean\": " + JsonNumber(r.rot_sq_deg2.mean) + "}";
+}
+
+const char* Formula(RelationsComposition c) {
+  return c == RelationsComposition::kCartographer ? "(pose1^-1 * pose2) * true^-1"
+                                                  : "true^-1 * (pose1^-1 * pose2)";
+}
+
+void PrintJson(const EvalArgs& args, const RelationsMetricResult& r,
+               const RelationsMetricResult& other, std::FILE* out) {
   std::string s = "{";
   auto field = [&s](const char* key, const std::string& value) {
     if (s.size() > 1) s += ", ";
@@ -65,13 +81,20 @@ void PrintJson(const EvalArgs& args, const RelationsMetricResult& r, std::FILE* 
   field("relations_in_file", std::to_string(r.relations_in_file));
   field("duplicate_times", std::to_string(r.duplicate_times));
   field("composition", "\"" + args.composition + "\"");
+  // Both compositions, whichever --composition chose for the fields above.
+  const bool kuemmerle = args.composition == "kuemmerle";
+  field("kuemmerle", FiguresJson(kuemmerle ? r : other));
+  field("cartographer", FiguresJson(kuemmerle ? other : r));
   s += "}\n";
   std::fputs(s.c_str(), out);
 }
 
-void PrintTable(const EvalArgs& args, const RelationsMetricResult& r, std::FILE* out) {
-  const char* formula = args.composition == "cartographer" ? "(pose1^-1 * pose2) * true^-1"
-                                                           : "true^-1 * (pose1^-1 * pose2)";
+void PrintTable(const EvalArgs& args, const RelationsMetricResult& r,
+                const RelationsMetricResult& other, RelationsComposition other_composition,
+                std::FILE* out) {
+  const char* formula = args.composition == "cartographer"
+                            ? Formula(RelationsComposition::kCartographer)
+                            : Formula(RelationsComposition::kKuemmerle);
   std::fprintf(out, "relations metric, error = %s (%s)\n", formula, args.composition.c_str());
   std::fprintf(out, "  relations used        %zu of %zu\n", r.used, r.relations_in_file);
   std::fprintf(out, "  interpolated          %zu\n", r.interpolated);
@@ -91,6 +114,12 @@ void PrintTable(const EvalArgs& args, const RelationsMetricResult& r, std::FILE*
                Fixed(r.rot_abs_deg.std, 5).c_str());
   std::fprintf(out, "  sq rotation           %s +- %s deg^2\n",
                Fixed(r.rot_sq_deg2.mean, 5).c_str(), Fixed(r.rot_sq_deg2.std, 5).c_str());
+  std::fprintf(out, "and with error = %s (%s):\n", Formula(other_composition),
+               std::string(ToString(other_composition)).c_str());
+  std::fprintf(out, "  abs translation       %s +- %s m\n",
+               Fixed(other.trans_abs_m.mean, 5).c_str(), Fixed(other.trans_abs_m.std, 5).c_str());
+  std::fprintf(out, "  abs rotation          %s +- %s deg\n",
+               Fixed(other.rot_abs_deg.mean, 5).c_str(), Fixed(other.rot_abs_deg.std, 5).c_str());
 }
 
 int RunEval(const EvalArgs& args, std::FILE* out, std::FILE* err) {
@@ -130,10 +159,22 @@ int RunEval(const EvalArgs& args, std::FILE* out, std::FILE* err) {
                  error.c_str());
     return kExitFailure;
   }
+  // The other composition too: a target holds when it holds in both.
+  RelationsMetricOptions other_options = options;
+  other_options.composition = *composition == RelationsComposition::kKuemmerle
+                                  ? RelationsComposition::kCartographer
+                                  : RelationsComposition::kKuemmerle;
+  const std::optional<RelationsMetricResult> other =
+      ComputeRelationsMetric(relations, trajectory, other_options, &error);
+  if (!other) {
+    std::fprintf(err, "eval: %s vs %s: %s\n", args.trajectory.c_str(), args.relations.c_str(),
+                 error.c_str());
+    return kExitFailure;
+  }
   if (args.json) {
-    PrintJson(args, *result, out);
+    PrintJson(args, *result, *other, out);
   } else {
-    PrintTable(args, *result, out);
+    PrintTable(args, *result, *other, other_options.composition, out);
   }
   return kExitOk;
 }
@@ -146,7 +187,8 @@ void AddEvalCommand(CLI::App& parent, int* exit_code) {
       "eval",
       "Score a trajectory (lines 'time x y theta', as replay writes them) against a relations "
       "file ('t1 t2 x y z roll pitch yaw', Kuemmerle et al. 2009): mean +- sample std of the "
-      "translational and rotational errors.");
+      "translational and rotational errors, in both compositions (the fields of --composition, "
+      "then the other's).");
   eval->add_option("--relations", args->relations, "relations file (ground truth)")->required();
   eval->add_option("--trajectory", args->trajectory, "trajectory file (time x y theta)")
       ->required();

@@ -146,6 +146,21 @@ TEST_F(EvalCli, CompositionOption) {
   EXPECT_NEAR(JsonNumber(kuem.out, "rot_abs_mean_deg").value_or(-1), 0.5 * 180 / std::numbers::pi,
               1e-7);
   EXPECT_NE(kuem.out.find("\"composition\": \"kuemmerle\""), std::string::npos) << kuem.out;
+  // Both compositions are reported either way.
+  for (const Outcome* o : {&carto, &kuem}) {
+    const std::size_t at = o->out.find("\"cartographer\": {");
+    ASSERT_NE(at, std::string::npos) << o->out;
+    EXPECT_NEAR(JsonNumber(o->out.substr(at), "trans_abs_mean").value_or(-1), 2 * std::sin(0.25),
+                1e-9);
+    const std::size_t k = o->out.find("\"kuemmerle\": {");
+    ASSERT_NE(k, std::string::npos) << o->out;
+    EXPECT_NEAR(JsonNumber(o->out.substr(k), "trans_abs_mean").value_or(-1), 0.0, 1e-9);
+  }
+  const Outcome table = RunEval(files);
+  EXPECT_NE(table.out.find("and with error = (pose1^-1 * pose2) * true^-1 (cartographer):\n"
+                           "  abs translation       0.49481 +- n/a m"),
+            std::string::npos)
+      << table.out;
 }
 
 TEST_F(EvalCli, HumanOutputIsATable) {
