@@ -97,8 +97,14 @@ target_link_libraries(limo-mapper PRIVATE limo_daemon)
 
 # Files written through names the program made (app/atomic_file.h), and the start-up clean-up.
 limo_test(NAME atomic_file_test SOURCES atomic_file_test.cc LIBS limo_app LABELS files)
+if(TARGET atomic_file_test)
+  target_include_directories(atomic_file_test PRIVATE "${PROJECT_SOURCE_DIR}")
+endif()
 # Map generations archived under maps/ (app/map_archive.h).
 limo_test(NAME map_archive_test SOURCES map_archive_test.cc LIBS limo_daemon LABELS files)
+if(TARGET map_archive_test)
+  target_include_directories(map_archive_test PRIVATE "${PROJECT_SOURCE_DIR}")
+endif()
 
 if(LIMO_FUZZ)
   # The config loaders and a recording's header (as replay parses it), with their sources

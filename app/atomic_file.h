@@ -14,6 +14,8 @@
 // behind on a failure. Threads: any (no shared state). Allocates: freely (file-writing time,
 // never in the SLAM loop).
 
+#include <sys/stat.h>
+
 #include <cstdio>
 #include <functional>
 #include <string>
@@ -52,6 +54,18 @@ int RemoveOwnTemporaries(const std::string& dir);
 
 // fsync(2) of a folder, so that a rename or unlink in it survives a power cut. Best effort.
 void SyncFolder(const std::string& dir);
+
+// "a directory", "a FIFO", "a character device", ... for the messages that refuse a file that
+// is not a regular one (a config, a log, a world).
+[[nodiscard]] inline const char* FileTypeName(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  if (S_ISLNK(mode)) return "a symbolic link";
+  return "not a regular file";
+}
 
 }  // namespace app
 

@@ -13,32 +13,18 @@
 #include <set>
 #include <string>
 
+#include "tests/support/test_files.h"
+
 namespace app {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string FreshDir(const std::string& name) {
-  const std::string dir = std::string(LIMO_TEST_TMP_DIR) + "/atomic_file/" + name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+std::string FreshDir(const std::string& name) { return tests::FreshTestDir("atomic_file", name); }
 
-void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream(path, std::ios::binary) << text;
-}
-
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
-std::set<std::string> Listing(const std::string& dir) {
-  std::set<std::string> names;
-  for (const auto& entry : fs::directory_iterator(dir)) names.insert(entry.path().filename());
-  return names;
-}
+using tests::Listing;
+using tests::ReadText;
+using tests::WriteText;
 
 bool WriteHello(std::FILE* f) { return std::fputs("hello\n", f) >= 0; }
 

@@ -22,6 +22,7 @@
 #include <string_view>
 #include <vector>
 
+#include "app/atomic_file.h"
 #include "app/commands.h"
 #include "app/control_protocol.h"
 #include "app/preflight.h"
@@ -76,15 +77,6 @@ GlobalFigures Figures(const ReplayResult& result) {
   return f;
 }
 
-const char* FileKind(mode_t mode) {
-  if (S_ISDIR(mode)) return "a directory";
-  if (S_ISFIFO(mode)) return "a FIFO";
-  if (S_ISCHR(mode)) return "a character device";
-  if (S_ISBLK(mode)) return "a block device";
-  if (S_ISSOCK(mode)) return "a socket";
-  return "not a file";
-}
-
 // Checks the input before any reader opens it: opened with O_NONBLOCK (a FIFO without a
 // writer would block), refused unless a regular file. *raw: a raw recording (its magic, or
 // its name: a damaged .lmlog must be reported as one, never parsed as a CARMEN log).
@@ -98,7 +90,7 @@ int CheckReplayInput(const std::string& path, bool* raw, std::string* error) {
   }
   struct stat st {};
   if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-    *error = path + " is not a regular file (" + FileKind(st.st_mode) + ")";
+    *error = path + " is not a regular file (" + FileTypeName(st.st_mode) + ")";
     close(fd);
     return kExitUsage;
   }

@@ -26,6 +26,7 @@
 #include <variant>
 #include <vector>
 
+#include "app/atomic_file.h"
 #include "app/toml_limits.h"
 #include "app/toml_text.h"
 #include "core/scan_matcher_2d.h"
@@ -672,16 +673,6 @@ bool ParseLocalSlamOptions(std::string_view toml_text, std::string_view source_n
 }
 
 namespace {
-
-// "a FIFO", "a character device", ... for a file that is not a regular one.
-const char* FileTypeName(mode_t mode) {
-  if (S_ISDIR(mode)) return "a directory";
-  if (S_ISFIFO(mode)) return "a FIFO";
-  if (S_ISCHR(mode)) return "a character device";
-  if (S_ISBLK(mode)) return "a block device";
-  if (S_ISSOCK(mode)) return "a socket";
-  return "not a regular file";
-}
 
 struct FdCloser {
   int fd;
