@@ -15,6 +15,7 @@ limo_library(NAME limo_core FOLDER core
     submaps_2d.cc
     local_slam_2d.cc
     map_renderer_2d.cc
+    map_verdict_2d.cc
   PUBLIC_LIBS limo_solvers limo_static_lm limo_ceres_scan_matcher Eigen3::Eigen Boost::headers)
 
 limo_test(NAME probability_values_test SOURCES probability_values_test.cc
@@ -30,6 +31,7 @@ limo_test(NAME voxel_filter_2d_test SOURCES voxel_filter_2d_test.cc LIBS limo_co
 limo_test(NAME motion_filter_2d_test SOURCES motion_filter_2d_test.cc LIBS limo_core)
 limo_test(NAME scan_matcher_2d_test SOURCES scan_matcher_2d_test.cc LIBS limo_core)
 limo_test(NAME map_renderer_2d_test SOURCES map_renderer_2d_test.cc LIBS limo_core LABELS map)
+limo_test(NAME map_verdict_2d_test SOURCES map_verdict_2d_test.cc LIBS limo_core LABELS map)
 limo_test(NAME real_time_correlative_scan_matcher_2d_test
           SOURCES real_time_correlative_scan_matcher_2d_test.cc LIBS limo_core)
 limo_benchmark(NAME grid_benchmark SOURCES grid_benchmark.cc LIBS limo_core)
