@@ -772,6 +772,22 @@ std::string PoseGraph2D::warnings() const {
 
 void PoseGraph2D::Warn(uint32_t bit) { warning_bits_.fetch_or(bit, std::memory_order_relaxed); }
 
+void PoseGraph2D::CopyNodes(std::vector<int64_t>* out_times_ns,
+                            std::vector<solvers::Pose2D>* out_local_poses,
+                            std::vector<uint32_t>* out_offsets,
+                            std::vector<Eigen::Vector2f>* out_points) const {
+  const int published = published_nodes_.load(std::memory_order_acquire);
+  if (out_offsets->empty()) out_offsets->push_back(static_cast<uint32_t>(out_points->size()));
+  for (int n = static_cast<int>(out_times_ns->size()); n < published; ++n) {
+    const NodeSlot& slot = nodes_[static_cast<std::size_t>(n)];
+    out_times_ns->push_back(slot.time_ns);
+    out_local_poses->push_back(slot.local_pose);
+    const Eigen::Vector2f* points = points_.get() + slot.points_offset;
+    out_points->insert(out_points->end(), points, points + slot.num_points);
+    out_offsets->push_back(static_cast<uint32_t>(out_points->size()));
+  }
+}
+
 NodeInput2D MakeNodeInput2D(const LocalSlam2D& slam, const LocalSlam2D::ScanResult& scan) {
   NodeInput2D node;
   node.time_ns = scan.time_ns;

@@ -222,6 +222,15 @@ class PoseGraph2D {
   // `max_translation` metres and `max_rotation` radians (Hess et al.'s count).
   int CountSatisfiedLoopConstraints(double max_translation, double max_rotation) const;
 
+  // Any thread: appends the nodes added after the first `out_times_ns->size()` ones (their
+  // time, local pose and matched points, tracking frame, at
+  // (*out_offsets)[k] .. (*out_offsets)[k + 1]; *out_offsets starts with 0). A node's slot and
+  // points never change once added, so this reads them without a lock. For the map verdict.
+  // Allocates: the output vectors grow.
+  void CopyNodes(std::vector<int64_t>* out_times_ns, std::vector<solvers::Pose2D>* out_local_poses,
+                 std::vector<uint32_t>* out_offsets,
+                 std::vector<Eigen::Vector2f>* out_points) const;
+
   Counters counters() const;
   // One line per kind of capacity or fault met (first occurrence), for the log/status.
   std::string warnings() const;
