@@ -90,7 +90,7 @@ endif()
 
 # The daemon (`limo-mapper run`, app/daemon.h): the SLAM loop, the map writer and the wiring
 # of devices, threads, control socket, recorder and systemd.
-add_library(limo_daemon STATIC daemon.cc slam_loop.cc map_writer.cc map_archive.cc)
+add_library(limo_daemon STATIC daemon.cc slam_loop.cc map_writer.cc map_archive.cc map_verdict.cc)
 target_link_libraries(limo_daemon PUBLIC limo_app limo_control limo_hal_linux)
 target_sources(limo-mapper PRIVATE cmd_run.cc)
 target_link_libraries(limo-mapper PRIVATE limo_daemon)

@@ -215,6 +215,15 @@ int RunReplayCommand(const ReplayArgs& args) {
   const int submaps = result.slam->submaps().num_submaps_created();
   const core::ScanMatchSolver solver = result.slam->options().ceres_scan_matcher.solver;
   const GlobalFigures global = Figures(result);
+  // The verdict with the loop closures global SLAM accepted and refused.
+  std::string verdict_json = MapVerdictJson(outputs.verdict);
+  verdict_json.pop_back();
+  verdict_json +=
+      ", \"loop_closure\": " + std::string(global.on ? "true" : "false") +
+      ", \"loop_closures\": " + std::to_string(global.counters.loop_constraints) +
+      ", \"loop_satisfied\": " + std::to_string(global.satisfied) +
+      ", \"loop_ambiguous\": " + std::to_string(global.counters.loop_ambiguous) +
+      ", \"loop_dropped\": " + std::to_string(global.counters.loop_constraints_dropped) + "}";
   if (args.json) {
     std::printf(
         "{\"scans\": %llu, \"data_seconds\": %.3f, \"wall_seconds\": %.3f, "
@@ -228,7 +237,7 @@ int RunReplayCommand(const ReplayArgs& args) {
         "\"optimizations\": %llu, \"optimization_seconds\": %.3f, "
         "\"max_optimization_ms\": %.1f, \"matching_seconds\": %.3f, "
         "\"global_wait_seconds\": %.3f, \"global_digest\": \"%016llx\", "
-        "\"global_warnings\": \"%s\", \"gaps\": %s}\n",
+        "\"global_warnings\": \"%s\", \"gaps\": %s, \"verdict\": %s}\n",
         static_cast<unsigned long long>(result.scans), result.data_seconds, result.wall_seconds,
         factor, result.mean_scan_us, result.p99_scan_us, submaps,
         static_cast<unsigned long long>(result.counters.inserted),
@@ -244,7 +253,7 @@ int RunReplayCommand(const ReplayArgs& args) {
         global.counters.optimization_seconds, global.counters.max_optimization_seconds * 1e3,
         global.counters.matching_seconds, result.global_wait_seconds,
         static_cast<unsigned long long>(result.global_digest), global.warnings.c_str(),
-        GapsJson(result.gaps).c_str());
+        GapsJson(result.gaps).c_str(), verdict_json.c_str());
   } else {
     std::printf("replayed %s\n", args.log.c_str());
     std::printf("  %llu scans, %.1f s of data in %.2f s: %.0fx real time\n",
@@ -285,6 +294,19 @@ int RunReplayCommand(const ReplayArgs& args) {
         std::printf("  global SLAM warnings: %s\n", global.warnings.c_str());
     } else {
       std::printf("  global SLAM off (--no-loop-closure or pose_graph.enabled = false)\n");
+    }
+    const core::MapVerdict2D& v = outputs.verdict;
+    std::printf(
+        "  map verdict: %s (%d scans judged: mean agreement %.1f%%, %.1f%% of points on walls, "
+        "%d = %.1f%% disagree, %zu places, %d scattered)\n",
+        v.sentence.c_str(), v.scans, v.mean_agreement * 100.0, v.point_agreement * 100.0,
+        v.disagreeing_scans, v.disagreeing_share * 100.0, v.places.size(),
+        v.scattered_disagreeing_scans);
+    for (std::size_t i = 0; i < v.places.size() && i < 20; ++i) {
+      const core::MapVerdictPlace2D& p = v.places[i];
+      std::printf("    place %zu at (%.1f, %.1f) m: %d scans disagree (%d..%d), agreement %.1f%%\n",
+                  i + 1, p.x, p.y, p.num_scans, p.first_scan, p.last_scan,
+                  p.mean_agreement * 100.0);
     }
     std::printf("%s", result.log_summary.c_str());
     for (const sim::RawLogGap& gap : result.gaps) std::printf("  gap: %s\n", gap.message.c_str());

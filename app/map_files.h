@@ -66,6 +66,9 @@ struct TrajectoryPngOptions {
   std::array<uint8_t, 3> ground_truth_rgb{255, 140, 0};  // orange
   std::array<uint8_t, 3> start_rgb{0, 170, 0};           // green disc at the first pose
   std::array<uint8_t, 3> end_rgb{220, 0, 0};             // red disc at the last pose
+  // Rings (x, y, radius; world metres), e.g. the places where scans disagree with the map.
+  std::vector<Eigen::Vector3d> rings;
+  std::array<uint8_t, 3> ring_rgb{255, 0, 0};  // red
 };
 
 // An RGB PNG of the map (shaded as WriteMapPng) with `trajectory` (world x, y in metres)

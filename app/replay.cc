@@ -260,7 +260,12 @@ void StartPoseGraph(const core::PoseGraphOptions2D& options, ReplayResult* resul
 
 double FeedPoseGraph(const core::LocalSlam2D::ScanResult& scan, ReplayResult* result) {
   result->trajectory_time_ns.push_back(scan.time_ns);
-  if (result->pose_graph == nullptr || !scan.inserted) return 0.0;
+  if (!scan.inserted) return 0.0;
+  const std::span<const Eigen::Vector2f> points = result->slam->last_matched_points();
+  result->verdict_entries.push_back(static_cast<int>(result->trajectory_time_ns.size()) - 1);
+  result->verdict_points.insert(result->verdict_points.end(), points.begin(), points.end());
+  result->verdict_point_offsets.push_back(static_cast<uint32_t>(result->verdict_points.size()));
+  if (result->pose_graph == nullptr) return 0.0;
   const uint64_t waits_before = result->pose_graph->counters().wait_for_room;
   const SteadyClock::time_point t0 = SteadyClock::now();
   core::PoseGraph2D::AddNodeOptions add;

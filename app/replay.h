@@ -12,6 +12,7 @@
 // Threads: runs on the caller's thread. Allocates: freely before and after the scan loop;
 // in the loop only the result vectors grow (reserved ahead for the log's size estimate).
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -73,6 +74,12 @@ struct ReplayResult {
   std::vector<int64_t> trajectory_time_ns;  // pipeline time of each trajectory entry
   double global_wait_seconds = 0.0;  // after the last scan, until the final optimization ended
   uint64_t global_digest = 0;        // PoseDigest-style hash of the global trajectory
+  // For the map verdict: each scan inserted into the submaps, as the index of its trajectory
+  // entry (whose pose is global after FinishPoseGraph) and its matched points (tracking
+  // frame) at verdict_point_offsets[k] .. verdict_point_offsets[k + 1].
+  std::vector<int> verdict_entries;
+  std::vector<uint32_t> verdict_point_offsets{0};
+  std::vector<Eigen::Vector2f> verdict_points;
 };
 
 // Starts result->pose_graph when options.enabled (call once the pipeline exists).

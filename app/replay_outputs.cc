@@ -1,9 +1,11 @@
 #include "app/replay_outputs.h"
 
+#include <cstdio>
 #include <filesystem>
 #include <system_error>
 
 #include "app/map_files.h"
+#include "app/map_verdict.h"
 #include "app/trajectory_file.h"
 
 namespace app {
@@ -52,6 +54,35 @@ bool RenderPlacedMap(std::span<const core::ProbabilityGrid2D* const> grids,
   return false;
 }
 
+core::MapVerdictStatus ComputeReplayVerdict(const ReplayResult& result,
+                                            core::MapVerdict2D* verdict) {
+  std::vector<core::MapVerdictScan2D> scans;
+  scans.reserve(result.verdict_entries.size());
+  for (std::size_t k = 0; k < result.verdict_entries.size(); ++k) {
+    const std::size_t entry = static_cast<std::size_t>(result.verdict_entries[k]);
+    if (entry >= result.trajectory.size() || k + 1 >= result.verdict_point_offsets.size()) break;
+    const TrajectoryEntry& e = result.trajectory[entry];
+    const uint32_t begin = result.verdict_point_offsets[k];
+    const uint32_t end = result.verdict_point_offsets[k + 1];
+    scans.push_back(
+        {solvers::Pose2D{e.x_m, e.y_m, e.theta_rad},
+         std::span<const Eigen::Vector2f>(result.verdict_points.data() + begin, end - begin)});
+  }
+  const core::LocalSlam2D& slam = *result.slam;
+  const std::vector<std::unique_ptr<core::ProbabilityGrid2D>> grids =
+      CopySubmapGrids(slam.submaps());
+  std::vector<const core::ProbabilityGrid2D*> pointers;
+  std::vector<solvers::Pose2D> corrections;
+  std::vector<solvers::Pose2D> by_index(
+      static_cast<std::size_t>(slam.submaps().num_submaps_created()));
+  if (result.pose_graph != nullptr) (void)result.pose_graph->CopySubmapCorrections(by_index);
+  for (int i = 0; i < slam.submaps().num_views(); ++i) {
+    pointers.push_back(grids[static_cast<std::size_t>(i)].get());
+    corrections.push_back(by_index[static_cast<std::size_t>(slam.submaps().view(i).index)]);
+  }
+  return ComputeVerdictFromGrids(pointers, corrections, scans, verdict);
+}
+
 bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result, bool images,
                         ReplayOutputs* outputs, std::string* error) {
   std::error_code ec;
@@ -63,8 +94,12 @@ bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result, bool
   const std::string trajectory_path = dir + "/trajectory.txt";
   if (!WriteTrajectoryFile(trajectory_path, result.trajectory, error)) return false;
   outputs->files.push_back(trajectory_path);
+  if (!RenderMap(*result.slam, result.pose_graph.get(), &outputs->map, error)) {
+    if (images) return false;
+    return true;  // no map, no verdict: the trajectory is written
+  }
+  outputs->verdict_status = ComputeReplayVerdict(result, &outputs->verdict);
   if (!images) return true;
-  if (!RenderMap(*result.slam, result.pose_graph.get(), &outputs->map, error)) return false;
   if (!WriteRosMap(outputs->map, dir, "map", error)) return false;
   outputs->files.push_back(dir + "/map.pgm");
   outputs->files.push_back(dir + "/map.yaml");
@@ -73,7 +108,9 @@ bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result, bool
   std::vector<Eigen::Vector2d> xy;
   xy.reserve(result.trajectory.size());
   for (const TrajectoryEntry& entry : result.trajectory) xy.emplace_back(entry.x_m, entry.y_m);
-  if (!WriteTrajectoryPng(outputs->map, xy, dir + "/trajectory.png", error)) return false;
+  TrajectoryPngOptions png;
+  png.rings = VerdictRings(outputs->verdict);
+  if (!WriteTrajectoryPng(outputs->map, xy, dir + "/trajectory.png", error, {}, png)) return false;
   outputs->files.push_back(dir + "/trajectory.png");
   return true;
 }

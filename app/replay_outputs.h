@@ -13,17 +13,28 @@
 #include <string>
 #include <vector>
 
+#include "app/map_verdict.h"
 #include "app/replay.h"
 #include "core/map_renderer_2d.h"
+#include "core/map_verdict_2d.h"
 
 namespace app {
 
 struct ReplayOutputs {
   std::vector<std::string> files;  // written, in order
-  core::OccupancyGrid2D map;       // the merged map (empty without images)
+  core::OccupancyGrid2D map;       // the merged map (rendered with or without images)
+  // The map verdict (core/map_verdict_2d.h) of the map against the inserted scans at their
+  // final poses; trajectory.png rings its places in red.
+  core::MapVerdictStatus verdict_status = core::MapVerdictStatus::kNoMap;
+  core::MapVerdict2D verdict;
 };
 
-// Creates `dir` if needed. False with *error naming the file that failed.
+// The verdict on the map of `result` (its submaps placed as the map is): every scan it
+// inserted, judged at its trajectory entry's pose (global after FinishPoseGraph).
+core::MapVerdictStatus ComputeReplayVerdict(const ReplayResult& result,
+                                            core::MapVerdict2D* verdict);
+// Creates `dir` if needed, writes the outputs and judges the map (rendered also without
+// images). False with *error naming the file that failed.
 [[nodiscard]] bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result,
                                       bool images, ReplayOutputs* outputs, std::string* error);
 
