@@ -736,7 +736,7 @@ std::string Daemon::Impl::Status() {
        "\",\"saves\":" + std::to_string(ws.saves) + ",\"failures\":" + std::to_string(ws.failures) +
        ",\"last_save_ms\":" + JsonNumber(ws.last_save_ms) +
        ",\"width\":" + std::to_string(ws.last_width) +
-       ",\"height\":" + std::to_string(ws.last_height);
+       ",\"height\":" + std::to_string(ws.last_height) + ",\"verdict\":" + ws.last_verdict_json;
   {
     std::lock_guard<std::mutex> lock(previous_mutex);
     j += ",\"previous\":";
@@ -1100,7 +1100,8 @@ std::string Daemon::Handle(const ControlRequest& request) {
       const MapWriterStatus ws = d.writer->status();
       return "{\"ok\":true,\"directory\":\"" + JsonEscape(d.config.output.directory) +
              "\",\"poses\":" + std::to_string(ws.last_pose_count) +
-             ",\"ms\":" + JsonNumber(ws.last_save_ms) + "}";
+             ",\"ms\":" + JsonNumber(ws.last_save_ms) + ",\"verdict\":" + ws.last_verdict_json +
+             "}";
     }
     case ControlRequest::Kind::kNewMap: {
       std::string error;

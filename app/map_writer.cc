@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "app/map_files.h"
+#include "app/map_verdict.h"
 #include "app/trajectory_file.h"
 #include "core/map_renderer_2d.h"
 
@@ -112,6 +113,36 @@ void MapWriter::Run() {
   }
 }
 
+namespace {
+
+// The verdict JSON of the snapshot's map, judged against global SLAM's nodes ("null"
+// without them).
+std::string JudgeSnapshot(const SlamSnapshot& snapshot,
+                          std::span<const core::ProbabilityGrid2D* const> grids) {
+  const std::size_t n = snapshot.node_times_ns.size();
+  if (n == 0 || snapshot.node_global_poses.size() != n ||
+      snapshot.node_point_offsets.size() != n + 1) {
+    return "null";
+  }
+  std::vector<core::MapVerdictScan2D> scans;
+  scans.reserve(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const uint32_t begin = snapshot.node_point_offsets[k];
+    const uint32_t end = snapshot.node_point_offsets[k + 1];
+    scans.push_back(
+        {snapshot.node_global_poses[k],
+         std::span<const Eigen::Vector2f>(snapshot.node_points.data() + begin, end - begin)});
+  }
+  core::MapVerdict2D verdict;
+  if (ComputeVerdictFromGrids(grids, snapshot.grid_corrections, scans, &verdict) !=
+      core::MapVerdictStatus::kJudged) {
+    return "null";
+  }
+  return MapVerdictJson(verdict, 20);
+}
+
+}  // namespace
+
 bool MapWriter::SaveLocked(std::string* error) {
   const auto t0 = std::chrono::steady_clock::now();
   loop_.Snapshot(&snapshot_);
@@ -132,6 +163,7 @@ bool MapWriter::SaveLocked(std::string* error) {
   grids.reserve(snapshot_.grids.size());
   for (const SlamSnapshot::Grid& g : snapshot_.grids) grids.push_back(g.grid.get());
   std::string why;
+  std::string verdict_json = "null";
   if (!grids.empty()) {
     core::OccupancyGrid2D map;
     core::MapRenderer2D renderer;
@@ -152,6 +184,7 @@ bool MapWriter::SaveLocked(std::string* error) {
       if (options_.png && !WriteMapPng(map, dir + "/map.png", &why)) return fail(why);
       width = map.limits.cell_limits().num_y_cells;
       height = map.limits.cell_limits().num_x_cells;
+      verdict_json = JudgeSnapshot(snapshot_, grids);
     }
   }
   // The map frame's trajectory: global SLAM's when it runs.
@@ -171,6 +204,7 @@ bool MapWriter::SaveLocked(std::string* error) {
   status_.last_width = width;
   status_.last_height = height;
   status_.last_error.clear();
+  status_.last_verdict_json = verdict_json;
   return true;
 }
 

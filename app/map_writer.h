@@ -7,6 +7,8 @@
 // submaps into one occupancy grid and writes, in the output directory:
 //   map.pgm + map.yaml (ROS map_server), map.png (when `png`), trajectory.txt, and
 //   truth.txt (the simulated robot's true poses, world frame) when there are any.
+// With global SLAM it also judges the map against the graph's nodes (the map verdict,
+// core/map_verdict_2d.h), for `ctl status` and the save-map reply.
 // Every file goes to a temporary name, is flushed and renamed (app/map_files.h), so a reader
 // sees the previous file or the new one, and a SIGKILL or a power cut during a write leaves
 // the previous map whole. Failures (a full disk) are counted, logged and reported in
@@ -44,6 +46,9 @@ struct MapWriterStatus {
   int last_width = 0;
   int last_height = 0;
   std::string last_error;  // of the last failed save, empty after a success
+  // The map verdict of the last successful save (app/map_verdict.h) as a JSON object, or
+  // "null" when it could not be judged (no global SLAM keeps the scans' points, or no map).
+  std::string last_verdict_json = "null";
 };
 
 class MapWriter {

@@ -248,6 +248,10 @@ void SlamLoop::Snapshot(SlamSnapshot* snapshot) {
       snapshot->trajectory.clear();
       snapshot->trajectory_time_ns.clear();
       snapshot->truth.clear();
+      snapshot->node_times_ns.clear();
+      snapshot->node_local_poses.clear();
+      snapshot->node_point_offsets.clear();
+      snapshot->node_points.clear();
       snapshot->map_generation = map_generation_;
     }
     const core::ActiveSubmaps2D& submaps = slam_->submaps();
@@ -292,6 +296,7 @@ void SlamLoop::Snapshot(SlamSnapshot* snapshot) {
   // The corrections outside the loop's mutex: the loop is never held up by them (the graph
   // publishes under its own lock, which it holds for copies only).
   snapshot->global_trajectory.clear();
+  snapshot->node_global_poses.clear();
   snapshot->grid_corrections.clear();
   if (graph != nullptr) {
     std::vector<solvers::Pose2D> by_index(static_cast<std::size_t>(num_submaps));
@@ -304,6 +309,10 @@ void SlamLoop::Snapshot(SlamSnapshot* snapshot) {
     for (const TrajectoryEntry& e : snapshot->trajectory)
       poses.push_back({e.x_m, e.y_m, e.theta_rad});
     graph->CorrectPoses(snapshot->trajectory_time_ns, poses);
+    graph->CopyNodes(&snapshot->node_times_ns, &snapshot->node_local_poses,
+                     &snapshot->node_point_offsets, &snapshot->node_points);
+    snapshot->node_global_poses = snapshot->node_local_poses;
+    graph->CorrectPoses(snapshot->node_times_ns, snapshot->node_global_poses);
     snapshot->global_trajectory.reserve(poses.size());
     for (std::size_t i = 0; i < poses.size(); ++i) {
       snapshot->global_trajectory.push_back(

@@ -93,6 +93,14 @@ struct SlamSnapshot {
   // optimization) and each grid's local-to-global correction (grids order); else empty.
   std::vector<TrajectoryEntry> global_trajectory;
   std::vector<solvers::Pose2D> grid_corrections;
+  // With global SLAM, for the map verdict: the graph's nodes (grows by what is new), each
+  // with its time, local pose and points (tracking frame, at
+  // node_point_offsets[k] .. [k + 1]), and node_global_poses (the latest correction).
+  std::vector<int64_t> node_times_ns;
+  std::vector<solvers::Pose2D> node_local_poses;
+  std::vector<uint32_t> node_point_offsets;
+  std::vector<Eigen::Vector2f> node_points;
+  std::vector<solvers::Pose2D> node_global_poses;
   std::vector<TrajectoryEntry> truth;  // world frame; empty without a TruthSource
   uint64_t map_generation = 0;         // NewMap() count; a change clears the above
   uint64_t pose_digest = 0;
