@@ -3,8 +3,9 @@
 // SLAM (--no-loop-closure), config/freiburg_global.toml those of global SLAM (Cartographer's
 // published figures) on Intel and ACES, a replay of Intel with loop
 // closure is byte-for-byte repeatable, and `limo-mapper demo` replays Intel and prints its
-// score. Label `data`: each replays a whole log (seconds to a minute in the release build),
-// so the sanitizer build leaves them out.
+// score. The map verdict says consistent for Intel and ACES with loop closure, not for Intel
+// without it nor for MIT CSAIL. Label `data`: each replays a whole log (seconds to a minute in the
+// release build), so the sanitizer build leaves them out.
 
 #include <gtest/gtest.h>
 
@@ -65,6 +66,9 @@ struct Target {
   double all_m;
   double near_m;
   double all_deg;
+  // The map verdict (core/map_verdict_2d.h) expected in --json: 1 consistent, 0 not, -1 not
+  // asserted.
+  int consistent;
 };
 
 void PrintTo(const Target& t, std::ostream* os) {
@@ -99,17 +103,47 @@ TEST_P(FreiburgTargetsTest, MeetsTheAccuracyTargets) {
   EXPECT_LE(JsonNumber(all.output, "trans_abs_mean"), target.all_m) << all.output;
   EXPECT_LE(JsonNumber(near.output, "trans_abs_mean"), target.near_m) << near.output;
   EXPECT_LE(JsonNumber(all.output, "rot_abs_mean_deg"), target.all_deg) << all.output;
+  const std::size_t verdict = replay.output.find("\"verdict\": {");
+  ASSERT_NE(verdict, std::string::npos) << replay.output;
+  if (target.consistent >= 0) {
+    EXPECT_EQ(replay.output.find("\"consistent\": true", verdict) != std::string::npos,
+              target.consistent == 1)
+        << replay.output.substr(verdict);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Logs, FreiburgTargetsTest,
-                         ::testing::Values(Target{"intel", false, 0.69, 0.0155, 3.0},
-                                           Target{"aces", false, 0.23, 0.040, 2.0},
-                                           Target{"intel", true, 0.0229, 0.0155, 0.453},
-                                           Target{"aces", true, 0.0375, 0.040, 0.373}),
+                         ::testing::Values(Target{"intel", false, 0.69, 0.0155, 3.0, 0},
+                                           Target{"aces", false, 0.23, 0.040, 2.0, -1},
+                                           Target{"intel", true, 0.0229, 0.0155, 0.453, 1},
+                                           Target{"aces", true, 0.0375, 0.040, 0.373, 1}),
                          [](const auto& info) {
                            return std::string(info.param.name) +
                                   (info.param.loop_closure ? "_global" : "_local");
                          });
+
+// The map verdict flags a broken map with no ground truth: MIT CSAIL (the shortest of the
+// logs without relations, about 6 s) with config/freiburg_global.toml closes its corridor
+// loop at 10-15 degrees, and the verdict names the places to drive through again.
+TEST(FreiburgReplayTest, VerdictFlagsTheBrokenMitCsailMap) {
+  const std::string log = kData + "/mit-csail/mit-csail.clf.bz2";
+  if (!fs::exists(log)) {
+    // The recorded logs are not part of the repository (../shared/data beside the checkout).
+    LIMO_SKIP_WITHOUT_SHARED_DATA(log << " is not here");
+  }
+  const std::string out = TestDir();
+  const tests::CommandOutcome o =
+      RunLimoMapper("replay " + log + " --config " + kGlobalConfig + " --json --out " + out);
+  ASSERT_EQ(o.exit_code, 0) << o.output;
+  const std::size_t verdict = o.output.find("\"verdict\": {");
+  ASSERT_NE(verdict, std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("\"consistent\": false", verdict), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("places disagree; drive through them again", verdict), std::string::npos)
+      << o.output;
+  EXPECT_GE(JsonNumber(o.output, "disagreeing_share", verdict), 0.10) << o.output;
+  EXPECT_GE(JsonNumber(o.output, "num_places", verdict), 3.0) << o.output;
+  EXPECT_TRUE(fs::exists(out + "/trajectory.png"));
+}
 
 // Deterministic on a real log whose time stamps go backwards, with global SLAM on its one
 // worker: two replays of Intel write the same trajectory file, byte for byte.
