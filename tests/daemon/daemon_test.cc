@@ -179,6 +179,15 @@ TEST(DaemonTest, MapsTheFurnishedRoomAndItsRecordingReplaysToTheSameTrajectory) 
   // Global SLAM runs behind the loop (the config's defaults): nodes, optimizations.
   EXPECT_GT(JsonNumber(status, "nodes", "\"global_slam\":{"), 50.0) << status;
   EXPECT_GT(JsonNumber(status, "optimizations", "\"global_slam\":{"), 0.0) << status;
+  // A save judges the map against global SLAM's nodes: the verdict is in the reply and in
+  // the status's map object, and the simulated room's map is consistent.
+  const std::string saved = ControlCall(DaemonSocketPath(dir), "save-map");
+  EXPECT_NE(saved.find("\"verdict\":{\"consistent\": true"), std::string::npos) << saved;
+  const std::string after = ControlCall(DaemonSocketPath(dir), "status");
+  const std::size_t map_object = after.find("\"map\":{");
+  ASSERT_NE(map_object, std::string::npos) << after;
+  EXPECT_NE(after.find("\"verdict\":{\"consistent\": true", map_object), std::string::npos)
+      << after;
 
   daemon.Signal(SIGTERM);
   const std::optional<int> code = daemon.Wait(30.0);
