@@ -12,6 +12,37 @@
 #include "solvers/ceres/internal/spa_cost_functor_2d.h"
 
 namespace solvers {
+namespace {
+
+// Dynamic covariance scaling as a ceres::LossFunction (see pose_graph::RobustKernel2D):
+// rho = s up to phi, then 3 phi - 4 phi^2 / (phi + s); rho' = (2 phi / (phi + s))^2.
+class DcsLoss final : public ceres::LossFunction {
+ public:
+  explicit DcsLoss(double phi) : phi_(phi) {}
+  void Evaluate(double s, double rho[3]) const override {
+    if (s <= phi_) {
+      rho[0] = s;
+      rho[1] = 1.0;
+      rho[2] = 0.0;
+      return;
+    }
+    const double d = phi_ + s;
+    rho[0] = 3.0 * phi_ - 4.0 * phi_ * phi_ / d;
+    rho[1] = 4.0 * phi_ * phi_ / (d * d);
+    rho[2] = -8.0 * phi_ * phi_ / (d * d * d);
+  }
+
+ private:
+  const double phi_;
+};
+
+ceres::LossFunction* MakeLoss(const pose_graph::SpaOptions& options) {
+  if (options.robust_kernel == pose_graph::RobustKernel2D::kDcs)
+    return new DcsLoss(options.dcs_phi);
+  return new ceres::HuberLoss(options.huber_scale);
+}
+
+}  // namespace
 
 pose_graph::SpaStatus SolveWithCeres(std::span<Pose2D> poses, std::span<const uint8_t> fixed,
                                      std::span<const pose_graph::Constraint2D> constraints,
@@ -45,8 +76,7 @@ pose_graph::SpaStatus SolveWithCeres(std::span<Pose2D> poses, std::span<const ui
     problem.AddResidualBlock(
         new ceres::AutoDiffCostFunction<ceres_internal::SpaCostFunctor2D, 3, 3, 3>(
             new ceres_internal::SpaCostFunctor2D(c)),
-        c.use_huber ? new ceres::HuberLoss(options.huber_scale) : nullptr, blocks[c.start].data(),
-        blocks[c.end].data());
+        c.use_huber ? MakeLoss(options) : nullptr, blocks[c.start].data(), blocks[c.end].data());
   }
 
   ceres::Solver::Options solver_options;

@@ -5,7 +5,8 @@
 // problem of solvers::pose_graph::SparsePoseAdjustment2D through Ceres 2.1 exactly as
 // Cartographer's OptimizationProblem2D::Solve does (reference cartographer_2d.md section
 // 5.5): a fresh ceres::Problem with one [x, y, theta] block per pose, one autodiff SPA
-// residual block per constraint, ceres::HuberLoss(huber_scale) where use_huber, the fixed
+// residual block per constraint, ceres::HuberLoss(huber_scale) (or, with kDcs, a
+// ceres::LossFunction of dynamic covariance scaling) where use_huber, the fixed
 // poses' blocks set constant, SPARSE_NORMAL_CHOLESKY, use_nonmonotonic_steps false,
 // max_num_iterations and the three tolerances from SpaOptions, one thread, every other
 // option at its Ceres default.

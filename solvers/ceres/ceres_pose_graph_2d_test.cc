@@ -139,6 +139,14 @@ TEST(CeresPoseGraph2DTest, RingGraphWithHuberAndOutliersMatchesCeres) {
   ExpectSameSolution(g.initial, g.fixed, g.constraints, tight, "ring, tight tolerance");
 }
 
+TEST(CeresPoseGraph2DTest, RingGraphWithDcsAndOutliersMatchesCeres) {
+  const SyntheticGraph2D g = MakeSyntheticGraph2D(RingOptions());
+  SpaOptions dcs;
+  dcs.robust_kernel = pose_graph::RobustKernel2D::kDcs;
+  dcs.dcs_phi = 3e5;
+  ExpectSameSolution(g.initial, g.fixed, g.constraints, dcs, "ring, DCS");
+}
+
 TEST(CeresPoseGraph2DTest, IterationLimitMatchesCeres) {
   const SyntheticGraph2D g = MakeSyntheticGraph2D(RingOptions());
   SpaOptions options;

@@ -70,19 +70,56 @@ Pose2D PoseAt(const Eigen::VectorXd& x, int block) {
   return Pose2D{x[3 * block], x[3 * block + 1], x[3 * block + 2]};
 }
 
-// One constraint's cost, 1/2 rho(|r|^2) (rho the identity without Huber).
-double ConstraintCost(const Constraint2D& c, const Pose2D& start, const Pose2D& end,
-                      double huber_scale) {
+// Dynamic covariance scaling as a loss (see RobustKernel2D): rho' = min(1, 2 phi/(phi + s))^2.
+void Dcs(double phi, double s, double* rho, double* rho1) {
+  if (s > phi) {
+    const double d = phi + s;
+    *rho = 3.0 * phi - 4.0 * phi * phi / d;
+    const double scale = 2.0 * phi / d;
+    *rho1 = std::max(std::numeric_limits<double>::min(), scale * scale);
+  } else {
+    *rho = s;
+    *rho1 = 1.0;
+  }
+}
+
+double SquaredNorm(const double r[3]) { return r[0] * r[0] + r[1] * r[1] + r[2] * r[2]; }
+
+}  // namespace
+
+void SparsePoseAdjustment2D::Robust(double s, double* rho, double* rho1) const {
+  if (robust_kernel_ == RobustKernel2D::kDcs) {
+    Dcs(dcs_phi_, s, rho, rho1);
+  } else {
+    Huber(huber_scale_, s, rho, rho1);
+  }
+}
+
+// One constraint's cost, 1/2 rho(|r|^2) (rho the identity without use_huber).
+double SparsePoseAdjustment2D::ConstraintCost(const Constraint2D& c, const Pose2D& start,
+                                              const Pose2D& end) const {
   double r[3];
   Residual(c, start, end, r, nullptr, nullptr);
-  const double sq = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+  const double sq = SquaredNorm(r);
   if (!c.use_huber) return 0.5 * sq;
   double rho, rho1;
-  Huber(huber_scale, sq, &rho, &rho1);
+  Robust(sq, &rho, &rho1);
   return 0.5 * rho;
 }
 
-}  // namespace
+void SparsePoseAdjustment2D::CountRobust(std::span<const Pose2D> poses, SpaSummary* out) const {
+  out->robust_constraints = out->robust_downweighted = out->robust_rejected = 0;
+  for (const Constraint2D& c : constraints_) {
+    if (!c.use_huber) continue;
+    double r[3];
+    Residual(c, poses[c.start], poses[c.end], r, nullptr, nullptr);
+    double rho, rho1;
+    Robust(SquaredNorm(r), &rho, &rho1);
+    ++out->robust_constraints;
+    if (rho1 < 1.0) ++out->robust_downweighted;
+    if (rho1 < kRejectedRobustWeight) ++out->robust_rejected;
+  }
+}
 
 double NormalizeAngleDifference(double difference) {
   constexpr double kPi = std::numbers::pi;
@@ -124,8 +161,12 @@ bool IsValidSpaProblem2D(std::span<const Pose2D> poses, std::span<const uint8_t>
                          std::span<const Constraint2D> constraints, const SpaOptions& options) {
   if (poses.size() != fixed.size()) return false;
   if (options.max_num_iterations < 0 || !(options.huber_scale > 0.0) ||
-      !std::isfinite(options.huber_scale) || !(options.function_tolerance >= 0.0) ||
-      !(options.gradient_tolerance >= 0.0) || !(options.parameter_tolerance >= 0.0)) {
+      !std::isfinite(options.huber_scale) || !(options.dcs_phi > 0.0) ||
+      !std::isfinite(options.dcs_phi) ||
+      (options.robust_kernel != RobustKernel2D::kHuber &&
+       options.robust_kernel != RobustKernel2D::kDcs) ||
+      !(options.function_tolerance >= 0.0) || !(options.gradient_tolerance >= 0.0) ||
+      !(options.parameter_tolerance >= 0.0)) {
     return false;
   }
   for (const Pose2D& p : poses) {
@@ -304,7 +345,7 @@ bool SparsePoseAdjustment2D::EvaluateCost(const Eigen::VectorXd& x, double* cost
     const ConstraintSlots& s = slots_[i];
     const Pose2D start = s.start_block >= 0 ? PoseAt(x, s.start_block) : poses_[c.start];
     const Pose2D end = s.end_block >= 0 ? PoseAt(x, s.end_block) : poses_[c.end];
-    sum += ConstraintCost(c, start, end, huber_scale_);
+    sum += ConstraintCost(c, start, end);
   }
   *cost = sum;
   return std::isfinite(sum);
@@ -338,7 +379,7 @@ bool SparsePoseAdjustment2D::Linearize(const Eigen::VectorXd& x, double* cost) {
     double w = 1.0;
     if (c.use_huber) {
       double rho;
-      Huber(huber_scale_, sq, &rho, &w);
+      Robust(sq, &rho, &w);
       sum += 0.5 * rho;
     } else {
       sum += 0.5 * sq;
@@ -374,7 +415,7 @@ double SparsePoseAdjustment2D::FixedCost(std::span<const Pose2D> poses) const {
   double sum = 0.0;
   for (int k : fixed_only_) {
     const Constraint2D& c = constraints_[k];
-    sum += ConstraintCost(c, poses[c.start], poses[c.end], huber_scale_);
+    sum += ConstraintCost(c, poses[c.start], poses[c.end]);
   }
   return sum;
 }
@@ -399,7 +440,9 @@ SpaStatus SparsePoseAdjustment2D::Solve(std::span<Pose2D> poses, std::span<const
     return finish(SpaStatus::kInvalidProblem);
   }
 
+  robust_kernel_ = options.robust_kernel;
   huber_scale_ = options.huber_scale;
+  dcs_phi_ = options.dcs_phi;
   constraints_ = constraints;
   poses_ = poses;
   if (SamePattern(fixed, constraints)) {
@@ -413,6 +456,7 @@ SpaStatus SparsePoseAdjustment2D::Solve(std::span<Pose2D> poses, std::span<const
   if (nb == 0) {
     // Ceres: "No non-constant parameter blocks found", CONVERGENCE without iterations.
     out.initial_cost = out.final_cost = fixed_cost;
+    CountRobust(poses, &out);
     return finish(std::isfinite(fixed_cost) ? SpaStatus::kConverged : SpaStatus::kInvalidProblem);
   }
 
@@ -462,6 +506,7 @@ SpaStatus SparsePoseAdjustment2D::Solve(std::span<Pose2D> poses, std::span<const
       poses[pose_of_block_[b]] = PoseAt(x_, b);
     }
     out.final_cost = fixed_cost + cost;
+    CountRobust(poses, &out);
     return finish(status);
   };
 

@@ -5,7 +5,8 @@
 // OptimizationProblem2D without Ceres (reference cartographer_2d.md section 5.5; Konolige et
 // al., "Efficient Sparse Pose Adjustment for 2D Mapping", IROS 2010). One [x, y, theta]
 // block per pose (no manifold), one SPA residual per constraint, ceres::HuberLoss on the
-// constraints that ask for it, and the Ceres 2.1 trust-region Levenberg-Marquardt loop that
+// constraints that ask for it (or, as an option, dynamic covariance scaling: see
+// RobustKernel2D), and the Ceres 2.1 trust-region Levenberg-Marquardt loop that
 // solvers/static_lm/levenberg_marquardt.h reproduces (Jacobi scaling fixed at iteration 0,
 // the clamped LM diagonal, the radius schedule, the three tolerances), here on the sparse
 // normal equations: J^T J assembled in 3x3 blocks straight into a compressed upper triangle
@@ -41,12 +42,33 @@ struct Constraint2D {
   solvers::Pose2D relative;         // z = start^-1 * end, as measured
   double translation_weight = 1.0;  // multiplies the residual (not its square root)
   double rotation_weight = 1.0;
-  bool use_huber = false;  // loop-closure constraints: ceres::HuberLoss(huber_scale)
+  // Loop-closure constraints: the robust kernel of SpaOptions (by default
+  // ceres::HuberLoss(huber_scale)).
+  bool use_huber = false;
 };
+
+// The loss on the constraints with use_huber, a function rho of s = |r|^2:
+//   kHuber: ceres::HuberLoss(huber_scale), rho = s up to huber_scale^2, then linear in |r|
+//           (a wrong closure still pulls with a constant force, however far off it is);
+//   kDcs:   dynamic covariance scaling (Agarwal, Tipaldi, Spinello, Stachniss and Burgard,
+//           "Robust Map Optimization using Dynamic Covariance Scaling", ICRA 2013): the
+//           constraint's information is scaled by w = min(1, 2 phi / (phi + s))^2, s its
+//           current squared error. As a loss, rho' = w: rho = s up to phi, then
+//           3 phi - 4 phi^2 / (phi + s), bounded by 3 phi (a closure far off pulls with a
+//           force that falls as s^-3/2). rho'' < 0 there, so Ceres' corrector would scale
+//           residual and Jacobian by sqrt(rho'), as here: each linearisation is an IRLS step
+//           with the weights w at the current poses, inside the same trust-region loop.
+enum class RobustKernel2D { kHuber, kDcs };
+
+// A robust constraint whose weight rho' at the final poses is below this pulls with less
+// than 1 % of its information: SpaSummary counts it as rejected.
+inline constexpr double kRejectedRobustWeight = 0.01;
 
 struct SpaOptions {
   int max_num_iterations = 50;
-  double huber_scale = 10.0;
+  RobustKernel2D robust_kernel = RobustKernel2D::kHuber;
+  double huber_scale = 10.0;         // kHuber: |r| where the loss turns linear
+  double dcs_phi = 1.0;              // kDcs: the s = |r|^2 where the scaling starts, > 0
   double function_tolerance = 1e-6;  // Ceres defaults for the rest
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-8;
@@ -83,6 +105,11 @@ struct SpaSummary {
   double final_cost = 0.0;
   double seconds = 0.0;
   bool reused_symbolic = false;  // the previous Solve's ordering and symbolic analysis served
+  // The constraints with use_huber, at the final poses: how many, how many the kernel
+  // down-weights (rho' < 1) and how many it rejects (rho' < kRejectedRobustWeight).
+  int robust_constraints = 0;
+  int robust_downweighted = 0;
+  int robust_rejected = 0;
 };
 
 class SparsePoseAdjustment2D {
@@ -92,7 +119,8 @@ class SparsePoseAdjustment2D {
 
   // Minimises the cost over the poses whose fixed[i] == 0, in place. poses.size() == fixed.size().
   // Residual per constraint exactly as section 5.5 (e_x, e_y in the start frame, e_theta
-  // normalised to [-pi, pi], times the weights), Huber on |r|^2 where use_huber.
+  // normalised to [-pi, pi], times the weights), options.robust_kernel on |r|^2 where
+  // use_huber.
   // summary may be null.
   [[nodiscard]] SpaStatus Solve(std::span<solvers::Pose2D> poses, std::span<const uint8_t> fixed,
                                 std::span<const Constraint2D> constraints,
@@ -119,10 +147,18 @@ class SparsePoseAdjustment2D {
   // The cost, the gradient J^T f into gradient_ and J^T J into hessian_ at x.
   bool Linearize(const Eigen::VectorXd& x, double* cost);
   double FixedCost(std::span<const solvers::Pose2D> poses) const;
+  double ConstraintCost(const Constraint2D& c, const solvers::Pose2D& start,
+                        const solvers::Pose2D& end) const;
+  // rho(s) and rho'(s) of the robust kernel.
+  void Robust(double s, double* rho, double* rho1) const;
+  // Fills the summary's robust_* counts at the poses.
+  void CountRobust(std::span<const solvers::Pose2D> poses, SpaSummary* out) const;
 
   const int max_num_poses_;
   const int max_num_constraints_;
+  RobustKernel2D robust_kernel_ = RobustKernel2D::kHuber;
   double huber_scale_ = 10.0;
+  double dcs_phi_ = 1.0;
 
   // The pattern of the last analysis.
   bool analyzed_ = false;

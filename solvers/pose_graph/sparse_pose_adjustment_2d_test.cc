@@ -1,6 +1,7 @@
 // SparsePoseAdjustment2D: Cartographer's spa_cost_function_2d_test figures (reference
 // cartographer_2d.md section 6.11), the Jacobians against central differences, the solver on
-// synthetic graphs (a noise-free graph reaches its truth; Huber; fixed poses; the reuse of
+// synthetic graphs (a noise-free graph reaches its truth; Huber; DCS against injected wrong
+// loop closures; fixed poses; the reuse of
 // the symbolic analysis gives the same answer as a fresh solver) and the bad-input statuses.
 // The comparison with Ceres is in solvers/ceres/ceres_pose_graph_2d_test.cc.
 
@@ -11,6 +12,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <numbers>
@@ -190,6 +192,135 @@ TEST(SparsePoseAdjustment2DTest, HuberDownWeightsAWrongLoopConstraint) {
   }
   EXPECT_GT(moved[0], 0.05);
   EXPECT_LT(moved[1], 0.1 * moved[0]);
+}
+
+// The kernels' rho and rho' through the cost: below the scale both are the plain square;
+// DCS's cost is bounded by 3 phi / 2 per constraint, Huber's grows with |r|.
+TEST(SparsePoseAdjustment2DTest, DcsCostIsBoundedAndHuberIsNot) {
+  std::vector<Pose2D> poses = {Pose2D{0.0, 0.0, 0.0}, Pose2D{0.0, 0.0, 0.0}};
+  const std::vector<uint8_t> fixed = {1, 1};
+  Constraint2D c;
+  c.start = 0;
+  c.end = 1;
+  c.use_huber = true;
+  SparsePoseAdjustment2D spa(2, 1);
+  SpaOptions options;
+  options.huber_scale = 2.0;
+  options.dcs_phi = 4.0;
+  SpaSummary summary;
+  for (const double x : {0.5, 1.9, 3.0, 30.0, 3000.0}) {
+    c.relative = Pose2D{x, 0.0, 0.0};
+    const std::vector<Constraint2D> cs = {c};
+    options.robust_kernel = RobustKernel2D::kHuber;
+    ASSERT_EQ(spa.Solve(poses, fixed, cs, options, &summary), SpaStatus::kConverged);
+    const double huber = x <= 2.0 ? 0.5 * x * x : 0.5 * (4.0 * x - 4.0);
+    EXPECT_NEAR(summary.final_cost, huber, 1e-9 * huber) << x;
+    EXPECT_EQ(summary.robust_constraints, 1);
+    EXPECT_EQ(summary.robust_downweighted, x > 2.0 ? 1 : 0) << x;
+    options.robust_kernel = RobustKernel2D::kDcs;
+    ASSERT_EQ(spa.Solve(poses, fixed, cs, options, &summary), SpaStatus::kConverged);
+    const double s = x * x;
+    const double dcs = s <= 4.0 ? 0.5 * s : 0.5 * (12.0 - 64.0 / (4.0 + s));
+    EXPECT_NEAR(summary.final_cost, dcs, 1e-9 * dcs) << x;
+    EXPECT_LT(summary.final_cost, 6.0);
+    // rho' = (2 phi / (phi + s))^2 < 0.01 once s > 76.
+    EXPECT_EQ(summary.robust_rejected, s > 76.0 ? 1 : 0) << x;
+  }
+  options.dcs_phi = 0.0;
+  EXPECT_EQ(spa.Solve(poses, fixed, {}, options, &summary), SpaStatus::kInvalidProblem);
+}
+
+// Wrong loop closures (10, 30 and 50 % of the true ones, each 1 to 10 m off in a random
+// direction with a random angle, between a node and a submap of the graph picked at random;
+// fixed seed), added to the synthetic graph: with DCS the optimised poses stay within 5 cm
+// and 0.5 degrees of the outlier-free DCS solution (measured: under 0.1 mm) and every wrong
+// closure counts as rejected; with Huber the same graph moves by more than 4 cm (measured:
+// 4.5, 13 and 14 cm) and by more than 100 times what DCS moves. Both solves start from the
+// same drifting initial guess.
+TEST(SparsePoseAdjustment2DTest, DcsKeepsTheTrajectoryUnderWrongLoopClosures) {
+  const SyntheticGraph2D g = MakeSyntheticGraph2D(SmallOptions());
+  int num_loops = 0;
+  for (const Constraint2D& c : g.constraints) num_loops += c.use_huber ? 1 : 0;
+  std::vector<int> submaps;
+  for (size_t p = 0; p < g.submap_first.size(); ++p) {
+    if (g.submap_first[p] >= 0) submaps.push_back(static_cast<int>(p));
+  }
+  SparsePoseAdjustment2D spa(1000, 2000);
+  SpaOptions huber;
+  huber.max_num_iterations = 200;
+  SpaOptions dcs = huber;
+  dcs.robust_kernel = RobustKernel2D::kDcs;
+  dcs.dcs_phi = 3e5;  // a closure one 5 cm cell off with the 1.1e4 translation weight
+  const auto solve = [&](const std::vector<Constraint2D>& cs, const SpaOptions& options,
+                         SpaSummary* summary) {
+    std::vector<Pose2D> poses = g.initial;
+    EXPECT_NE(spa.Solve(poses, g.fixed, cs, options, summary), SpaStatus::kInvalidProblem);
+    return poses;
+  };
+  const auto translation = [](const std::vector<Pose2D>& a, const std::vector<Pose2D>& b) {
+    double m = 0.0;
+    for (size_t i = 0; i < a.size(); ++i)
+      m = std::max(m, std::hypot(a[i].x - b[i].x, a[i].y - b[i].y));
+    return m;
+  };
+  const auto rotation = [](const std::vector<Pose2D>& a, const std::vector<Pose2D>& b) {
+    double m = 0.0;
+    for (size_t i = 0; i < a.size(); ++i) {
+      m = std::max(m, std::abs(NormalizeAngleDifference(a[i].theta - b[i].theta)));
+    }
+    return m;
+  };
+  SpaSummary summary;
+  const std::vector<Pose2D> clean_huber = solve(g.constraints, huber, &summary);
+  const std::vector<Pose2D> clean_dcs = solve(g.constraints, dcs, &summary);
+  EXPECT_EQ(summary.robust_rejected, 0);
+  std::printf("clean: DCS %.4f m from the truth, Huber %.4f m, DCS-Huber %.4f m\n",
+              translation(clean_dcs, g.truth), translation(clean_huber, g.truth),
+              translation(clean_dcs, clean_huber));
+  // Quadratic up to phi, DCS trusts the closures more than Huber (linear beyond |r| = 10,
+  // about 1 mm here), whose noise the synthetic graph makes larger than their weights say.
+  EXPECT_LT(translation(clean_dcs, g.truth), 0.1);
+
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  std::mt19937 rng(2026);
+  std::uniform_int_distribution<size_t> pick_submap(0, submaps.size() - 1);
+  std::uniform_int_distribution<size_t> pick_node(0, g.node_pose.size() - 1);
+  std::uniform_real_distribution<double> distance(1.0, 10.0);
+  std::uniform_real_distribution<double> angle(-std::numbers::pi, std::numbers::pi);
+  for (const int percent : {10, 30, 50}) {
+    std::vector<Constraint2D> cs = g.constraints;
+    const int num_wrong = num_loops * percent / 100;
+    for (int k = 0; k < num_wrong; ++k) {
+      Constraint2D bad;
+      bad.start = submaps[pick_submap(rng)];
+      do {
+        bad.end = g.node_pose[pick_node(rng)];
+      } while (bad.end == bad.start + 1);
+      bad.relative = internal::Between(g.truth[bad.start], g.truth[bad.end]);
+      const double d = distance(rng);
+      const double direction = angle(rng);
+      bad.relative.x += d * std::cos(direction);
+      bad.relative.y += d * std::sin(direction);
+      bad.relative.theta = NormalizeAngleDifference(bad.relative.theta + angle(rng));
+      bad.translation_weight = 1.1e4;
+      bad.rotation_weight = 1e5;
+      bad.use_huber = true;
+      cs.push_back(bad);
+    }
+    const std::vector<Pose2D> with_huber = solve(cs, huber, &summary);
+    const std::vector<Pose2D> with_dcs = solve(cs, dcs, &summary);
+    const double dcs_t = translation(with_dcs, clean_dcs);
+    const double dcs_r = rotation(with_dcs, clean_dcs);
+    const double huber_t = translation(with_huber, clean_huber);
+    std::printf("%d %% wrong (%d): DCS max %.6f m %.4f deg, rejected %d of %d; Huber max %.3f m\n",
+                percent, num_wrong, dcs_t, dcs_r / kDeg, summary.robust_rejected,
+                summary.robust_constraints, huber_t);
+    EXPECT_LT(dcs_t, 0.05) << percent;
+    EXPECT_LT(dcs_r, 0.5 * kDeg) << percent;
+    EXPECT_GE(summary.robust_rejected, num_wrong) << percent;
+    EXPECT_GT(huber_t, 0.04) << percent;
+    EXPECT_GT(huber_t, 100.0 * dcs_t) << percent;
+  }
 }
 
 TEST(SparsePoseAdjustment2DTest, FixedPosesDoNotMove) {
