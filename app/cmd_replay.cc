@@ -56,6 +56,7 @@ struct GlobalFigures {
   int satisfied = 0;
   double precision = 0.0;
   std::string warnings;
+  std::string kernel;  // the loss on loop closures, "huber" or "dcs"
 };
 
 GlobalFigures Figures(const ReplayResult& result) {
@@ -69,6 +70,8 @@ GlobalFigures Figures(const ReplayResult& result) {
       f.counters.loop_constraints > 0
           ? static_cast<double>(f.satisfied) / static_cast<double>(f.counters.loop_constraints)
           : 0.0;
+  f.kernel = std::string(core::LoopClosureKernel2DName(
+      result.pose_graph->options().optimization_problem.loop_closure_robust_kernel));
   f.warnings = result.pose_graph->warnings();
   for (char& c : f.warnings) {
     if (c == '\n') c = ';';
@@ -223,7 +226,8 @@ int RunReplayCommand(const ReplayArgs& args) {
         "\"mean_solver_iterations\": %.2f, \"solver\": \"%s\", \"format\": \"%s\", "
         "\"pose_digest\": \"%016llx\", \"pose_count\": %llu, \"out\": \"%s\", "
         "\"loop_closure\": %s, \"nodes\": %llu, \"loop_searches\": %llu, "
-        "\"loop_constraints\": %llu, \"loop_ambiguous\": %llu, \"loop_satisfied\": %d, "
+        "\"loop_constraints\": %llu, \"loop_ambiguous\": %llu, \"loop_kernel\": \"%s\", "
+        "\"loop_downweighted\": %llu, \"loop_rejected\": %llu, \"loop_satisfied\": %d, "
         "\"loop_precision\": %.4f, "
         "\"optimizations\": %llu, \"optimization_seconds\": %.3f, "
         "\"max_optimization_ms\": %.1f, \"matching_seconds\": %.3f, "
@@ -239,7 +243,9 @@ int RunReplayCommand(const ReplayArgs& args) {
         global.on ? "true" : "false", static_cast<unsigned long long>(global.counters.nodes),
         static_cast<unsigned long long>(global.counters.loop_searches),
         static_cast<unsigned long long>(global.counters.loop_constraints),
-        static_cast<unsigned long long>(global.counters.loop_ambiguous), global.satisfied,
+        static_cast<unsigned long long>(global.counters.loop_ambiguous), global.kernel.c_str(),
+        static_cast<unsigned long long>(global.counters.loop_downweighted),
+        static_cast<unsigned long long>(global.counters.loop_rejected), global.satisfied,
         global.precision, static_cast<unsigned long long>(global.counters.optimizations),
         global.counters.optimization_seconds, global.counters.max_optimization_seconds * 1e3,
         global.counters.matching_seconds, result.global_wait_seconds,
@@ -271,13 +277,17 @@ int RunReplayCommand(const ReplayArgs& args) {
       const core::PoseGraph2D::Counters& c = global.counters;
       std::printf(
           "  global SLAM: %llu nodes, %llu loop searches, %llu loop closures (%d = %.1f%% "
-          "satisfied within 20 cm and 1 deg; %llu more refused as ambiguous), %llu optimizations "
+          "satisfied within 20 cm and 1 deg; %llu more refused as ambiguous; %s loss: %llu "
+          "down-weighted, %llu rejected, i.e. under 1%% of their weight, contradicted by the "
+          "rest of the graph), %llu optimizations "
           "(%.2f s, max %.1f ms), "
           "matching %.2f s; %.2f s after the last scan; trajectory digest %016llx\n",
           static_cast<unsigned long long>(c.nodes),
           static_cast<unsigned long long>(c.loop_searches),
           static_cast<unsigned long long>(c.loop_constraints), global.satisfied,
           global.precision * 100.0, static_cast<unsigned long long>(c.loop_ambiguous),
+          global.kernel.c_str(), static_cast<unsigned long long>(c.loop_downweighted),
+          static_cast<unsigned long long>(c.loop_rejected),
           static_cast<unsigned long long>(c.optimizations), c.optimization_seconds,
           c.max_optimization_seconds * 1e3, c.matching_seconds, result.global_wait_seconds,
           static_cast<unsigned long long>(result.global_digest));

@@ -665,6 +665,8 @@ std::string Daemon::Impl::Status() {
         {"loop_closures", g.loop_constraints},
         {"loop_closures_dropped", g.loop_constraints_dropped},
         {"loop_closures_ambiguous", g.loop_ambiguous},
+        {"loop_closures_downweighted", g.loop_downweighted},
+        {"loop_closures_rejected", g.loop_rejected},
         {"optimizations", g.optimizations},
         {"optimization_failures", g.optimization_failures}};
     j += ",\"global_slam\":{";

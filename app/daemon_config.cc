@@ -757,6 +757,9 @@ void FormatPoseGraph(const core::PoseGraphOptions2D& o, Writer* w) {
   w->Double("matcher_rotation_weight", o.matcher_rotation_weight);
   const auto& op = o.optimization_problem;
   w->Double("optimization_problem.huber_scale", op.huber_scale);
+  w->Line("optimization_problem.loop_closure_robust_kernel",
+          Quote(core::LoopClosureKernel2DName(op.loop_closure_robust_kernel)));
+  w->Double("optimization_problem.loop_closure_dcs_phi", op.loop_closure_dcs_phi);
   w->Double("optimization_problem.local_slam_pose_translation_weight",
             op.local_slam_pose_translation_weight);
   w->Double("optimization_problem.local_slam_pose_rotation_weight",

@@ -151,6 +151,8 @@ std::vector<std::string> Differences(const DaemonConfig& a, const DaemonConfig& 
   LIMO_GRAPH(matcher_translation_weight);
   LIMO_GRAPH(matcher_rotation_weight);
   LIMO_GRAPH(optimization_problem.huber_scale);
+  LIMO_GRAPH(optimization_problem.loop_closure_robust_kernel);
+  LIMO_GRAPH(optimization_problem.loop_closure_dcs_phi);
   LIMO_GRAPH(optimization_problem.local_slam_pose_translation_weight);
   LIMO_GRAPH(optimization_problem.local_slam_pose_rotation_weight);
   LIMO_GRAPH(optimization_problem.odometry_translation_weight);
@@ -335,6 +337,8 @@ DaemonConfig AllChanged() {
   g.matcher_translation_weight = 250.0;
   g.matcher_rotation_weight = 800.0;
   g.optimization_problem = {5.0, 2e5, 3e5, 4e4, 5e4, 25};
+  g.optimization_problem.loop_closure_robust_kernel = core::LoopClosureKernel2D::kDcs;
+  g.optimization_problem.loop_closure_dcs_phi = 2.5e5;
   g.max_num_final_iterations = 100;
   g.max_num_nodes = 5000;
   g.max_num_submaps = 64;
@@ -366,10 +370,10 @@ TEST(DaemonConfigTest, DifferencesSeesEveryField) {
   EXPECT_EQ(sizeof(app::RealtimeConfig), 24u);
   EXPECT_EQ(sizeof(app::SimConfig), 64u);
   EXPECT_EQ(sizeof(core::LocalSlamOptions2D), 264u);
-  EXPECT_EQ(sizeof(core::PoseGraphOptions2D), 208u);
+  EXPECT_EQ(sizeof(core::PoseGraphOptions2D), 216u);
   // And the checker itself sees a change in every field.
   const DaemonConfig all = AllChanged();
-  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 45u + 38u + 32u);  // all but lidar.baud
+  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 45u + 38u + 34u);  // all but lidar.baud
 }
 
 TEST(DaemonConfigTest, ShippedConfigEqualsTheDefaults) {

@@ -180,9 +180,9 @@ std::string Validate(const Settings& s) {
 struct FixedString {
   std::string_view value;
 };
-using Target =
-    std::variant<bool& (*)(Settings&), double& (*)(Settings&), float& (*)(Settings&),
-                 int& (*)(Settings&), core::ScanMatchSolver& (*)(Settings&), FixedString>;
+using Target = std::variant<bool& (*)(Settings&), double& (*)(Settings&), float& (*)(Settings&),
+                            int& (*)(Settings&), core::ScanMatchSolver& (*)(Settings&),
+                            core::LoopClosureKernel2D& (*)(Settings&), FixedString>;
 
 struct Entry {
   std::string_view path;  // full dotted key, from the top-level table
@@ -331,6 +331,10 @@ const std::array kEntries = {
     Entry{"pose_graph.matcher_rotation_weight", LIMO_FIELD(pose_graph.matcher_rotation_weight)},
     Entry{"pose_graph.optimization_problem.huber_scale",
           LIMO_FIELD(pose_graph.optimization_problem.huber_scale)},
+    Entry{"pose_graph.optimization_problem.loop_closure_robust_kernel",
+          LIMO_FIELD(pose_graph.optimization_problem.loop_closure_robust_kernel)},
+    Entry{"pose_graph.optimization_problem.loop_closure_dcs_phi",
+          LIMO_FIELD(pose_graph.optimization_problem.loop_closure_dcs_phi)},
     Entry{"pose_graph.optimization_problem.acceleration_weight",
           LIMO_FIELD(pg.acceleration_weight)},
     Entry{"pose_graph.optimization_problem.rotation_weight", LIMO_FIELD(pg.rotation_weight)},
@@ -566,6 +570,18 @@ class Reader {
                   "unknown solver \"" + s->get() + "\" (expected \"static_lm\" or \"ceres\")");
             }
             target(*settings_) = *solver;
+          } else if constexpr (std::is_same_v<T, core::LoopClosureKernel2D& (*)(Settings&)>) {
+            const auto* s = node.as_string();
+            if (s == nullptr) {
+              return Error(where, full, "expected a string, " + got);
+            }
+            const std::optional<core::LoopClosureKernel2D> kernel =
+                core::ParseLoopClosureKernel2D(s->get());
+            if (!kernel) {
+              return Error(where, full,
+                           "unknown kernel \"" + s->get() + "\" (expected \"huber\" or \"dcs\")");
+            }
+            target(*settings_) = *kernel;
           } else {
             static_assert(std::is_same_v<T, FixedString>);
             const auto* s = node.as_string();

@@ -627,6 +627,9 @@ std::vector<std::string> PoseGraphDifferences(const PoseGraphOptions& a,
   LIMO_DIFF(matcher_translation_weight, "matcher_translation_weight");
   LIMO_DIFF(matcher_rotation_weight, "matcher_rotation_weight");
   LIMO_DIFF(optimization_problem.huber_scale, "optimization_problem.huber_scale");
+  LIMO_DIFF(optimization_problem.loop_closure_robust_kernel,
+            "optimization_problem.loop_closure_robust_kernel");
+  LIMO_DIFF(optimization_problem.loop_closure_dcs_phi, "optimization_problem.loop_closure_dcs_phi");
   LIMO_DIFF(optimization_problem.local_slam_pose_translation_weight,
             "optimization_problem.local_slam_pose_translation_weight");
   LIMO_DIFF(optimization_problem.local_slam_pose_rotation_weight,
@@ -704,6 +707,12 @@ const std::vector<PoseGraphFieldRow>& PoseGraphFieldRows() {
       {"matcher_rotation_weight", "800.5", [](O& o) { o.matcher_rotation_weight = 800.5; }},
       {"optimization_problem.huber_scale", "5",
        [](O& o) { o.optimization_problem.huber_scale = 5; }},
+      {"optimization_problem.loop_closure_robust_kernel", "\"dcs\"",
+       [](O& o) {
+         o.optimization_problem.loop_closure_robust_kernel = core::LoopClosureKernel2D::kDcs;
+       }},
+      {"optimization_problem.loop_closure_dcs_phi", "1e4",
+       [](O& o) { o.optimization_problem.loop_closure_dcs_phi = 1e4; }},
       {"optimization_problem.local_slam_pose_translation_weight", "2e5",
        [](O& o) { o.optimization_problem.local_slam_pose_translation_weight = 2e5; }},
       {"optimization_problem.local_slam_pose_rotation_weight", "3e5",
@@ -771,11 +780,11 @@ BothParsed ParsePoseGraphKey(const std::string& key, const std::string& value) {
 TEST(SlamConfigTest, PoseGraphDifferencesSeesEveryField) {
   // A field added to core::PoseGraphOptions2D (or a changed type) changes the size: add it to
   // PoseGraphDifferences(), the rows here, the parser's schema and config/limo-mapper.toml.
-  EXPECT_EQ(sizeof(PoseGraphOptions), 208u) << "core::PoseGraphOptions2D changed; see the comment";
+  EXPECT_EQ(sizeof(PoseGraphOptions), 216u) << "core::PoseGraphOptions2D changed; see the comment";
   PoseGraphOptions all;
   for (const PoseGraphFieldRow& row : PoseGraphFieldRows()) row.expect(all);
   EXPECT_EQ(PoseGraphDifferences(all, PoseGraphOptions{}).size(), PoseGraphFieldRows().size());
-  EXPECT_EQ(PoseGraphFieldRows().size(), 32u);
+  EXPECT_EQ(PoseGraphFieldRows().size(), 34u);
 }
 
 TEST(SlamConfigTest, ShippedConfigEqualsThePoseGraphDefaults) {
@@ -959,6 +968,11 @@ TEST(SlamConfigTest, PoseGraphWrongTypes) {
   ASSERT_FALSE(solver.ok);
   EXPECT_THAT(solver.error, HasSubstr("pose_graph.constraint_builder.ceres_scan_matcher.solver: "
                                       "unknown solver \"g2o\""));
+  const BothParsed kernel =
+      ParsePoseGraphKey("optimization_problem.loop_closure_robust_kernel", "\"tukey\"");
+  ASSERT_FALSE(kernel.ok);
+  EXPECT_THAT(kernel.error, HasSubstr("pose_graph.optimization_problem.loop_closure_robust_kernel: "
+                                      "unknown kernel \"tukey\" (expected \"huber\" or \"dcs\")"));
 }
 
 TEST(SlamConfigTest, PoseGraphOutOfRangeValuesNameTheKeyAndLine) {
@@ -991,6 +1005,7 @@ TEST(SlamConfigTest, PoseGraphOutOfRangeValuesNameTheKeyAndLine) {
        "num_threads"},
       {"matcher_translation_weight", "-5", "matcher_*_weight"},
       {"optimization_problem.huber_scale", "0", "huber_scale"},
+      {"optimization_problem.loop_closure_dcs_phi", "0", "loop_closure_dcs_phi"},
       {"optimization_problem.local_slam_pose_rotation_weight", "inf", "local_slam_pose_*_weight"},
       {"optimization_problem.ceres_solver_options.max_num_iterations", "0", "max_num_iterations"},
       {"max_num_final_iterations", "0", "max_num_final_iterations"},

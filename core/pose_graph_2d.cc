@@ -74,6 +74,16 @@ double TranslationInformationRatio2D(std::span<const Eigen::Vector2f> points,
   return std::max(0.0, mean - spread) / largest;
 }
 
+std::optional<LoopClosureKernel2D> ParseLoopClosureKernel2D(std::string_view name) {
+  if (name == "huber") return LoopClosureKernel2D::kHuber;
+  if (name == "dcs") return LoopClosureKernel2D::kDcs;
+  return std::nullopt;
+}
+
+std::string_view LoopClosureKernel2DName(LoopClosureKernel2D kernel) {
+  return kernel == LoopClosureKernel2D::kDcs ? "dcs" : "huber";
+}
+
 std::string_view ValidatePoseGraphOptions2D(const PoseGraphOptions2D& o) {
   if (o.optimize_every_n_nodes < 0 || o.optimize_every_n_nodes > 1000000) {
     return "pose_graph.optimize_every_n_nodes must be in [0, 1000000]";
@@ -117,6 +127,14 @@ std::string_view ValidatePoseGraphOptions2D(const PoseGraphOptions2D& o) {
   if (!(op.odometry_translation_weight >= 0.0 && op.odometry_translation_weight < 1e30) ||
       !(op.odometry_rotation_weight >= 0.0 && op.odometry_rotation_weight < 1e30)) {
     return "pose_graph.optimization_problem.odometry_*_weight must be >= 0 (0 and 0: none)";
+  }
+  if (op.loop_closure_robust_kernel != LoopClosureKernel2D::kHuber &&
+      op.loop_closure_robust_kernel != LoopClosureKernel2D::kDcs) {
+    return "pose_graph.optimization_problem.loop_closure_robust_kernel must be \"huber\" or "
+           "\"dcs\"";
+  }
+  if (!Positive(op.loop_closure_dcs_phi)) {
+    return "pose_graph.optimization_problem.loop_closure_dcs_phi must be positive";
   }
   if (op.max_num_iterations < 1 || op.max_num_iterations > 10000) {
     return "pose_graph.optimization_problem.max_num_iterations must be in [1, 10000]";
@@ -570,6 +588,10 @@ void PoseGraph2D::Optimize(int max_num_iterations) {
   solvers::pose_graph::SpaOptions spa_options;
   spa_options.max_num_iterations = max_num_iterations;
   spa_options.huber_scale = op.huber_scale;
+  spa_options.robust_kernel = op.loop_closure_robust_kernel == LoopClosureKernel2D::kDcs
+                                  ? solvers::pose_graph::RobustKernel2D::kDcs
+                                  : solvers::pose_graph::RobustKernel2D::kHuber;
+  spa_options.dcs_phi = op.loop_closure_dcs_phi;
   solvers::pose_graph::SpaSummary summary;
   const solvers::pose_graph::SpaStatus status = w.solver.Solve(
       std::span<solvers::Pose2D>(w.poses), std::span<const uint8_t>(w.fixed),
@@ -579,6 +601,8 @@ void PoseGraph2D::Optimize(int max_num_iterations) {
                   std::all_of(w.poses.begin(), w.poses.end(), IsFinite2D);
   ++w.counters.optimizations;
   if (ok) {
+    w.counters.loop_downweighted = static_cast<uint64_t>(summary.robust_downweighted);
+    w.counters.loop_rejected = static_cast<uint64_t>(summary.robust_rejected);
     for (int s = 0; s < num_submaps; ++s) {
       w.submaps[static_cast<std::size_t>(s)].global = w.poses[static_cast<std::size_t>(s)];
     }
@@ -735,6 +759,28 @@ int PoseGraph2D::CountSatisfiedLoopConstraints(double max_translation, double ma
     }
   }
   return satisfied;
+}
+
+bool PoseGraph2D::ReoptimizeWithLoopConstraints(std::span<const Constraint> extra) {
+  Worker& w = *worker_;
+  if (w.num_loop_constraints + extra.size() > static_cast<uint64_t>(options_.max_num_constraints)) {
+    return false;
+  }
+  for (const Constraint& c : extra) {
+    if (c.tag != ConstraintTag::kLoopClosure || c.submap_or_node < 0 ||
+        c.submap_or_node >= w.num_submaps || c.node < 0 || c.node >= w.num_nodes ||
+        !IsFinite2D(c.relative)) {
+      return false;
+    }
+  }
+  for (const Constraint& c : extra) {
+    w.constraints.push_back(c);
+    ++w.num_loop_constraints;
+    ++w.counters.loop_constraints;
+  }
+  Optimize(options_.max_num_final_iterations);
+  Publish();
+  return true;
 }
 
 PoseGraph2D::Counters PoseGraph2D::counters() const {

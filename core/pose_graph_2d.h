@@ -19,7 +19,8 @@
 //     submap's precomputed grids) must score above min_score, the static LM scan matcher
 //     refines the pose (constraint_builder.ceres_scan_matcher), the match must be well
 //     conditioned in translation (min_translation_information_ratio, ours), and the
-//     constraint goes in with the loop-closure weights and a Huber loss;
+//     constraint goes in with the loop-closure weights and a robust loss (Huber, or dynamic
+//     covariance scaling: optimization_problem.loop_closure_robust_kernel);
 //   * after more than optimize_every_n_nodes nodes, solves the sparse pose adjustment
 //     (solvers::pose_graph; the first submap fixed) and publishes the poses.
 // Finish() drains the work and optimizes once more with max_num_final_iterations.
@@ -50,6 +51,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -64,6 +66,17 @@
 #include "solvers/scan_match_problem.h"
 
 namespace core {
+
+// The loss on loop-closure constraints in the optimization (ours; Cartographer: Huber).
+//   kHuber: ceres::HuberLoss(optimization_problem.huber_scale), Cartographer's;
+//   kDcs:   dynamic covariance scaling (Agarwal et al., ICRA 2013): a closure's weights are
+//           scaled by min(1, 2 phi / (phi + chi2)) squared, chi2 its current squared error in
+//           its own weights, at every linearisation of the optimization; a closure that the
+//           rest of the graph (local SLAM, odometry, the other closures) contradicts stops
+//           pulling. See solvers::pose_graph::RobustKernel2D.
+enum class LoopClosureKernel2D { kHuber, kDcs };
+[[nodiscard]] std::optional<LoopClosureKernel2D> ParseLoopClosureKernel2D(std::string_view name);
+std::string_view LoopClosureKernel2DName(LoopClosureKernel2D kernel);  // "huber", "dcs"
 
 // pose_graph.* (configuration_files/pose_graph.lua), 2D defaults; the capacities are ours.
 struct PoseGraphOptions2D {
@@ -94,6 +107,12 @@ struct PoseGraphOptions2D {
     double odometry_translation_weight = 1e5;
     double odometry_rotation_weight = 1e5;
     int max_num_iterations = 50;  // ceres_solver_options.max_num_iterations
+    // Ours: the loss on loop closures and DCS's phi, in the units of the closure's squared
+    // weighted error |r|^2 (r = weight * error). 3e5 is where a closure one 5 cm grid cell
+    // off in translation, with the loop_closure_translation_weight 1.1e4, starts to be
+    // scaled ((1.1e4 * 0.05)^2 = 3.0e5; in rotation 5.5 mrad with the weight 1e5).
+    LoopClosureKernel2D loop_closure_robust_kernel = LoopClosureKernel2D::kHuber;
+    double loop_closure_dcs_phi = 3e5;
   } optimization_problem;
   int max_num_final_iterations = 200;
   // Ours: capacities.
@@ -161,6 +180,11 @@ class PoseGraph2D {
     uint64_t loop_constraints = 0;          // found and added
     uint64_t loop_constraints_dropped = 0;  // found, but max_num_constraints reached
     uint64_t loop_ambiguous = 0;            // found, refused by min_translation_information_ratio
+    // After the last optimization: loop constraints its robust kernel gives less than their
+    // full weight (rho' < 1), and those it gives less than 1 % (rejected: the rest of the
+    // graph contradicts them). Under Huber most closures beyond 1 mm count as down-weighted.
+    uint64_t loop_downweighted = 0;
+    uint64_t loop_rejected = 0;
     uint64_t optimizations = 0;
     uint64_t optimization_failures = 0;
     uint64_t wait_for_room = 0;         // AddNode calls that waited for a slot
@@ -221,6 +245,12 @@ class PoseGraph2D {
   // Loop-closure constraints violated, after the last optimization, by less than
   // `max_translation` metres and `max_rotation` radians (Hess et al.'s count).
   int CountSatisfiedLoopConstraints(double max_translation, double max_rotation) const;
+
+  // Test seam, after Finish() (the worker is idle): appends `extra` loop-closure constraints
+  // (tag kLoopClosure; submap_or_node a submap in the graph, node a node in it) and optimizes
+  // again on the caller's thread with max_num_final_iterations, from the current poses. False
+  // (nothing changed) for a bad constraint or at the constraint capacity.
+  [[nodiscard]] bool ReoptimizeWithLoopConstraints(std::span<const Constraint> extra);
 
   Counters counters() const;
   // One line per kind of capacity or fault met (first occurrence), for the log/status.
