@@ -536,13 +536,11 @@ void PoseGraph2D::MaybeAddLoopConstraint(int n, int submap) {
   ++w.counters.loop_constraints;
 }
 
-void PoseGraph2D::Optimize(int max_num_iterations) {
+void PoseGraph2D::BuildProblem(int max_num_iterations,
+                               solvers::pose_graph::SpaOptions* spa_options) {
   Worker& w = *worker_;
-  w.nodes_since_optimization = 0;
   const int num_submaps = w.num_submaps;
   const int num_nodes = w.num_nodes;
-  if (num_nodes == 0 || num_submaps == 0) return;
-  const Clock::time_point start = Clock::now();
   w.poses.clear();
   w.fixed.clear();
   for (int s = 0; s < num_submaps; ++s) {
@@ -585,13 +583,24 @@ void PoseGraph2D::Optimize(int max_num_iterations) {
     }
     w.spa.push_back(spa);
   }
+  *spa_options = solvers::pose_graph::SpaOptions();
+  spa_options->max_num_iterations = max_num_iterations;
+  spa_options->huber_scale = op.huber_scale;
+  spa_options->robust_kernel = op.loop_closure_robust_kernel == LoopClosureKernel2D::kDcs
+                                   ? solvers::pose_graph::RobustKernel2D::kDcs
+                                   : solvers::pose_graph::RobustKernel2D::kHuber;
+  spa_options->dcs_phi = op.loop_closure_dcs_phi;
+}
+
+void PoseGraph2D::Optimize(int max_num_iterations) {
+  Worker& w = *worker_;
+  w.nodes_since_optimization = 0;
+  const int num_submaps = w.num_submaps;
+  const int num_nodes = w.num_nodes;
+  if (num_nodes == 0 || num_submaps == 0) return;
+  const Clock::time_point start = Clock::now();
   solvers::pose_graph::SpaOptions spa_options;
-  spa_options.max_num_iterations = max_num_iterations;
-  spa_options.huber_scale = op.huber_scale;
-  spa_options.robust_kernel = op.loop_closure_robust_kernel == LoopClosureKernel2D::kDcs
-                                  ? solvers::pose_graph::RobustKernel2D::kDcs
-                                  : solvers::pose_graph::RobustKernel2D::kHuber;
-  spa_options.dcs_phi = op.loop_closure_dcs_phi;
+  BuildProblem(max_num_iterations, &spa_options);
   solvers::pose_graph::SpaSummary summary;
   const solvers::pose_graph::SpaStatus status = w.solver.Solve(
       std::span<solvers::Pose2D>(w.poses), std::span<const uint8_t>(w.fixed),
@@ -761,26 +770,15 @@ int PoseGraph2D::CountSatisfiedLoopConstraints(double max_translation, double ma
   return satisfied;
 }
 
-bool PoseGraph2D::ReoptimizeWithLoopConstraints(std::span<const Constraint> extra) {
-  Worker& w = *worker_;
-  if (w.num_loop_constraints + extra.size() > static_cast<uint64_t>(options_.max_num_constraints)) {
-    return false;
-  }
-  for (const Constraint& c : extra) {
-    if (c.tag != ConstraintTag::kLoopClosure || c.submap_or_node < 0 ||
-        c.submap_or_node >= w.num_submaps || c.node < 0 || c.node >= w.num_nodes ||
-        !IsFinite2D(c.relative)) {
-      return false;
-    }
-  }
-  for (const Constraint& c : extra) {
-    w.constraints.push_back(c);
-    ++w.num_loop_constraints;
-    ++w.counters.loop_constraints;
-  }
-  Optimize(options_.max_num_final_iterations);
-  Publish();
-  return true;
+void PoseGraph2D::CopyOptimizationProblem(
+    std::vector<solvers::Pose2D>* poses, std::vector<uint8_t>* fixed,
+    std::vector<solvers::pose_graph::Constraint2D>* constraints,
+    solvers::pose_graph::SpaOptions* options) {
+  BuildProblem(options_.max_num_final_iterations, options);
+  const Worker& w = *worker_;
+  *poses = w.poses;
+  *fixed = w.fixed;
+  *constraints = w.spa;
 }
 
 PoseGraph2D::Counters PoseGraph2D::counters() const {

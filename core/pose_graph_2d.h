@@ -63,6 +63,7 @@
 #include "core/map_limits_2d.h"
 #include "core/scan_matcher_2d.h"
 #include "core/submaps_2d.h"
+#include "solvers/pose_graph/sparse_pose_adjustment_2d.h"
 #include "solvers/scan_match_problem.h"
 
 namespace core {
@@ -246,11 +247,14 @@ class PoseGraph2D {
   // `max_translation` metres and `max_rotation` radians (Hess et al.'s count).
   int CountSatisfiedLoopConstraints(double max_translation, double max_rotation) const;
 
-  // Test seam, after Finish() (the worker is idle): appends `extra` loop-closure constraints
-  // (tag kLoopClosure; submap_or_node a submap in the graph, node a node in it) and optimizes
-  // again on the caller's thread with max_num_final_iterations, from the current poses. False
-  // (nothing changed) for a bad constraint or at the constraint capacity.
-  [[nodiscard]] bool ReoptimizeWithLoopConstraints(std::span<const Constraint> extra);
+  // After Finish() or WaitUntilIdle(): the sparse pose adjustment problem the next
+  // optimization would solve (submaps first, then nodes, at their current global poses; the
+  // constraints in the order of constraints(); the options with max_num_final_iterations),
+  // so that tests can solve it again, with other options or extra constraints. Uses the
+  // worker's scratch storage (allocates as an optimization does).
+  void CopyOptimizationProblem(std::vector<solvers::Pose2D>* poses, std::vector<uint8_t>* fixed,
+                               std::vector<solvers::pose_graph::Constraint2D>* constraints,
+                               solvers::pose_graph::SpaOptions* options);
 
   Counters counters() const;
   // One line per kind of capacity or fault met (first occurrence), for the log/status.
@@ -269,6 +273,8 @@ class PoseGraph2D {
   void PrepareFinishedSubmap(int submap, int slot);
   void MaybeAddLoopConstraint(int node, int submap);
   void Optimize(int max_num_iterations);
+  // Fills the worker's poses, fixed flags and SPA constraints from the graph.
+  void BuildProblem(int max_num_iterations, solvers::pose_graph::SpaOptions* options);
   void Publish();
   // Records a kind of warning (any thread; never allocates).
   void Warn(uint32_t bit);

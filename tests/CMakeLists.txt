@@ -86,6 +86,14 @@ target_compile_definitions(replay_cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FIL
 target_include_directories(replay_cli_test PRIVATE "${PROJECT_SOURCE_DIR}" "${PROJECT_SOURCE_DIR}/tests/slam")
 add_dependencies(replay_cli_test limo-mapper)
 
+# Wrong loop closures injected into the replayed Intel graph: DCS keeps the trajectory, Huber
+# does not (label data; about one replay of Intel).
+limo_test(NAME loop_closure_outliers_test SOURCES loop_closure_outliers_test.cc
+          ${PROJECT_SOURCE_DIR}/app/replay.cc ${PROJECT_SOURCE_DIR}/app/slam_config.cc
+          ${PROJECT_SOURCE_DIR}/app/toml_limits.cc
+          LIBS limo_app BZip2::BZip2 LABELS slam data)
+target_include_directories(loop_closure_outliers_test PRIVATE "${PROJECT_SOURCE_DIR}")
+
 # Whole-log replays of the Freiburg logs where they are at hand: the accuracy targets,
 # determinism, the demo's Intel part (label data: the sanitizer preset leaves them out).
 limo_test(NAME freiburg_replay_test SOURCES freiburg_replay_test.cc LABELS slam cli data)
