@@ -179,6 +179,9 @@ TEST(DaemonTest, MapsTheFurnishedRoomAndItsRecordingReplaysToTheSameTrajectory) 
   // Global SLAM runs behind the loop (the config's defaults): nodes, optimizations.
   EXPECT_GT(JsonNumber(status, "nodes", "\"global_slam\":{"), 50.0) << status;
   EXPECT_GT(JsonNumber(status, "optimizations", "\"global_slam\":{"), 0.0) << status;
+  // Closures the loss down-weights and rejects, counted after the last optimization.
+  EXPECT_GE(JsonNumber(status, "loop_closures_downweighted", "\"global_slam\":{"), 0.0) << status;
+  EXPECT_GE(JsonNumber(status, "loop_closures_rejected", "\"global_slam\":{"), 0.0) << status;
 
   daemon.Signal(SIGTERM);
   const std::optional<int> code = daemon.Wait(30.0);
