@@ -121,6 +121,12 @@ struct RunResult {
   PoseGraph2D::Counters counters;
   int satisfied = 0;
   std::string warnings;
+  // CopyOptimizationProblem after Finish().
+  std::vector<solvers::Pose2D> problem_poses;
+  std::vector<solvers::pose_graph::Constraint2D> problem_constraints;
+  solvers::pose_graph::SpaOptions problem_options;
+  int num_submaps = 0;
+  int num_constraints = 0;
 };
 
 // Drives the path: submaps from the drifted poses, nodes to a pose graph.
@@ -175,6 +181,11 @@ RunResult Drive(const PoseGraphOptions2D& options, int limit_nodes = -1) {
   for (int i = 0; i < graph.num_nodes(); ++i) out.global.push_back(graph.node_global_pose(i));
   out.satisfied = graph.CountSatisfiedLoopConstraints(0.2, M_PI / 180.0);
   out.warnings = graph.warnings();
+  std::vector<uint8_t> fixed;
+  graph.CopyOptimizationProblem(&out.problem_poses, &fixed, &out.problem_constraints,
+                                &out.problem_options);
+  out.num_submaps = graph.num_submaps();
+  out.num_constraints = static_cast<int>(graph.constraints().size());
   return out;
 }
 
@@ -204,6 +215,35 @@ TEST(PoseGraph2DTest, LoopClosureRemovesDrift) {
   EXPECT_GE(r.satisfied, static_cast<int>(r.counters.loop_constraints * 9 / 10));
   EXPECT_EQ(r.counters.loop_ambiguous, 0u);  // no ratio test by default
   EXPECT_TRUE(r.warnings.empty()) << r.warnings;
+}
+
+// Dynamic covariance scaling on the loop closures: the drift goes as with Huber, the closures
+// it rejects are at most those the graph does not satisfy, and the problem taken out is the
+// graph's (its poses, every constraint, DCS on the loop closures).
+TEST(PoseGraph2DTest, DcsLoopClosureRemovesDriftAndCountsRejections) {
+  PoseGraphOptions2D options = TestOptions();
+  options.optimization_problem.loop_closure_robust_kernel = LoopClosureKernel2D::kDcs;
+  const RunResult r = Drive(options);
+  ASSERT_EQ(r.global.size(), r.truth.size());
+  const double global_error = MaxError(r.global, r.truth);
+  std::printf("DCS: max position error %.3f m; %llu loops, %d satisfied, %llu rejected\n",
+              global_error, static_cast<unsigned long long>(r.counters.loop_constraints),
+              r.satisfied, static_cast<unsigned long long>(r.counters.loop_rejected));
+  EXPECT_LT(global_error, 0.10);
+  EXPECT_GT(r.counters.loop_constraints, 10u);
+  EXPECT_LE(r.counters.loop_rejected, r.counters.loop_constraints - r.satisfied);
+  EXPECT_LE(r.counters.loop_rejected, r.counters.loop_downweighted);
+  ASSERT_EQ(r.problem_poses.size(), static_cast<std::size_t>(r.num_submaps) + r.global.size());
+  for (std::size_t i = 0; i < r.global.size(); ++i) {
+    EXPECT_EQ(r.problem_poses[static_cast<std::size_t>(r.num_submaps) + i].x, r.global[i].x) << i;
+  }
+  EXPECT_EQ(static_cast<int>(r.problem_constraints.size()), r.num_constraints);
+  EXPECT_EQ(r.problem_options.robust_kernel, solvers::pose_graph::RobustKernel2D::kDcs);
+  EXPECT_EQ(r.problem_options.dcs_phi, options.optimization_problem.loop_closure_dcs_phi);
+  EXPECT_EQ(r.problem_options.max_num_iterations, options.max_num_final_iterations);
+  int loops = 0;
+  for (const auto& c : r.problem_constraints) loops += c.use_huber ? 1 : 0;
+  EXPECT_EQ(static_cast<uint64_t>(loops), r.counters.loop_constraints);
 }
 
 TEST(PoseGraph2DTest, SameInputGivesTheSameGraph) {
