@@ -74,6 +74,16 @@ double TranslationInformationRatio2D(std::span<const Eigen::Vector2f> points,
   return std::max(0.0, mean - spread) / largest;
 }
 
+std::optional<LoopClosureKernel2D> ParseLoopClosureKernel2D(std::string_view name) {
+  if (name == "huber") return LoopClosureKernel2D::kHuber;
+  if (name == "dcs") return LoopClosureKernel2D::kDcs;
+  return std::nullopt;
+}
+
+std::string_view LoopClosureKernel2DName(LoopClosureKernel2D kernel) {
+  return kernel == LoopClosureKernel2D::kDcs ? "dcs" : "huber";
+}
+
 std::string_view ValidatePoseGraphOptions2D(const PoseGraphOptions2D& o) {
   if (o.optimize_every_n_nodes < 0 || o.optimize_every_n_nodes > 1000000) {
     return "pose_graph.optimize_every_n_nodes must be in [0, 1000000]";
@@ -117,6 +127,14 @@ std::string_view ValidatePoseGraphOptions2D(const PoseGraphOptions2D& o) {
   if (!(op.odometry_translation_weight >= 0.0 && op.odometry_translation_weight < 1e30) ||
       !(op.odometry_rotation_weight >= 0.0 && op.odometry_rotation_weight < 1e30)) {
     return "pose_graph.optimization_problem.odometry_*_weight must be >= 0 (0 and 0: none)";
+  }
+  if (op.loop_closure_robust_kernel != LoopClosureKernel2D::kHuber &&
+      op.loop_closure_robust_kernel != LoopClosureKernel2D::kDcs) {
+    return "pose_graph.optimization_problem.loop_closure_robust_kernel must be \"huber\" or "
+           "\"dcs\"";
+  }
+  if (!Positive(op.loop_closure_dcs_phi)) {
+    return "pose_graph.optimization_problem.loop_closure_dcs_phi must be positive";
   }
   if (op.max_num_iterations < 1 || op.max_num_iterations > 10000) {
     return "pose_graph.optimization_problem.max_num_iterations must be in [1, 10000]";
@@ -518,13 +536,11 @@ void PoseGraph2D::MaybeAddLoopConstraint(int n, int submap) {
   ++w.counters.loop_constraints;
 }
 
-void PoseGraph2D::Optimize(int max_num_iterations) {
+void PoseGraph2D::BuildProblem(int max_num_iterations,
+                               solvers::pose_graph::SpaOptions* spa_options) {
   Worker& w = *worker_;
-  w.nodes_since_optimization = 0;
   const int num_submaps = w.num_submaps;
   const int num_nodes = w.num_nodes;
-  if (num_nodes == 0 || num_submaps == 0) return;
-  const Clock::time_point start = Clock::now();
   w.poses.clear();
   w.fixed.clear();
   for (int s = 0; s < num_submaps; ++s) {
@@ -567,9 +583,24 @@ void PoseGraph2D::Optimize(int max_num_iterations) {
     }
     w.spa.push_back(spa);
   }
+  *spa_options = solvers::pose_graph::SpaOptions();
+  spa_options->max_num_iterations = max_num_iterations;
+  spa_options->huber_scale = op.huber_scale;
+  spa_options->robust_kernel = op.loop_closure_robust_kernel == LoopClosureKernel2D::kDcs
+                                   ? solvers::pose_graph::RobustKernel2D::kDcs
+                                   : solvers::pose_graph::RobustKernel2D::kHuber;
+  spa_options->dcs_phi = op.loop_closure_dcs_phi;
+}
+
+void PoseGraph2D::Optimize(int max_num_iterations) {
+  Worker& w = *worker_;
+  w.nodes_since_optimization = 0;
+  const int num_submaps = w.num_submaps;
+  const int num_nodes = w.num_nodes;
+  if (num_nodes == 0 || num_submaps == 0) return;
+  const Clock::time_point start = Clock::now();
   solvers::pose_graph::SpaOptions spa_options;
-  spa_options.max_num_iterations = max_num_iterations;
-  spa_options.huber_scale = op.huber_scale;
+  BuildProblem(max_num_iterations, &spa_options);
   solvers::pose_graph::SpaSummary summary;
   const solvers::pose_graph::SpaStatus status = w.solver.Solve(
       std::span<solvers::Pose2D>(w.poses), std::span<const uint8_t>(w.fixed),
@@ -579,6 +610,8 @@ void PoseGraph2D::Optimize(int max_num_iterations) {
                   std::all_of(w.poses.begin(), w.poses.end(), IsFinite2D);
   ++w.counters.optimizations;
   if (ok) {
+    w.counters.loop_downweighted = static_cast<uint64_t>(summary.robust_downweighted);
+    w.counters.loop_rejected = static_cast<uint64_t>(summary.robust_rejected);
     for (int s = 0; s < num_submaps; ++s) {
       w.submaps[static_cast<std::size_t>(s)].global = w.poses[static_cast<std::size_t>(s)];
     }
@@ -735,6 +768,17 @@ int PoseGraph2D::CountSatisfiedLoopConstraints(double max_translation, double ma
     }
   }
   return satisfied;
+}
+
+void PoseGraph2D::CopyOptimizationProblem(
+    std::vector<solvers::Pose2D>* poses, std::vector<uint8_t>* fixed,
+    std::vector<solvers::pose_graph::Constraint2D>* constraints,
+    solvers::pose_graph::SpaOptions* options) {
+  BuildProblem(options_.max_num_final_iterations, options);
+  const Worker& w = *worker_;
+  *poses = w.poses;
+  *fixed = w.fixed;
+  *constraints = w.spa;
 }
 
 PoseGraph2D::Counters PoseGraph2D::counters() const {

@@ -188,6 +188,9 @@ TEST(DaemonTest, MapsTheFurnishedRoomAndItsRecordingReplaysToTheSameTrajectory) 
   ASSERT_NE(map_object, std::string::npos) << after;
   EXPECT_NE(after.find("\"verdict\":{\"consistent\": true", map_object), std::string::npos)
       << after;
+  // Closures the loss down-weights and rejects, counted after the last optimization.
+  EXPECT_GE(JsonNumber(status, "loop_closures_downweighted", "\"global_slam\":{"), 0.0) << status;
+  EXPECT_GE(JsonNumber(status, "loop_closures_rejected", "\"global_slam\":{"), 0.0) << status;
 
   daemon.Signal(SIGTERM);
   const std::optional<int> code = daemon.Wait(30.0);
