@@ -27,6 +27,20 @@ struct RunArgs {
 };
 
 int RunDaemon(const RunArgs& args) {
+  // The stop and save signals are taken by Daemon::Run() with sigtimedwait (and during
+  // start-up by the watcher below); every thread inherits the mask. Blocked first, so that a
+  // stop signal while the config is read waits for them instead of killing the process
+  // midway. A closed control client must not kill the daemon.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGHUP);
+  const bool serve = !args.check && !args.print_config;
+  if (serve) {
+    pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+    signal(SIGPIPE, SIG_IGN);
+  }
   DaemonConfig config;
   std::string error;
   if (!LoadDaemonConfig(args.config_path, &config, &error)) {
@@ -47,15 +61,6 @@ int RunDaemon(const RunArgs& args) {
     std::printf("%s: ok\n", args.config_path.c_str());
     return kExitOk;
   }
-  // The stop and save signals are taken by Daemon::Run() with sigtimedwait; every thread
-  // inherits the mask. A closed control client must not kill the daemon.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGTERM);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGHUP);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-  signal(SIGPIPE, SIG_IGN);
 
   auto daemon = std::make_unique<Daemon>(config);
   // Start-up (device bring-up, the world, every buffer) can take seconds; a stop signal then

@@ -291,7 +291,7 @@ TEST(DaemonAttack, NewMapKeepsEachGenerationAndIsRateLimited) {
 // Promise: SIGTERM is honoured within a second in every phase.
 TEST(DaemonAttack, SigtermIsHonouredDuringStartUpAndWhileMapping) {
   Daemon d("sigterm");
-  for (int delay_ms : {0, 50, 200}) {
+  for (int delay_ms : {0, 50, 300, 600}) {
     ++d.runs;
     ASSERT_TRUE(d.process.Start(d.config, d.log_path()));
     std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
@@ -300,9 +300,15 @@ TEST(DaemonAttack, SigtermIsHonouredDuringStartUpAndWhileMapping) {
     const std::optional<int> code = d.process.Wait(10.0);
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ASSERT_TRUE(code.has_value()) << d.process.Log();
-    // 0, or killed by SIGTERM itself when it came before the process took its signals.
-    EXPECT_TRUE(*code == 0 || (delay_ms == 0 && *code == 128 + SIGTERM))
-        << *code << d.process.Log();
+    // Early on, SIGTERM can come before the process has taken its signals (the loader, a
+    // sanitizer's start-up): then it ends the process itself, which honours it too. Later the
+    // daemon stops on its own path, with exit 0.
+    if (delay_ms <= 50) {
+      EXPECT_TRUE(*code == 0 || *code == 128 + SIGTERM) << *code << d.process.Log();
+    } else {
+      EXPECT_EQ(*code, 0) << d.process.Log();
+      EXPECT_NE(d.process.Log().find("stopping"), std::string::npos) << d.process.Log();
+    }
     EXPECT_LT(s, 1.5) << "SIGTERM " << delay_ms << " ms after the start: " << d.process.Log();
     std::printf("SIGTERM %d ms after the start: exit %d after %.3f s\n", delay_ms, *code, s);
   }
