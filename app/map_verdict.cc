@@ -4,26 +4,6 @@
 
 namespace app {
 
-core::MapVerdictStatus ComputeVerdictFromGrids(
-    std::span<const core::ProbabilityGrid2D* const> grids,
-    std::span<const solvers::Pose2D> corrections, std::span<const core::MapVerdictScan2D> scans,
-    core::MapVerdict2D* verdict) {
-  std::vector<core::PlacedSubmap2D> placed;
-  placed.reserve(grids.size());
-  for (std::size_t i = 0; i < grids.size(); ++i) {
-    placed.push_back({grids[i], i < corrections.size() ? corrections[i] : solvers::Pose2D{}});
-  }
-  core::OccupancyGrid2D map;
-  core::MapRenderer2D renderer;
-  if (renderer.Render(std::span<const core::PlacedSubmap2D>(placed), &map) !=
-      core::RenderStatus::kRendered) {
-    *verdict = core::MapVerdict2D{};
-    verdict->sentence = "no verdict: no map";
-    return core::MapVerdictStatus::kNoMap;
-  }
-  return core::ComputeMapVerdict2D(map, scans, core::MapVerdictOptions2D{}, verdict);
-}
-
 std::string MapVerdictJson(const core::MapVerdict2D& v, int max_places) {
   std::string json;
   char buffer[512];
@@ -40,7 +20,7 @@ std::string MapVerdictJson(const core::MapVerdict2D& v, int max_places) {
     const core::MapVerdictPlace2D& p = v.places[i];
     std::snprintf(buffer, sizeof(buffer),
                   "%s{\"x\": %.2f, \"y\": %.2f, \"first_scan\": %d, \"last_scan\": %d, "
-                  "\"scans\": %d, \"mean_agreement\": %.4f}",
+                  "\"scans\": %d, \"nearby_scans\": %d, \"mean_agreement\": %.4f}",
                   i == 0 ? "" : ", ", p.x, p.y, p.first_scan, p.last_scan, p.num_scans,
                   p.nearby_scans, p.mean_agreement);
     json += buffer;

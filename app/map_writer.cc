@@ -115,10 +115,9 @@ void MapWriter::Run() {
 
 namespace {
 
-// The verdict JSON of the snapshot's map, judged against global SLAM's nodes ("null"
-// without them).
-std::string JudgeSnapshot(const SlamSnapshot& snapshot,
-                          std::span<const core::ProbabilityGrid2D* const> grids) {
+// The verdict JSON of the snapshot's rendered map, judged against global SLAM's nodes
+// ("null" without them).
+std::string JudgeSnapshot(const SlamSnapshot& snapshot, const core::OccupancyGrid2D& map) {
   const std::size_t n = snapshot.node_times_ns.size();
   if (n == 0 || snapshot.node_global_poses.size() != n ||
       snapshot.node_point_offsets.size() != n + 1) {
@@ -134,7 +133,7 @@ std::string JudgeSnapshot(const SlamSnapshot& snapshot,
          std::span<const Eigen::Vector2f>(snapshot.node_points.data() + begin, end - begin)});
   }
   core::MapVerdict2D verdict;
-  if (ComputeVerdictFromGrids(grids, snapshot.grid_corrections, scans, &verdict) !=
+  if (core::ComputeMapVerdict2D(map, scans, core::MapVerdictOptions2D{}, &verdict) !=
       core::MapVerdictStatus::kJudged) {
     return "null";
   }
@@ -184,7 +183,7 @@ bool MapWriter::SaveLocked(std::string* error) {
       if (options_.png && !WriteMapPng(map, dir + "/map.png", &why)) return fail(why);
       width = map.limits.cell_limits().num_y_cells;
       height = map.limits.cell_limits().num_x_cells;
-      verdict_json = JudgeSnapshot(snapshot_, grids);
+      verdict_json = JudgeSnapshot(snapshot_, map);
     }
   }
   // The map frame's trajectory: global SLAM's when it runs.

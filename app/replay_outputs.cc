@@ -55,6 +55,7 @@ bool RenderPlacedMap(std::span<const core::ProbabilityGrid2D* const> grids,
 }
 
 core::MapVerdictStatus ComputeReplayVerdict(const ReplayResult& result,
+                                            const core::OccupancyGrid2D& map,
                                             core::MapVerdict2D* verdict) {
   std::vector<core::MapVerdictScan2D> scans;
   scans.reserve(result.verdict_entries.size());
@@ -68,19 +69,7 @@ core::MapVerdictStatus ComputeReplayVerdict(const ReplayResult& result,
         {solvers::Pose2D{e.x_m, e.y_m, e.theta_rad},
          std::span<const Eigen::Vector2f>(result.verdict_points.data() + begin, end - begin)});
   }
-  const core::LocalSlam2D& slam = *result.slam;
-  const std::vector<std::unique_ptr<core::ProbabilityGrid2D>> grids =
-      CopySubmapGrids(slam.submaps());
-  std::vector<const core::ProbabilityGrid2D*> pointers;
-  std::vector<solvers::Pose2D> corrections;
-  std::vector<solvers::Pose2D> by_index(
-      static_cast<std::size_t>(slam.submaps().num_submaps_created()));
-  if (result.pose_graph != nullptr) (void)result.pose_graph->CopySubmapCorrections(by_index);
-  for (int i = 0; i < slam.submaps().num_views(); ++i) {
-    pointers.push_back(grids[static_cast<std::size_t>(i)].get());
-    corrections.push_back(by_index[static_cast<std::size_t>(slam.submaps().view(i).index)]);
-  }
-  return ComputeVerdictFromGrids(pointers, corrections, scans, verdict);
+  return core::ComputeMapVerdict2D(map, scans, core::MapVerdictOptions2D{}, verdict);
 }
 
 bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result, bool images,
@@ -98,7 +87,7 @@ bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result, bool
     if (images) return false;
     return true;  // no map, no verdict: the trajectory is written
   }
-  outputs->verdict_status = ComputeReplayVerdict(result, &outputs->verdict);
+  outputs->verdict_status = ComputeReplayVerdict(result, outputs->map, &outputs->verdict);
   if (!images) return true;
   if (!WriteRosMap(outputs->map, dir, "map", error)) return false;
   outputs->files.push_back(dir + "/map.pgm");

@@ -29,9 +29,10 @@ struct ReplayOutputs {
   core::MapVerdict2D verdict;
 };
 
-// The verdict on the map of `result` (its submaps placed as the map is): every scan it
-// inserted, judged at its trajectory entry's pose (global after FinishPoseGraph).
+// The verdict on `map`, the map RenderMap() made of `result`: every scan it inserted, judged
+// at its trajectory entry's pose (global after FinishPoseGraph).
 core::MapVerdictStatus ComputeReplayVerdict(const ReplayResult& result,
+                                            const core::OccupancyGrid2D& map,
                                             core::MapVerdict2D* verdict);
 // Creates `dir` if needed, writes the outputs and judges the map (rendered also without
 // images). False with *error naming the file that failed.

@@ -26,6 +26,7 @@ namespace core::internal {
     if (::core::internal::SharedDataRequired()) {                                             \
       GTEST_FAIL() << "LIMO_REQUIRE_SHARED_DATA is set, but the data is absent: " << message; \
     }                                                                                         \
+    /* Absent data outside CI: the logs are not in the repository, so the test skips. */      \
     GTEST_SKIP() << message;                                                                  \
   } while (0)
 
