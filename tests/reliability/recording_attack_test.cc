@@ -22,6 +22,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -117,8 +118,73 @@ std::string WriteRunConfig(const std::string& dir, const std::string& socket,
   return config;
 }
 
-// The single-file recording of a few seconds of `limo-mapper run` on the simulated robot
-// (standing still), made once.
+// `limo-mapper run` in the background (output to a file), SIGKILLed if the test ends first.
+class Daemon {
+ public:
+  ~Daemon() {
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  bool Start(const std::string& config, const std::string& log) {
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    std::vector<std::string> args = {LIMO_MAPPER_BIN, "run", "--config", config};
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    const int rc = posix_spawn(&pid_, LIMO_MAPPER_BIN, &actions, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    if (rc != 0) pid_ = -1;
+    return rc == 0;
+  }
+  // SIGTERM, then the exit code (-1 on a signal or after 30 s).
+  int Stop() {
+    if (pid_ <= 0) return -1;
+    kill(pid_, SIGTERM);
+    for (int i = 0; i < 3000; ++i) {
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+std::string Status(const std::string& socket) {
+  app::ControlClient client;
+  std::string reply;
+  std::string error;
+  if (!client.Connect(socket, 2'000'000'000, &error) ||
+      !client.Call("status", &reply, 5'000'000'000, &error)) {
+    return "";
+  }
+  return reply;
+}
+
+// The scans the daemon has matched, from its status reply; -1 when it does not answer.
+int StatusScans(const std::string& status) {
+  const std::size_t at = status.find(",\"scans\":");
+  if (at == std::string::npos) return -1;
+  return std::atoi(status.c_str() + at + 9);
+}
+
+// The scans the fixture recording holds at least: enough for a session of many 8 KiB files
+// in which every file but the first has scans.
+constexpr int kFixtureScans = 50;
+
+// The single-file recording of `limo-mapper run` on the simulated robot (standing still),
+// stopped by SIGTERM once the daemon has matched kFixtureScans scans (however slowly it starts:
+// a sanitizer build on a loaded machine takes seconds), made once.
 std::string DaemonRecording() {
   const std::string dir = Root() + "/fixture";
   fs::create_directories(dir);
@@ -129,11 +195,17 @@ std::string DaemonRecording() {
   std::string path = ReadText(done);
   if (path.empty() || !fs::exists(path)) {
     fs::remove_all(dir + "/out");
-    const std::string config = WriteRunConfig(dir, tests::ShortSocketPath(dir + "/ctl"), "");
-    // SIGTERM after 7 s: the daemon stops, flushing the recording.
-    const CommandOutcome run = tests::RunCommand("timeout -k 10 7 " + std::string(LIMO_MAPPER_BIN) +
-                                                 " run --config " + config);
-    EXPECT_EQ(run.exit_code, 124) << run.output;  // stopped by timeout's SIGTERM, exit 0 inside
+    const std::string socket = tests::ShortSocketPath(dir + "/ctl");
+    const std::string config = WriteRunConfig(dir, socket, "");
+    Daemon daemon;
+    EXPECT_TRUE(daemon.Start(config, dir + "/daemon.log"));
+    int scans = -1;
+    for (int i = 0; i < 1200 && scans < kFixtureScans; ++i) {  // at most two minutes
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      scans = StatusScans(Status(socket));
+    }
+    EXPECT_GE(scans, kFixtureScans) << ReadText(dir + "/daemon.log");
+    EXPECT_EQ(daemon.Stop(), 0) << ReadText(dir + "/daemon.log");  // the recording is flushed
     path.clear();
     for (const auto& entry : fs::directory_iterator(dir + "/out")) {
       if (entry.path().extension() == ".lmlog") path = entry.path().string();
@@ -447,8 +519,14 @@ TEST_F(RecordingAttackTest, DamagedHeadersAreNamed) {
 TEST_F(RecordingAttackTest, MutatedRecordingsNeverHangNorCrash) {
   const Session session = SplitRecording(recording_, dir_ + "/session");
   ASSERT_GE(session.files.size(), 2u);
-  const std::string good = ReadText(session.files[1]);  // one small file, a few scans
-  ASSERT_GT(good.size(), 2000u);
+  // One small file from inside the session that replays by itself with a few scans.
+  std::string good;
+  for (std::size_t f = 1; f < session.files.size() && good.empty(); ++f) {
+    const CommandOutcome o =
+        Replay(session.files[f] + " --json --no-images --no-loop-closure --out " + dir_ + "/out");
+    if (o.exit_code == 0 && JsonNumber(o.output, "scans") >= 2) good = ReadText(session.files[f]);
+  }
+  ASSERT_GT(good.size(), 2000u) << "no file of the session replays with scans";
   std::mt19937 rng(20261224);
   auto pick = [&](std::size_t n) {
     return static_cast<std::size_t>(rng() % std::max<std::size_t>(n, 1));
@@ -510,59 +588,6 @@ TEST_F(RecordingAttackTest, MutatedRecordingsNeverHangNorCrash) {
   EXPECT_EQ(tried, kMutations);
   EXPECT_GT(ok, 0);       // most damage is survivable: counted and skipped
   EXPECT_GT(refused, 0);  // and some is not (headers, truncation inside the header)
-}
-
-// `limo-mapper run` in the background (output to a file), SIGKILLed if the test ends first.
-class Daemon {
- public:
-  ~Daemon() {
-    if (pid_ > 0) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-  }
-  bool Start(const std::string& config, const std::string& log) {
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&actions, 1, 2);
-    std::vector<std::string> args = {LIMO_MAPPER_BIN, "run", "--config", config};
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    const int rc = posix_spawn(&pid_, LIMO_MAPPER_BIN, &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    if (rc != 0) pid_ = -1;
-    return rc == 0;
-  }
-  // SIGTERM, then the exit code (-1 on a signal or after 30 s).
-  int Stop() {
-    if (pid_ <= 0) return -1;
-    kill(pid_, SIGTERM);
-    for (int i = 0; i < 3000; ++i) {
-      int status = 0;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    return -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-};
-
-std::string Status(const std::string& socket) {
-  app::ControlClient client;
-  std::string reply;
-  std::string error;
-  if (!client.Connect(socket, 2'000'000'000, &error) ||
-      !client.Call("status", &reply, 5'000'000'000, &error)) {
-    return "";
-  }
-  return reply;
 }
 
 // A field of the status reply's recording object ("key":value, no spaces); NaN if absent.
