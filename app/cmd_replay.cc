@@ -227,7 +227,9 @@ int RunReplayCommand(const ReplayArgs& args) {
         "\"mean_solver_iterations\": %.2f, \"solver\": \"%s\", \"format\": \"%s\", "
         "\"pose_digest\": \"%016llx\", \"pose_count\": %llu, \"out\": \"%s\", "
         "\"loop_closure\": %s, \"nodes\": %llu, \"loop_searches\": %llu, "
-        "\"loop_constraints\": %llu, \"loop_ambiguous\": %llu, \"loop_kernel\": \"%s\", "
+        "\"loop_constraints\": %llu, \"loop_ambiguous\": %llu, \"loop_held\": %llu, "
+        "\"loop_confirmed\": %llu, \"loop_unconfirmed\": %llu, \"max_search_path\": %.1f, "
+        "\"loop_kernel\": \"%s\", "
         "\"loop_downweighted\": %llu, \"loop_rejected\": %llu, \"loop_satisfied\": %d, "
         "\"loop_precision\": %.4f, "
         "\"optimizations\": %llu, \"optimization_seconds\": %.3f, "
@@ -244,7 +246,11 @@ int RunReplayCommand(const ReplayArgs& args) {
         global.on ? "true" : "false", static_cast<unsigned long long>(global.counters.nodes),
         static_cast<unsigned long long>(global.counters.loop_searches),
         static_cast<unsigned long long>(global.counters.loop_constraints),
-        static_cast<unsigned long long>(global.counters.loop_ambiguous), global.kernel.c_str(),
+        static_cast<unsigned long long>(global.counters.loop_ambiguous),
+        static_cast<unsigned long long>(global.counters.loop_held),
+        static_cast<unsigned long long>(global.counters.loop_confirmed),
+        static_cast<unsigned long long>(global.counters.loop_unconfirmed),
+        global.counters.max_search_path, global.kernel.c_str(),
         static_cast<unsigned long long>(global.counters.loop_downweighted),
         static_cast<unsigned long long>(global.counters.loop_rejected), global.satisfied,
         global.precision, static_cast<unsigned long long>(global.counters.optimizations),
@@ -280,7 +286,9 @@ int RunReplayCommand(const ReplayArgs& args) {
           "  global SLAM: %llu nodes, %llu loop searches, %llu loop closures (%d = %.1f%% "
           "satisfied within 20 cm and 1 deg; %llu more refused as ambiguous; %s loss: %llu "
           "down-weighted, %llu rejected, i.e. under 1%% of their weight, contradicted by the "
-          "rest of the graph), %llu optimizations "
+          "rest of the graph; windows grown for paths of up to %.0f m: %llu closures held "
+          "for a second that agrees, %llu confirmed, %llu expired unconfirmed), %llu "
+          "optimizations "
           "(%.2f s, max %.1f ms), "
           "matching %.2f s; %.2f s after the last scan; trajectory digest %016llx\n",
           static_cast<unsigned long long>(c.nodes),
@@ -288,7 +296,10 @@ int RunReplayCommand(const ReplayArgs& args) {
           static_cast<unsigned long long>(c.loop_constraints), global.satisfied,
           global.precision * 100.0, static_cast<unsigned long long>(c.loop_ambiguous),
           global.kernel.c_str(), static_cast<unsigned long long>(c.loop_downweighted),
-          static_cast<unsigned long long>(c.loop_rejected),
+          static_cast<unsigned long long>(c.loop_rejected), c.max_search_path,
+          static_cast<unsigned long long>(c.loop_held),
+          static_cast<unsigned long long>(c.loop_confirmed),
+          static_cast<unsigned long long>(c.loop_unconfirmed),
           static_cast<unsigned long long>(c.optimizations), c.optimization_seconds,
           c.max_optimization_seconds * 1e3, c.matching_seconds, result.global_wait_seconds,
           static_cast<unsigned long long>(result.global_digest));

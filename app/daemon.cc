@@ -667,6 +667,9 @@ std::string Daemon::Impl::Status() {
         {"loop_closures_ambiguous", g.loop_ambiguous},
         {"loop_closures_downweighted", g.loop_downweighted},
         {"loop_closures_rejected", g.loop_rejected},
+        {"loop_closures_held", g.loop_held},
+        {"loop_closures_confirmed", g.loop_confirmed},
+        {"loop_closures_unconfirmed", g.loop_unconfirmed},
         {"optimizations", g.optimizations},
         {"optimization_failures", g.optimization_failures}};
     j += ",\"global_slam\":{";

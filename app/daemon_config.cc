@@ -730,6 +730,10 @@ void FormatPoseGraph(const core::PoseGraphOptions2D& o, Writer* w) {
   w->Double("constraint_builder.min_score", cb.min_score);
   w->Double("constraint_builder.min_translation_information_ratio",
             cb.min_translation_information_ratio);
+  w->Double("constraint_builder.linear_search_window_growth", cb.linear_search_window_growth);
+  w->Double("constraint_builder.angular_search_window_growth", cb.angular_search_window_growth);
+  w->Double("constraint_builder.max_linear_search_window", cb.max_linear_search_window);
+  w->Double("constraint_builder.max_angular_search_window", cb.max_angular_search_window);
   w->Double("constraint_builder.loop_closure_translation_weight",
             cb.loop_closure_translation_weight);
   w->Double("constraint_builder.loop_closure_rotation_weight", cb.loop_closure_rotation_weight);

@@ -136,6 +136,10 @@ std::vector<std::string> Differences(const DaemonConfig& a, const DaemonConfig& 
   LIMO_GRAPH(constraint_builder.max_constraint_distance);
   LIMO_GRAPH(constraint_builder.min_score);
   LIMO_GRAPH(constraint_builder.min_translation_information_ratio);
+  LIMO_GRAPH(constraint_builder.linear_search_window_growth);
+  LIMO_GRAPH(constraint_builder.angular_search_window_growth);
+  LIMO_GRAPH(constraint_builder.max_linear_search_window);
+  LIMO_GRAPH(constraint_builder.max_angular_search_window);
   LIMO_GRAPH(constraint_builder.loop_closure_translation_weight);
   LIMO_GRAPH(constraint_builder.loop_closure_rotation_weight);
   LIMO_GRAPH(constraint_builder.fast_correlative_scan_matcher.linear_search_window);
@@ -329,6 +333,10 @@ DaemonConfig AllChanged() {
   g.constraint_builder.max_constraint_distance = 12.5;
   g.constraint_builder.min_score = 0.6;
   g.constraint_builder.min_translation_information_ratio = 0.3;
+  g.constraint_builder.linear_search_window_growth = 0.04;
+  g.constraint_builder.angular_search_window_growth = 0.008;
+  g.constraint_builder.max_linear_search_window = 25.0;
+  g.constraint_builder.max_angular_search_window = 2.5;
   g.constraint_builder.loop_closure_translation_weight = 2e4;
   g.constraint_builder.loop_closure_rotation_weight = 3e5;
   g.constraint_builder.fast_correlative_scan_matcher = {5.0, 0.3, 6};
@@ -370,10 +378,10 @@ TEST(DaemonConfigTest, DifferencesSeesEveryField) {
   EXPECT_EQ(sizeof(app::RealtimeConfig), 24u);
   EXPECT_EQ(sizeof(app::SimConfig), 64u);
   EXPECT_EQ(sizeof(core::LocalSlamOptions2D), 264u);
-  EXPECT_EQ(sizeof(core::PoseGraphOptions2D), 216u);
+  EXPECT_EQ(sizeof(core::PoseGraphOptions2D), 248u);
   // And the checker itself sees a change in every field.
   const DaemonConfig all = AllChanged();
-  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 45u + 38u + 34u);  // all but lidar.baud
+  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 45u + 38u + 38u);  // all but lidar.baud
 }
 
 TEST(DaemonConfigTest, ShippedConfigEqualsTheDefaults) {

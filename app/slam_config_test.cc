@@ -600,6 +600,14 @@ std::vector<std::string> PoseGraphDifferences(const PoseGraphOptions& a,
   LIMO_DIFF(constraint_builder.min_score, "constraint_builder.min_score");
   LIMO_DIFF(constraint_builder.min_translation_information_ratio,
             "constraint_builder.min_translation_information_ratio");
+  LIMO_DIFF(constraint_builder.linear_search_window_growth,
+            "constraint_builder.linear_search_window_growth");
+  LIMO_DIFF(constraint_builder.angular_search_window_growth,
+            "constraint_builder.angular_search_window_growth");
+  LIMO_DIFF(constraint_builder.max_linear_search_window,
+            "constraint_builder.max_linear_search_window");
+  LIMO_DIFF(constraint_builder.max_angular_search_window,
+            "constraint_builder.max_angular_search_window");
   LIMO_DIFF(constraint_builder.loop_closure_translation_weight,
             "constraint_builder.loop_closure_translation_weight");
   LIMO_DIFF(constraint_builder.loop_closure_rotation_weight,
@@ -668,6 +676,14 @@ const std::vector<PoseGraphFieldRow>& PoseGraphFieldRows() {
       {"constraint_builder.min_score", "0.65", [](O& o) { o.constraint_builder.min_score = 0.65; }},
       {"constraint_builder.min_translation_information_ratio", "0.25",
        [](O& o) { o.constraint_builder.min_translation_information_ratio = 0.25; }},
+      {"constraint_builder.linear_search_window_growth", "0.05",
+       [](O& o) { o.constraint_builder.linear_search_window_growth = 0.05; }},
+      {"constraint_builder.angular_search_window_growth", "0.01",
+       [](O& o) { o.constraint_builder.angular_search_window_growth = 0.01; }},
+      {"constraint_builder.max_linear_search_window", "20",
+       [](O& o) { o.constraint_builder.max_linear_search_window = 20.0; }},
+      {"constraint_builder.max_angular_search_window", "1.5",
+       [](O& o) { o.constraint_builder.max_angular_search_window = 1.5; }},
       {"constraint_builder.loop_closure_translation_weight", "2e4",
        [](O& o) { o.constraint_builder.loop_closure_translation_weight = 2e4; }},
       {"constraint_builder.loop_closure_rotation_weight", "5e4",
@@ -780,11 +796,11 @@ BothParsed ParsePoseGraphKey(const std::string& key, const std::string& value) {
 TEST(SlamConfigTest, PoseGraphDifferencesSeesEveryField) {
   // A field added to core::PoseGraphOptions2D (or a changed type) changes the size: add it to
   // PoseGraphDifferences(), the rows here, the parser's schema and config/limo-mapper.toml.
-  EXPECT_EQ(sizeof(PoseGraphOptions), 216u) << "core::PoseGraphOptions2D changed; see the comment";
+  EXPECT_EQ(sizeof(PoseGraphOptions), 248u) << "core::PoseGraphOptions2D changed; see the comment";
   PoseGraphOptions all;
   for (const PoseGraphFieldRow& row : PoseGraphFieldRows()) row.expect(all);
   EXPECT_EQ(PoseGraphDifferences(all, PoseGraphOptions{}).size(), PoseGraphFieldRows().size());
-  EXPECT_EQ(PoseGraphFieldRows().size(), 34u);
+  EXPECT_EQ(PoseGraphFieldRows().size(), 38u);
 }
 
 TEST(SlamConfigTest, ShippedConfigEqualsThePoseGraphDefaults) {
@@ -990,6 +1006,10 @@ TEST(SlamConfigTest, PoseGraphOutOfRangeValuesNameTheKeyAndLine) {
        "min_translation_information_ratio"},
       {"constraint_builder.min_translation_information_ratio", "-0.1",
        "min_translation_information_ratio"},
+      {"constraint_builder.linear_search_window_growth", "-0.1", "linear_search_window_growth"},
+      {"constraint_builder.angular_search_window_growth", "2", "angular_search_window_growth"},
+      {"constraint_builder.max_linear_search_window", "1", "max_linear_search_window"},
+      {"constraint_builder.max_angular_search_window", "4", "max_angular_search_window"},
       {"constraint_builder.loop_closure_translation_weight", "0", "loop_closure_*_weight"},
       {"constraint_builder.loop_closure_rotation_weight", "nan", "loop_closure_*_weight"},
       {"constraint_builder.fast_correlative_scan_matcher.linear_search_window", "-1",

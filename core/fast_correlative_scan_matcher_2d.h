@@ -144,6 +144,15 @@ class FastCorrelativeScanMatcher2D {
   [[nodiscard]] bool MatchFullSubmap(std::span<const Eigen::Vector2f> point_cloud, float min_score,
                                      float* score, solvers::Pose2D* pose_estimate) const;
 
+  // Match with the windows given instead of the options' (metres and radians, each way); the
+  // same refusals as Match.
+  [[nodiscard]] bool MatchWithSearchParameters(double linear_search_window,
+                                               double angular_search_window,
+                                               const solvers::Pose2D& initial_pose_estimate,
+                                               std::span<const Eigen::Vector2f> point_cloud,
+                                               float min_score, float* score,
+                                               solvers::Pose2D* pose_estimate) const;
+
   std::size_t memory_bytes() const;  // the precomputation grids' size
   const FastCorrelativeScanMatcherOptions2D& options() const { return options_; }
   const MapLimits2D& limits() const { return limits_; }
@@ -158,11 +167,6 @@ class FastCorrelativeScanMatcher2D {
   static constexpr std::size_t kMaxLowestResolutionCandidates = std::size_t{1} << 22;
 
  private:
-  bool MatchWithSearchParameters(double linear_search_window, double angular_search_window,
-                                 const solvers::Pose2D& initial_pose_estimate,
-                                 std::span<const Eigen::Vector2f> point_cloud, float min_score,
-                                 float* score, solvers::Pose2D* pose_estimate) const;
-
   const FastCorrelativeScanMatcherOptions2D options_;
   const MapLimits2D limits_;
   std::vector<internal::PrecomputationGrid2D> grids_;  // level i: width 2^i

@@ -36,6 +36,15 @@ solvers::Pose2D OriginPose(const Eigen::Vector2f& origin) {
 }
 
 // Cartographer's FixedRatioSampler.
+// Accepted closures closer than this (metres of travel, at both ends) to the last one kept
+// add no shortcut of their own.
+constexpr double kShortcutSpacing = 0.5;
+
+// Held loop closures: at most this many, each confirmable by closures of nodes at most
+// kConfirmTravel metres of travel away.
+constexpr std::size_t kMaxHeldClosures = 64;
+constexpr double kConfirmTravel = 20.0;
+
 struct FixedRatioSampler {
   uint64_t pulses = 0;
   uint64_t samples = 0;
@@ -104,6 +113,23 @@ std::string_view ValidatePoseGraphOptions2D(const PoseGraphOptions2D& o) {
   }
   if (!Positive(cb.loop_closure_translation_weight) || !Positive(cb.loop_closure_rotation_weight)) {
     return "pose_graph.constraint_builder.loop_closure_*_weight must be positive";
+  }
+  if (!(cb.linear_search_window_growth >= 0.0 && cb.linear_search_window_growth <= 1.0)) {
+    return "pose_graph.constraint_builder.linear_search_window_growth must be in [0, 1] (m per m)";
+  }
+  if (!(cb.angular_search_window_growth >= 0.0 && cb.angular_search_window_growth <= 1.0)) {
+    return "pose_graph.constraint_builder.angular_search_window_growth must be in [0, 1] (rad per "
+           "m)";
+  }
+  if (!(cb.max_linear_search_window >= cb.fast_correlative_scan_matcher.linear_search_window &&
+        cb.max_linear_search_window <= kMaxFastLinearSearchWindow)) {
+    return "pose_graph.constraint_builder.max_linear_search_window must be in "
+           "[fast_correlative_scan_matcher.linear_search_window, 1e4]";
+  }
+  if (!(cb.max_angular_search_window >= cb.fast_correlative_scan_matcher.angular_search_window &&
+        cb.max_angular_search_window <= M_PI)) {
+    return "pose_graph.constraint_builder.max_angular_search_window must be in "
+           "[fast_correlative_scan_matcher.angular_search_window, pi]";
   }
   if (const std::string_view e =
           ValidateFastCorrelativeScanMatcherOptions2D(cb.fast_correlative_scan_matcher);
@@ -190,6 +216,15 @@ struct PoseGraph2D::SubmapSlot {
   std::unique_ptr<ProbabilityGrid2D> grid;
   std::unique_ptr<FastCorrelativeScanMatcher2D> matcher;
   FixedRatioSampler sampler;
+  double travel = 0.0;  // metres travelled up to the submap's first node
+};
+
+struct PoseGraph2D::LoopCandidate {
+  int submap;
+  int node;
+  solvers::Pose2D relative;  // the node in the submap's local frame
+  float score;
+  double path;  // between node and submap, when it was searched
 };
 
 struct PoseGraph2D::Worker {
@@ -198,6 +233,24 @@ struct PoseGraph2D::Worker {
   std::vector<int> matchable;  // finished submaps with a matcher, in finishing order
   std::vector<solvers::Pose2D> node_global;
   int num_nodes = 0;
+  // The search's uncertainty: metres travelled along the local SLAM poses up to each node
+  // and up to each submap's first node; the accepted loop closures as shortcuts between two
+  // such distances (one kept per kShortcutSpacing of either).
+  std::vector<double> node_travel;
+  double travel = 0.0;
+  struct Shortcut {
+    double node_travel;
+    double submap_travel;
+  };
+  std::vector<Shortcut> shortcuts;
+  // Loop closures held until another agrees with them (see HoldOrConfirm).
+  struct Held {
+    LoopCandidate closure;
+    solvers::Pose2D correction;  // where it moves its node: placed * estimate^-1
+    double travel;               // the node's
+    bool accepted;
+  };
+  std::vector<Held> held;
   std::vector<solvers::Pose2D> submap_corrections;  // Publish()'s, before the copy
   std::vector<solvers::Pose2D> node_corrections;
   std::vector<Constraint> constraints;
@@ -218,6 +271,9 @@ struct PoseGraph2D::Worker {
     submaps.resize(static_cast<std::size_t>(o.max_num_submaps));
     matchable.reserve(static_cast<std::size_t>(o.max_num_submaps));
     node_global.resize(static_cast<std::size_t>(o.max_num_nodes));
+    node_travel.resize(static_cast<std::size_t>(o.max_num_nodes));
+    shortcuts.reserve(static_cast<std::size_t>(o.max_num_nodes));
+    held.reserve(kMaxHeldClosures);
     submap_corrections.resize(static_cast<std::size_t>(o.max_num_submaps));
     node_corrections.resize(static_cast<std::size_t>(o.max_num_nodes));
     constraints.reserve(static_cast<std::size_t>(o.max_num_constraints) +
@@ -399,6 +455,7 @@ void PoseGraph2D::AddSubmapIfNew(int submap, const Eigen::Vector2f& origin) {
   SubmapSlot& s = w.submaps[static_cast<std::size_t>(submap)];
   s.in_graph = true;
   s.local = OriginPose(origin);
+  s.travel = w.travel;
   if (submap == 0) {
     s.global = s.local;
   } else {
@@ -430,6 +487,11 @@ void PoseGraph2D::PrepareFinishedSubmap(int submap, int handover) {
 void PoseGraph2D::ProcessNode(int n) {
   Worker& w = *worker_;
   const NodeSlot& node = nodes_[static_cast<std::size_t>(n)];
+  if (n > 0) {
+    const solvers::Pose2D& previous = nodes_[static_cast<std::size_t>(n - 1)].local_pose;
+    w.travel += std::hypot(node.local_pose.x - previous.x, node.local_pose.y - previous.y);
+  }
+  w.node_travel[static_cast<std::size_t>(n)] = w.travel;
   for (int i = 0; i < node.num_insertion_submaps; ++i) {
     AddSubmapIfNew(node.insertion_submaps[i], node.insertion_origins[i]);
   }
@@ -489,21 +551,35 @@ void PoseGraph2D::MaybeAddLoopConstraint(int n, int submap) {
   Worker& w = *worker_;
   SubmapSlot& s = w.submaps[static_cast<std::size_t>(submap)];
   const auto& cb = options_.constraint_builder;
+  const auto& fast_options = cb.fast_correlative_scan_matcher;
   const solvers::Pose2D initial_relative =
       Between2D(s.global, w.node_global[static_cast<std::size_t>(n)]);
-  if (std::hypot(initial_relative.x, initial_relative.y) > cb.max_constraint_distance) return;
+  // The path between the node and the submap, shortened by the accepted closures, widens the
+  // local search.
+  const double drift = PathBetween(w.node_travel[static_cast<std::size_t>(n)], s.travel);
+  const double linear_window =
+      std::min(fast_options.linear_search_window + cb.linear_search_window_growth * drift,
+               cb.max_linear_search_window);
+  const double angular_window =
+      std::min(fast_options.angular_search_window + cb.angular_search_window_growth * drift,
+               cb.max_angular_search_window);
+  const double candidate_distance =
+      cb.max_constraint_distance + (linear_window - fast_options.linear_search_window);
+  if (std::hypot(initial_relative.x, initial_relative.y) > candidate_distance) return;
   ++w.counters.loop_candidates;
   if (!s.sampler.Pulse(cb.sampling_ratio)) return;
   ++w.counters.loop_searches;
-  const Clock::time_point start = Clock::now();
+  w.counters.max_search_path = std::max(w.counters.max_search_path, drift);
   const NodeSlot& node = nodes_[static_cast<std::size_t>(n)];
+  const Clock::time_point start = Clock::now();
   const std::span<const Eigen::Vector2f> points(points_.get() + node.points_offset,
                                                 static_cast<std::size_t>(node.num_points));
   const solvers::Pose2D initial = Compose2D(s.local, initial_relative);
   float score = 0.f;
   solvers::Pose2D fast;
   const bool found =
-      s.matcher->Match(initial, points, static_cast<float>(cb.min_score), &score, &fast);
+      s.matcher->MatchWithSearchParameters(linear_window, angular_window, initial, points,
+                                           static_cast<float>(cb.min_score), &score, &fast);
   solvers::Pose2D refined = fast;
   bool refined_ok = false;
   if (found) {
@@ -522,6 +598,67 @@ void PoseGraph2D::MaybeAddLoopConstraint(int n, int submap) {
     ++w.counters.loop_ambiguous;
     return;
   }
+  const LoopCandidate closure{submap, n, Between2D(s.local, refined), score, drift};
+  // A closure a window grown beyond the fixed one found across a long path is more likely an
+  // alias; it is held until another one agrees with it.
+  const bool grown = linear_window > fast_options.linear_search_window ||
+                     angular_window > fast_options.angular_search_window;
+  if (grown && drift > cb.max_constraint_distance) {
+    HoldOrConfirm(closure);
+  } else {
+    AddLoopClosure(closure);
+  }
+}
+
+void PoseGraph2D::HoldOrConfirm(const LoopCandidate& closure) {
+  Worker& w = *worker_;
+  const double travel = w.node_travel[static_cast<std::size_t>(closure.node)];
+  // Held closures too far back along the path to be confirmed any more go.
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < w.held.size(); ++i) {
+    if (travel - w.held[i].travel > kConfirmTravel) {
+      if (!w.held[i].accepted) ++w.counters.loop_unconfirmed;
+    } else {
+      w.held[kept++] = w.held[i];
+    }
+  }
+  w.held.resize(kept);
+  // Where this closure puts its node (its submap's global pose and the match).
+  const solvers::Pose2D& estimate = w.node_global[static_cast<std::size_t>(closure.node)];
+  const solvers::Pose2D placed =
+      Compose2D(w.submaps[static_cast<std::size_t>(closure.submap)].global, closure.relative);
+  Worker::Held candidate{closure, Compose2D(placed, Inverse2D(estimate)), travel, false};
+  for (Worker::Held& h : w.held) {
+    // Where the held closure's correction puts this node, against where the match puts it.
+    const solvers::Pose2D predicted = Compose2D(h.correction, estimate);
+    const solvers::Pose2D difference = Between2D(predicted, placed);
+    const double separation = std::abs(travel - h.travel);
+    if (std::hypot(difference.x, difference.y) <= 0.3 + 0.02 * separation &&
+        std::abs(NormalizeAngle2D(difference.theta)) <= 0.035 + 0.002 * separation) {
+      if (!h.accepted) {
+        h.accepted = true;
+        AddLoopClosure(h.closure);
+        ++w.counters.loop_confirmed;
+      }
+      candidate.accepted = true;
+    }
+  }
+  if (candidate.accepted) {
+    AddLoopClosure(closure);
+    ++w.counters.loop_confirmed;
+  } else {
+    ++w.counters.loop_held;
+  }
+  if (w.held.size() == w.held.capacity()) {
+    if (!w.held.front().accepted) ++w.counters.loop_unconfirmed;
+    w.held.erase(w.held.begin());
+  }
+  w.held.push_back(candidate);
+}
+
+void PoseGraph2D::AddLoopClosure(const LoopCandidate& closure) {
+  Worker& w = *worker_;
+  const auto& cb = options_.constraint_builder;
   if (w.num_loop_constraints >= static_cast<uint64_t>(options_.max_num_constraints)) {
     ++w.counters.loop_constraints_dropped;
     if (!w.warned_constraints) {
@@ -530,10 +667,36 @@ void PoseGraph2D::MaybeAddLoopConstraint(int n, int submap) {
     }
     return;
   }
+  const int n = closure.node;
+  const SubmapSlot& s = w.submaps[static_cast<std::size_t>(closure.submap)];
+  const double drift = closure.path;
   w.constraints.push_back(
-      Constraint{submap, n, Between2D(s.local, refined), ConstraintTag::kLoopClosure, score});
+      Constraint{closure.submap, n, closure.relative, ConstraintTag::kLoopClosure, closure.score});
   ++w.num_loop_constraints;
   ++w.counters.loop_constraints;
+  // A closure that closed a loop (its path longer than max_constraint_distance; closures
+  // across a short path tell nothing local SLAM did not) is a shortcut for the uncertainty
+  // of later searches.
+  if (drift > cb.max_constraint_distance) {
+    const double node_travel = w.node_travel[static_cast<std::size_t>(n)];
+    const bool spaced = w.shortcuts.empty() ||
+                        std::abs(w.shortcuts.back().node_travel - node_travel) > kShortcutSpacing ||
+                        std::abs(w.shortcuts.back().submap_travel - s.travel) > kShortcutSpacing;
+    if (spaced && w.shortcuts.size() < w.shortcuts.capacity()) {
+      w.shortcuts.push_back({node_travel, s.travel});
+    }
+  }
+}
+
+double PoseGraph2D::PathBetween(double node_travel, double submap_travel) const {
+  const Worker& w = *worker_;
+  double best = std::abs(node_travel - submap_travel);
+  for (const Worker::Shortcut& c : w.shortcuts) {
+    const double to_node = std::abs(node_travel - c.node_travel);
+    if (to_node >= best) continue;
+    best = std::min(best, to_node + std::abs(c.submap_travel - submap_travel));
+  }
+  return best;
 }
 
 void PoseGraph2D::BuildProblem(int max_num_iterations,

@@ -46,6 +46,7 @@
 
 #include <Eigen/Core>
 #include <atomic>
+#include <cmath>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -94,6 +95,19 @@ struct PoseGraphOptions2D {
     double min_translation_information_ratio = 0.0;
     double loop_closure_translation_weight = 1.1e4;
     double loop_closure_rotation_weight = 1e5;
+    // Ours: the search grows with the uncertainty. With d the path between the node and the
+    // submap (metres travelled along the local SLAM poses from the submap's first node to the
+    // node), shortened where accepted loop closures join its parts, a pair is a candidate
+    // within max_constraint_distance + linear_search_window_growth * d, and the fast matcher
+    // searches linear_search_window + linear_search_window_growth * d and
+    // angular_search_window + angular_search_window_growth * d, at most
+    // max_linear_search_window and max_angular_search_window (the candidate distance grows by
+    // as much as the linear window). The growths are local SLAM's drift rates (metres and
+    // radians of pose error per metre travelled); 0 and 0: fixed windows.
+    double linear_search_window_growth = 0.0;   // m per m
+    double angular_search_window_growth = 0.0;  // rad per m
+    double max_linear_search_window = 30.0;     // metres
+    double max_angular_search_window = M_PI;    // radians
     FastCorrelativeScanMatcherOptions2D fast_correlative_scan_matcher;
     CeresScanMatcherOptions2D ceres_scan_matcher = {
         20.0, 10.0, 1.0, {true, 10, 1}, ScanMatchSolver::kStaticLm};
@@ -181,6 +195,13 @@ class PoseGraph2D {
     uint64_t loop_constraints = 0;          // found and added
     uint64_t loop_constraints_dropped = 0;  // found, but max_num_constraints reached
     uint64_t loop_ambiguous = 0;            // found, refused by min_translation_information_ratio
+    // Closures a grown window found across a path longer than max_constraint_distance, held
+    // until another agrees with where they put their node: held and not confirmed (yet),
+    // confirmed (added), and expired unconfirmed.
+    uint64_t loop_held = 0;
+    uint64_t loop_confirmed = 0;
+    uint64_t loop_unconfirmed = 0;
+    double max_search_path = 0.0;  // metres: the largest d a search was grown for
     // After the last optimization: loop constraints its robust kernel gives less than their
     // full weight (rho' < 1), and those it gives less than 1 % (rejected: the rest of the
     // graph contradicts them). Under Huber most closures beyond 1 mm count as down-weighted.
@@ -275,12 +296,19 @@ class PoseGraph2D {
   struct SubmapSlot;
   struct HandOver;
   struct Worker;
+  struct LoopCandidate;
 
   void Run();
   void ProcessNode(int node);
   void AddSubmapIfNew(int submap, const Eigen::Vector2f& origin);
   void PrepareFinishedSubmap(int submap, int slot);
   void MaybeAddLoopConstraint(int node, int submap);
+  // A closure a grown window found across a long path: added once another one agrees with
+  // where it puts its node, else held (counted unconfirmed when it expires).
+  void HoldOrConfirm(const LoopCandidate& closure);
+  void AddLoopClosure(const LoopCandidate& closure);
+  // The path between a node and a submap (their travel), shortened by the closures.
+  double PathBetween(double node_travel, double submap_travel) const;
   void Optimize(int max_num_iterations);
   // Fills the worker's poses, fixed flags and SPA constraints from the graph.
   void BuildProblem(int max_num_iterations, solvers::pose_graph::SpaOptions* options);

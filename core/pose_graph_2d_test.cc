@@ -59,14 +59,37 @@ std::vector<Eigen::Vector2f> Scan(const std::vector<Segment>& world, const solve
   return points;
 }
 
-// The true path: 1.3 laps of a 10 m x 5 m rectangle, 0.1 m steps, turning in place at corners.
-std::vector<solvers::Pose2D> TruePath() {
+void AddBox(double x, double y, double hx, double hy, std::vector<Segment>* w) {
+  w->push_back({x - hx, y - hy, x + hx, y - hy});
+  w->push_back({x + hx, y - hy, x + hx, y + hy});
+  w->push_back({x + hx, y + hy, x - hx, y + hy});
+  w->push_back({x - hx, y + hy, x - hx, y - hy});
+}
+
+// A ring corridor 2 m wide round a 26 m x 10 m block (centre line 80 m long), with cabinets
+// along its walls at uneven spacing: from one side the others are out of sight, so the loop
+// can be closed only when the robot comes back.
+std::vector<Segment> RingCorridor() {
+  std::vector<Segment> w = {{-15, -7, 15, -7}, {15, -7, 15, 7}, {15, 7, -15, 7}, {-15, 7, -15, -7},
+                            {-13, -5, 13, -5}, {13, -5, 13, 5}, {13, 5, -13, 5}, {-13, 5, -13, -5}};
+  // Cabinets 0.4 m deep: centre x, y and half sizes.
+  const double boxes[][4] = {
+      {-9.0, -6.8, 0.4, 0.2}, {-2.5, -5.2, 0.8, 0.2}, {4.0, -6.8, 0.5, 0.2},
+      {9.5, -5.2, 0.6, 0.2},  {14.8, -2.0, 0.2, 0.7}, {13.2, 2.5, 0.2, 0.4},
+      {8.0, 6.8, 0.9, 0.2},   {1.0, 5.2, 0.3, 0.2},   {-6.0, 6.8, 0.7, 0.2},
+      {-11.0, 5.2, 0.5, 0.2}, {-14.8, 1.5, 0.2, 0.5}, {-13.2, -3.0, 0.2, 0.8},
+  };
+  for (const auto& b : boxes) AddBox(b[0], b[1], b[2], b[3], &w);
+  return w;
+}
+
+// A path along `corners` (legs, wrapping), 0.1 m steps, turning in place at corners.
+std::vector<solvers::Pose2D> PathAlong(const std::vector<std::array<double, 2>>& corners,
+                                       int legs) {
   std::vector<solvers::Pose2D> path;
-  const std::array<std::array<double, 2>, 4> corners = {
-      {{-5, -2.5}, {5, -2.5}, {5, 2.5}, {-5, 2.5}}};
-  for (int leg = 0; leg < 6; ++leg) {
-    const auto& a = corners[static_cast<std::size_t>(leg % 4)];
-    const auto& b = corners[static_cast<std::size_t>((leg + 1) % 4)];
+  for (int leg = 0; leg < legs; ++leg) {
+    const auto& a = corners[static_cast<std::size_t>(leg) % corners.size()];
+    const auto& b = corners[static_cast<std::size_t>(leg + 1) % corners.size()];
     const double heading = std::atan2(b[1] - a[1], b[0] - a[0]);
     const double length = std::hypot(b[0] - a[0], b[1] - a[1]);
     const int steps = static_cast<int>(length / 0.1);
@@ -78,12 +101,18 @@ std::vector<solvers::Pose2D> TruePath() {
   return path;
 }
 
-// Local SLAM's view: the true motion with a heading drift of 0.15 degrees per metre.
-std::vector<solvers::Pose2D> DriftedPath(const std::vector<solvers::Pose2D>& truth) {
+// The true path in the room: 1.3 laps of a 10 m x 5 m rectangle.
+std::vector<solvers::Pose2D> TruePath() {
+  return PathAlong({{-5, -2.5}, {5, -2.5}, {5, 2.5}, {-5, 2.5}}, 6);
+}
+
+// Local SLAM's view: the true motion with a heading drift (0.15 degrees per metre).
+std::vector<solvers::Pose2D> DriftedPath(const std::vector<solvers::Pose2D>& truth,
+                                         double drift_deg_per_m) {
   std::vector<solvers::Pose2D> local = {truth[0]};
   for (std::size_t i = 1; i < truth.size(); ++i) {
     solvers::Pose2D step = Between2D(truth[i - 1], truth[i]);
-    step.theta += 0.15 * M_PI / 180.0 * std::hypot(step.x, step.y);
+    step.theta += drift_deg_per_m * M_PI / 180.0 * std::hypot(step.x, step.y);
     local.push_back(Compose2D(local.back(), step));
   }
   return local;
@@ -130,11 +159,26 @@ struct RunResult {
 };
 
 // Drives the path: submaps from the drifted poses, nodes to a pose graph.
-RunResult Drive(const PoseGraphOptions2D& options, int limit_nodes = -1) {
+struct Scene {
+  std::vector<Segment> world;
+  std::vector<solvers::Pose2D> path;
+  double drift_deg_per_m = 0.15;
+};
+
+Scene Room() { return {World(), TruePath(), 0.15}; }
+
+// 1.5 laps of the ring corridor's centre line (114 m).
+Scene Ring() {
+  return {RingCorridor(), PathAlong({{-14, -6}, {14, -6}, {14, 6}, {-14, 6}}, 6), 0.15};
+}
+
+RunResult Drive(const PoseGraphOptions2D& options, int limit_nodes = -1,
+                const Scene& scene = Room()) {
   RunResult out;
-  const std::vector<Segment> world = World();
-  out.truth = TruePath();
-  out.local = DriftedPath(out.truth);
+  const std::vector<Segment>& world = scene.world;
+  const double drift_deg_per_m = scene.drift_deg_per_m;
+  out.truth = scene.path;
+  out.local = DriftedPath(out.truth, drift_deg_per_m);
   const SubmapsOptions2D submap_options = TestSubmaps();
   ActiveSubmaps2D submaps(submap_options);
   PoseGraph2D graph(options, submap_options);
@@ -244,6 +288,58 @@ TEST(PoseGraph2DTest, DcsLoopClosureRemovesDriftAndCountsRejections) {
   int loops = 0;
   for (const auto& c : r.problem_constraints) loops += c.use_huber ? 1 : 0;
   EXPECT_EQ(static_cast<uint64_t>(loops), r.counters.loop_constraints);
+}
+
+// The ring with a drift of 0.3 degrees per metre: back at the start after a lap (80 m) local
+// SLAM is 24 degrees and 9 m off, beyond the fixed windows (+-10 degrees, 3 m). Corridor
+// matches that slide along the walls are refused (min_translation_information_ratio 0.3).
+PoseGraphOptions2D RingOptions(double linear_growth, double angular_growth) {
+  PoseGraphOptions2D o = TestOptions();
+  o.constraint_builder.min_translation_information_ratio = 0.3;
+  o.constraint_builder.linear_search_window_growth = linear_growth;
+  o.constraint_builder.angular_search_window_growth = angular_growth;
+  return o;
+}
+
+double RmsError(const std::vector<solvers::Pose2D>& a, const std::vector<solvers::Pose2D>& b) {
+  double sum = 0.0;
+  const std::size_t n = std::min(a.size(), b.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    sum += std::pow(a[i].x - b[i].x, 2) + std::pow(a[i].y - b[i].y, 2);
+  }
+  return n == 0 ? 0.0 : std::sqrt(sum / static_cast<double>(n));
+}
+
+// Windows that grow with the path between node and submap (0.1 m and 0.01 rad per metre)
+// find the loop the fixed windows miss, and the drift goes; the closures across the loop were
+// held until a second one agreed, and nearly every closure is right.
+TEST(PoseGraph2DTest, GrowingWindowsCloseALoopBeyondTheFixedWindows) {
+  Scene ring = Ring();
+  ring.drift_deg_per_m = 0.3;
+  const RunResult fixed = Drive(RingOptions(0.0, 0.0), -1, ring);
+  const RunResult grown = Drive(RingOptions(0.1, 0.01), -1, ring);
+  const double local_error = MaxError(fixed.local, fixed.truth);
+  const double fixed_error = MaxError(fixed.global, fixed.truth);
+  const double grown_error = MaxError(grown.global, grown.truth);
+  const PoseGraph2D::Counters& c = grown.counters;
+  std::printf(
+      "ring, max (RMS) position error: local %.3f m, fixed windows %.3f m (%.3f), grown "
+      "%.3f m (%.3f); grown: %llu loops (%d satisfied), path up to %.1f m, %llu held, %llu "
+      "confirmed, %llu unconfirmed\n",
+      local_error, fixed_error, RmsError(fixed.global, fixed.truth), grown_error,
+      RmsError(grown.global, grown.truth), static_cast<unsigned long long>(c.loop_constraints),
+      grown.satisfied, c.max_search_path, static_cast<unsigned long long>(c.loop_held),
+      static_cast<unsigned long long>(c.loop_confirmed),
+      static_cast<unsigned long long>(c.loop_unconfirmed));
+  EXPECT_GT(local_error, 5.0);
+  EXPECT_GT(fixed_error, 3.0);  // the loop stays open
+  EXPECT_LT(grown_error, 0.5);
+  EXPECT_LT(RmsError(grown.global, grown.truth), 0.3);
+  EXPECT_GE(grown.satisfied, static_cast<int>(c.loop_constraints * 9 / 10));
+  EXPECT_GT(c.max_search_path, 60.0);  // a lap, shortened by nothing before the loop closed
+  EXPECT_GT(c.loop_confirmed, 0u);
+  // Fixed windows hold nothing: only closures of grown windows wait for a second.
+  EXPECT_EQ(fixed.counters.loop_held + fixed.counters.loop_confirmed, 0u);
 }
 
 TEST(PoseGraph2DTest, SameInputGivesTheSameGraph) {
