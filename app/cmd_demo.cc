@@ -1,7 +1,8 @@
 // limo-mapper demo: the embedded default that runs on any machine. The simulated LIMO
 // drives a scripted path through a furnished flat (the world compiled into the binary, or
 // --world FILE), the real lidar and chassis drivers decode the simulated bytes and frames,
-// local SLAM maps it, and the demo writes the map and prints how far the trajectory is from
+// local and global SLAM map it (loop closure included, as on the robot), and the demo
+// writes the map and prints how far the trajectory is from
 // the simulated truth and how well the map's walls match the world's.
 
 #include <unistd.h>
@@ -36,7 +37,9 @@ struct DemoArgs {
   std::string out = "out/demo";
   bool json = false;
   std::string solver = "static_lm";
-  int waypoints = 0;                        // 0: the whole path
+  int waypoints = 0;         // 0: the whole path
+  double max_seconds = 0.0;  // 0: until the path ends
+  bool no_loop_closure = false;
   std::string data_dir = "../shared/data";  // where the Freiburg logs may be
   bool skip_dataset = false;
 };
@@ -116,7 +119,8 @@ void PrintJson(const DemoArgs& args, const std::string& world_name, const DemoRe
   std::printf(
       "{\"world\": %s, \"solver\": %s, \"scans\": %zu, \"sim_seconds\": %.3f, "
       "\"wall_seconds\": %.3f, \"path_length_m\": %.3f, \"waypoints_reached\": %d, "
-      "\"waypoints_total\": %d, \"path_completed\": %s, \"ate\": %s, \"odometry_ate\": %s, "
+      "\"waypoints_total\": %d, \"path_completed\": %s, \"stopped_by_limit\": %s, "
+      "\"loop_closure\": %s, \"loop_closures\": %llu, \"ate\": %s, \"odometry_ate\": %s, "
       "\"wall_match\": {\"occupied_cells\": %d, \"fraction_within_0_10_m\": %.6f, "
       "\"mean_distance_m\": %.6f, \"p95_distance_m\": %.6f, \"coverage\": %.6f, "
       "\"wall_samples_seen\": %d, \"wall_samples_total\": %d}, "
@@ -125,10 +129,13 @@ void PrintJson(const DemoArgs& args, const std::string& world_name, const DemoRe
       "\"files\": %s, \"intel\": %s}\n",
       JsonString(world_name).c_str(), JsonString(args.solver).c_str(), r.scans.size(),
       r.sim_seconds, r.wall_seconds, r.path_length_m, r.waypoints_reached, r.waypoints_total,
-      r.path_completed ? "true" : "false", error_object(r.slam_error).c_str(),
-      error_object(r.odometry_error).c_str(), w.occupied_cells, w.fraction_within,
-      w.mean_distance_m, w.p95_distance_m, w.coverage, w.samples_seen, w.samples_total,
-      static_cast<unsigned long long>(r.lidar_revolutions),
+      r.path_completed ? "true" : "false", r.stopped_by_limit ? "true" : "false",
+      r.pose_graph != nullptr ? "true" : "false",
+      static_cast<unsigned long long>(
+          r.pose_graph != nullptr ? r.pose_graph->counters().loop_constraints : 0),
+      error_object(r.slam_error).c_str(), error_object(r.odometry_error).c_str(), w.occupied_cells,
+      w.fraction_within, w.mean_distance_m, w.p95_distance_m, w.coverage, w.samples_seen,
+      w.samples_total, static_cast<unsigned long long>(r.lidar_revolutions),
       static_cast<unsigned long long>(r.lidar_checksum_errors),
       static_cast<unsigned long long>(r.chassis_commands),
       static_cast<unsigned long long>(r.odometry_samples), JsonString(args.out).c_str(),
@@ -141,6 +148,16 @@ void PrintText(const std::string& world_name, const DemoResult& r,
   std::printf("demo: %s, %zu scans over %.1f s simulated (%.1f m, %d/%d waypoints) in %.2f s\n",
               world_name.c_str(), r.scans.size(), r.sim_seconds, r.path_length_m,
               r.waypoints_reached, r.waypoints_total, r.wall_seconds);
+  if (r.stopped_by_limit) {
+    std::printf("  the path was not finished: the driving time limit ended it\n");
+  }
+  if (r.pose_graph != nullptr) {
+    std::printf("  global SLAM: %llu loop closures, %llu optimizations\n",
+                static_cast<unsigned long long>(r.pose_graph->counters().loop_constraints),
+                static_cast<unsigned long long>(r.pose_graph->counters().optimizations));
+  } else {
+    std::printf("  local SLAM alone (--no-loop-closure)\n");
+  }
   std::printf("trajectory error against the simulated truth (nothing aligned):\n");
   std::printf("  slam:     ATE rms %.3f m, max %.3f m, final %.3f m, rotation rms %.2f deg\n",
               r.slam_error.translation_rms_m, r.slam_error.translation_max_m,
@@ -279,6 +296,8 @@ int RunSimulatedDemo(const DemoArgs& args) {
     options.world_text = std::string(EmbeddedDemoWorld());
   }
   options.max_waypoints = args.waypoints;
+  options.max_sim_seconds = args.max_seconds;
+  options.pose_graph.enabled = !args.no_loop_closure;
   options.slam.ceres_scan_matcher.solver =
       args.solver == "ceres" ? core::ScanMatchSolver::kCeres : core::ScanMatchSolver::kStaticLm;
   if (!args.json) {
@@ -338,6 +357,13 @@ void AddDemoCommand(CLI::App& parent, int* exit_code) {
                    "follow only the first N waypoints of the path (0: all of them)")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
+  demo->add_option("--max-seconds", args->max_seconds,
+                   "stop driving after this many simulated seconds (0: drive the whole path, "
+                   "giving up only at three times the time it needs)")
+      ->check(CLI::Range(0.0, 1e6))
+      ->capture_default_str();
+  demo->add_flag("--no-loop-closure", args->no_loop_closure,
+                 "local SLAM alone (no global SLAM behind it)");
   demo->add_option("--data-dir", args->data_dir,
                    "folder of the Freiburg logs (intel/intel.clf.bz2 and its relations); "
                    "the Intel replay is skipped when they are not there")

@@ -220,6 +220,19 @@ sim::TminiProModelOptions DefaultDemoLidarOptions() {
   return o;
 }
 
+double DrivingLimitSeconds(const sim::WorldFile& world, std::size_t num_waypoints,
+                           const DemoOptions& options) {
+  double length = 0.0;
+  sim::Vec2 from{world.start.x, world.start.y};
+  const std::size_t n = std::min(num_waypoints, world.waypoints.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    length += std::hypot(world.waypoints[i].x - from.x, world.waypoints[i].y - from.y);
+    from = world.waypoints[i];
+  }
+  return 3.0 * length / options.max_linear_mps +
+         3.0 * static_cast<double>(n) * std::numbers::pi / options.max_angular_radps + 60.0;
+}
+
 DemoOptions DefaultDemoOptions(const std::string& world_path) {
   DemoOptions o;
   o.world_path = world_path;
@@ -345,19 +358,35 @@ bool RunDemoSimulation(const DemoOptions& options, DemoResult* result, std::stri
     *error = "demo speeds must be in (0, 1] m/s and (0, 2.4] rad/s";
     return false;
   }
-  if (!(options.step_ns > 0 && options.step_ns <= 10 * kMs) || !(options.max_sim_seconds > 0.0) ||
+  if (!(options.step_ns > 0 && options.step_ns <= 10 * kMs) ||
+      !(options.max_sim_seconds >= 0.0 && options.max_sim_seconds <= 1e6) ||
       !(options.settle_seconds >= 0.0) || !(options.waypoint_tolerance_m > 0.0) ||
       options.max_waypoints < 0) {
     *error = "demo options out of range (step 1 ns..10 ms, positive durations and tolerance)";
     return false;
   }
+  if (options.pose_graph.enabled) {
+    if (const std::string_view why = core::ValidatePoseGraphOptions2D(options.pose_graph);
+        !why.empty()) {
+      *error = "invalid pose graph options: " + std::string(why);
+      return false;
+    }
+  }
+  const std::size_t num_waypoints =
+      options.max_waypoints > 0
+          ? std::min<std::size_t>(wf.waypoints.size(),
+                                  static_cast<std::size_t>(options.max_waypoints))
+          : wf.waypoints.size();
+  const double drive_limit_s = options.max_sim_seconds > 0.0
+                                   ? options.max_sim_seconds
+                                   : DrivingLimitSeconds(wf, num_waypoints, options);
 
   // Start: the devices on their simulated wires, the drivers, the pipeline.
   sim::SimClock clock;  // manual
   PoseHistory truth_history;
-  truth_history.Reserve(static_cast<std::size_t>(
-      std::min(options.max_sim_seconds + 2 * options.settle_seconds + 10.0, 4000.0) * 1e9 /
-      static_cast<double>(options.step_ns)));
+  truth_history.Reserve(
+      static_cast<std::size_t>(std::min(drive_limit_s + 2 * options.settle_seconds + 10.0, 4000.0) *
+                               1e9 / static_cast<double>(options.step_ns)));
   truth_history.Add(0, wf.start);
   TruthTrajectory lidar_trajectory(truth_history);
 
@@ -395,6 +424,11 @@ bool RunDemoSimulation(const DemoOptions& options, DemoResult* result, std::stri
 
   result->slam = std::make_unique<core::LocalSlam2D>(options.slam);
   core::LocalSlam2D& slam = *result->slam;
+  if (options.pose_graph.enabled) {
+    result->pose_graph =
+        std::make_unique<core::PoseGraph2D>(options.pose_graph, options.slam.submaps);
+  }
+  std::vector<int64_t> pose_times_ns;  // per result->scans entry
   PoseHistory odometry_history;
 
   // Bring-up: the lidar (its sequence moves the clock through its replies), then the base.
@@ -414,11 +448,6 @@ bool RunDemoSimulation(const DemoOptions& options, DemoResult* result, std::stri
   // Run: one step moves the clock, the base (physics, frames), the chassis (frames,
   // commands), then the lidar (packets ray-cast at the recorded true poses) and SLAM.
   core::LaserScan scan;
-  const std::size_t num_waypoints =
-      options.max_waypoints > 0
-          ? std::min<std::size_t>(wf.waypoints.size(),
-                                  static_cast<std::size_t>(options.max_waypoints))
-          : wf.waypoints.size();
   result->waypoints_total = static_cast<int>(num_waypoints);
   result->wall_samples = MakeWallSamples(wf.world);
   std::size_t next_waypoint = 0;
@@ -435,7 +464,7 @@ bool RunDemoSimulation(const DemoOptions& options, DemoResult* result, std::stri
   double start_path_length = 0.0;
   const int64_t hard_limit_ns =
       bring_up_end_ns +
-      static_cast<int64_t>((options.max_sim_seconds + 2 * options.settle_seconds + 10.0) * 1e9);
+      static_cast<int64_t>((drive_limit_s + 2 * options.settle_seconds + 10.0) * 1e9);
   for (;;) {
     const int64_t now = std::max(
         clock.NowNs(), clock.NowNs() / options.step_ns * options.step_ns + options.step_ns);
@@ -470,10 +499,10 @@ bool RunDemoSimulation(const DemoOptions& options, DemoResult* result, std::stri
         }
         ++next_waypoint;
       }
-      const bool out_of_time =
-          static_cast<double>(now - drive_start_ns) * 1e-9 >= options.max_sim_seconds;
+      const bool out_of_time = static_cast<double>(now - drive_start_ns) * 1e-9 >= drive_limit_s;
       if (path_done_ns < 0 && (next_waypoint >= num_waypoints || out_of_time)) {
         path_done_ns = now;
+        result->stopped_by_limit = next_waypoint < num_waypoints;
         command = Command{};
       }
       // Refusals (the base not in command mode) leave the base standing; counted by the chassis.
@@ -488,6 +517,12 @@ bool RunDemoSimulation(const DemoOptions& options, DemoResult* result, std::stri
     }
     if (status == tmini::PollStatus::kScan && drive_start_ns >= 0) {
       const core::LocalSlam2D::ScanResult r = slam.AddRangeScan(scan);
+      if (result->pose_graph != nullptr && r.inserted) {
+        core::PoseGraph2D::AddNodeOptions add;
+        add.wait_for_room = true;
+        // A refused node (a capacity, counted and reported by the graph) keeps its pose.
+        (void)result->pose_graph->AddNode(core::MakeNodeInput2D(slam, r), add);
+      }
       for (const core::LaserBeam& beam : scan.beams) {
         const sim::Pose2D lidar_pose =
             Compose(truth_history.At(beam.time_ns), options.lidar.mounting);
@@ -514,6 +549,7 @@ bool RunDemoSimulation(const DemoOptions& options, DemoResult* result, std::stri
         record.odometry = Compose(odometry_first_inverse, odometry_at);
         record.truth_world = truth_at;
         result->scans.push_back(record);
+        pose_times_ns.push_back(r.time_ns);
       }
     }
 
@@ -529,6 +565,26 @@ bool RunDemoSimulation(const DemoOptions& options, DemoResult* result, std::stri
   }
   chassis.Shutdown(clock.NowNs());
   lidar.Stop();
+  // Global SLAM's last optimization, then the poses it corrects.
+  std::vector<solvers::Pose2D> submap_corrections;
+  if (result->pose_graph != nullptr) {
+    result->pose_graph->Finish();
+    std::vector<solvers::Pose2D> poses;
+    poses.reserve(result->scans.size());
+    for (const DemoScanRecord& s : result->scans)
+      poses.push_back({s.slam.x, s.slam.y, s.slam.theta});
+    result->pose_graph->CorrectPoses(pose_times_ns, poses);
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      result->scans[i].slam = {poses[i].x, poses[i].y, poses[i].theta};
+    }
+    std::vector<solvers::Pose2D> by_index(
+        static_cast<std::size_t>(slam.submaps().num_submaps_created()));
+    (void)result->pose_graph->CopySubmapCorrections(by_index);
+    for (int v = 0; v < slam.submaps().num_views(); ++v) {
+      submap_corrections.push_back(
+          by_index[static_cast<std::size_t>(slam.submaps().view(v).index)]);
+    }
+  }
 
   // Metrics.
   result->waypoints_reached = static_cast<int>(next_waypoint);
@@ -545,10 +601,14 @@ bool RunDemoSimulation(const DemoOptions& options, DemoResult* result, std::stri
     return false;
   }
   const auto grids = SubmapGrids(slam.submaps());
-  std::vector<const core::ProbabilityGrid2D*> pointers;
-  for (const auto& g : grids) pointers.push_back(g.get());
+  std::vector<core::PlacedSubmap2D> placed;
+  for (std::size_t i = 0; i < grids.size(); ++i) {
+    placed.push_back({grids[i].get(),
+                      i < submap_corrections.size() ? submap_corrections[i] : solvers::Pose2D{}});
+  }
   core::MapRenderer2D renderer;
-  if (renderer.Render(pointers, &result->map) != core::RenderStatus::kRendered) {
+  if (renderer.Render(std::span<const core::PlacedSubmap2D>(placed), &result->map) !=
+      core::RenderStatus::kRendered) {
     *error = "the map could not be rendered (no known cells, or too large)";
     return false;
   }

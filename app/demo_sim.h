@@ -34,6 +34,7 @@
 
 #include "core/local_slam_2d.h"
 #include "core/map_renderer_2d.h"
+#include "core/pose_graph_2d.h"
 #include "sim_hal/limo_base_model.h"
 #include "sim_hal/tmini_pro_model.h"
 #include "sim_hal/world_2d.h"
@@ -46,9 +47,14 @@ struct DemoOptions {
   // When not empty, parsed instead of reading world_path (which then only names it in
   // messages): the world embedded in the binary.
   std::string world_text;
-  core::LocalSlamOptions2D slam;   // DefaultDemoSlamOptions(), or from a config file
-  double max_sim_seconds = 600.0;  // stop after this much driving even if the path goes on
-  int max_waypoints = 0;           // follow only the first n waypoints (0: all)
+  core::LocalSlamOptions2D slam;  // DefaultDemoSlamOptions(), or from a config file
+  // Global SLAM behind local SLAM, as the daemon runs it (pose_graph.enabled = false: local
+  // SLAM alone). Nodes wait for room in the graph, so a run stays deterministic.
+  core::PoseGraphOptions2D pose_graph;
+  // Stop after this much driving even if the path goes on; 0: the whole path, within a limit
+  // that follows from the world file (DrivingLimitSeconds).
+  double max_sim_seconds = 0.0;
+  int max_waypoints = 0;  // follow only the first n waypoints (0: all)
   double max_linear_mps = 0.4;
   double max_angular_radps = 0.8;
   double waypoint_tolerance_m = 0.12;
@@ -68,6 +74,11 @@ core::LocalSlamOptions2D DefaultDemoSlamOptions();
 sim::LimoBaseModelOptions DefaultDemoBaseOptions();
 // A T-mini Pro at 10 Hz with 1 cm range noise, mounted as DefaultDemoSlamOptions() says.
 sim::TminiProModelOptions DefaultDemoLidarOptions();
+// The driving time after which a run with max_sim_seconds = 0 gives up on the path (a
+// waypoint the follower cannot reach): three times the path's length at max_linear_mps, plus
+// three times a half turn at max_angular_radps per waypoint, plus a minute.
+double DrivingLimitSeconds(const sim::WorldFile& world, std::size_t num_waypoints,
+                           const DemoOptions& options);
 // All of the above, with `world_path`.
 DemoOptions DefaultDemoOptions(const std::string& world_path);
 
@@ -121,8 +132,10 @@ struct DemoResult {
   TrajectoryError odometry_error;
   WallSamples wall_samples;
   WallMatch wall_match;
-  core::OccupancyGrid2D map;  // the submaps rendered into one grid (local frame)
+  core::OccupancyGrid2D map;  // the submaps rendered into one grid (placed by global SLAM)
   std::unique_ptr<core::LocalSlam2D> slam;
+  std::unique_ptr<core::PoseGraph2D> pose_graph;  // when options.pose_graph.enabled
+  bool stopped_by_limit = false;  // max_sim_seconds or DrivingLimitSeconds ended the path
   int waypoints_reached = 0;
   int waypoints_total = 0;
   bool path_completed = false;

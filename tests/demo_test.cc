@@ -1,15 +1,15 @@
 // The simulated demo end to end: the LIMO base and T-mini Pro models, the real chassis and
-// lidar drivers and core::LocalSlam2D on the shipped apartment world, and the metrics it
-// reports.
+// lidar drivers and core::LocalSlam2D (with core::PoseGraph2D behind it, as the demo runs by
+// default) on the shipped worlds, and the metrics it reports.
 //
-// Bounds (measured on the shortened path below, 7 waypoints: the living room and the
-// kitchen, 12.9 m in about 48 s simulated): ATE RMS 0.5 cm (max 0.9 cm), rotation RMS
-// 0.08 deg; the odometry 9.7 cm (max 15 cm) and 0.9 deg. While core/ was changing the same
-// run measured up to 1.2 cm. So: ATE RMS below 2 cm and below a quarter of the odometry's,
-// max below 4 cm (less than a 5 cm cell), rotation RMS below 0.5 deg and below the
-// odometry's; more than 98% of the occupied cells within 10 cm of a wall (measured 100%),
-// p95 below 8 cm (measured 5 cm), coverage above 0.85 (measured 0.90; the rest are wall
-// ends and grazing returns that never build up to p > 0.65).
+// Bounds of local SLAM alone (measured on the shortened path below, 7 waypoints: the living room
+// and the kitchen, 12.9 m in about 48 s simulated): ATE RMS 0.5 cm (max 0.9 cm), rotation RMS 0.08
+// deg; the odometry 9.7 cm (max 15 cm) and 0.9 deg. While core/ was changing the same run measured
+// up to 1.2 cm. So: ATE RMS below 2 cm and below a quarter of the odometry's, max below 4 cm (less
+// than a 5 cm cell), rotation RMS below 0.5 deg and below the odometry's; more than 98% of the
+// occupied cells within 10 cm of a wall (measured 100%), p95 below 8 cm (measured 5 cm), coverage
+// above 0.85 (measured 0.90; the rest are wall ends and grazing returns that never build up to p >
+// 0.65).
 
 #include <gtest/gtest.h>
 
@@ -27,9 +27,11 @@ namespace {
 
 std::string WorldPath() { return std::string(LIMO_SOURCE_DIR) + "/config/worlds/apartment.world"; }
 
+// The first `waypoints` of the apartment's path, local SLAM alone (the bounds above).
 DemoOptions PathOf(int waypoints) {
   DemoOptions o = DefaultDemoOptions(WorldPath());
   o.max_waypoints = waypoints;
+  o.pose_graph.enabled = false;
   return o;
 }
 
@@ -90,12 +92,17 @@ TEST(DemoTest, ShortRunMapsTheFlatAccurately) {
 }
 
 // One thread, one manual clock, seeded noise: two runs give the same bits.
+// With global SLAM too: nodes wait for room in the graph, so its worker thread changes
+// nothing.
 TEST(DemoTest, RunsAreBitIdentical) {
   DemoResult a;
   DemoResult b;
   std::string error;
-  ASSERT_TRUE(RunDemoSimulation(PathOf(3), &a, &error)) << error;
-  ASSERT_TRUE(RunDemoSimulation(PathOf(3), &b, &error)) << error;
+  DemoOptions global = PathOf(3);
+  global.pose_graph.enabled = true;
+  ASSERT_TRUE(RunDemoSimulation(global, &a, &error)) << error;
+  ASSERT_TRUE(RunDemoSimulation(global, &b, &error)) << error;
+  ASSERT_NE(a.pose_graph, nullptr);
   ASSERT_EQ(a.scans.size(), b.scans.size());
   ASSERT_GT(a.scans.size(), 100u);
   for (std::size_t i = 0; i < a.scans.size(); ++i) {
@@ -105,7 +112,7 @@ TEST(DemoTest, RunsAreBitIdentical) {
   }
   EXPECT_EQ(a.map.probability, b.map.probability);
   // Another seed for the lidar noise gives another trajectory (the comparison can fail).
-  DemoOptions other = PathOf(3);
+  DemoOptions other = global;
   other.lidar.seed = 12345;
   DemoResult c;
   ASSERT_TRUE(RunDemoSimulation(other, &c, &error)) << error;
@@ -114,6 +121,48 @@ TEST(DemoTest, RunsAreBitIdentical) {
     differs = std::memcmp(&a.scans[i].slam, &c.scans[i].slam, sizeof(sim::Pose2D)) != 0;
   }
   EXPECT_TRUE(differs);
+}
+
+// The office floor (config/worlds/office_ring.world): the whole path, twice round a 60 m x
+// 24 m ring corridor (311 m, about 814 s simulated: no fixed cap on the driving time), with
+// loop closure. Measured: ATE RMS 2.24 m against the odometry's 2.61 m, 830 loop closures;
+// local SLAM alone 3.81 m (docs/benchmarks.md, "Demo"). The bounds say what holds today:
+// the path ends, loops are closed, and SLAM beats odometry and local SLAM alone.
+TEST(DemoTest, TheOfficeRingIsDrivenToTheEndWithLoopClosure) {
+  DemoOptions o =
+      DefaultDemoOptions(std::string(LIMO_SOURCE_DIR) + "/config/worlds/office_ring.world");
+  DemoResult r;
+  std::string error;
+  ASSERT_TRUE(RunDemoSimulation(o, &r, &error)) << error;
+  Print("office ring", r);
+  EXPECT_TRUE(r.path_completed);
+  EXPECT_FALSE(r.stopped_by_limit);
+  EXPECT_EQ(r.waypoints_reached, 9);
+  EXPECT_GT(r.sim_seconds, 700.0);
+  EXPECT_GT(r.path_length_m, 300.0);
+  ASSERT_NE(r.pose_graph, nullptr);
+  EXPECT_GT(r.pose_graph->counters().loop_constraints, 100u);
+  EXPECT_LT(r.slam_error.translation_rms_m, r.odometry_error.translation_rms_m);
+  EXPECT_LT(r.slam_error.rotation_rms_deg, 0.25 * r.odometry_error.rotation_rms_deg);
+}
+
+// A driving limit ends the path where it is, and says so.
+TEST(DemoTest, ADrivingLimitEndsThePath) {
+  DemoOptions o = PathOf(0);
+  o.max_sim_seconds = 15.0;
+  DemoResult r;
+  std::string error;
+  ASSERT_TRUE(RunDemoSimulation(o, &r, &error)) << error;
+  EXPECT_TRUE(r.stopped_by_limit);
+  EXPECT_FALSE(r.path_completed);
+  EXPECT_LT(r.waypoints_reached, r.waypoints_total);
+  EXPECT_LT(r.sim_seconds, 15.0 + 2 * o.settle_seconds + 1.0);
+  // The limit from the world file: three times the path at full speed, and more.
+  sim::WorldFile world;
+  world.start = {0.0, 0.0, 0.0};
+  world.waypoints = {{3.0, 4.0}, {3.0, 0.0}};
+  EXPECT_NEAR(DrivingLimitSeconds(world, 2, o),
+              3.0 * 9.0 / o.max_linear_mps + 3.0 * 2.0 * M_PI / o.max_angular_radps + 60.0, 1e-9);
 }
 
 // The chassis on a SimCanBus instead of the UART bridge.
