@@ -40,8 +40,9 @@ namespace app {
 
 // The files this program writes into an output folder (maps, images, trajectories).
 inline constexpr std::string_view kOwnOutputNames[] = {
-    "map.pgm",        "map-b.pgm",      "map.yaml",  "map.png",
-    "trajectory.txt", "trajectory.png", "truth.txt", "ground_truth.txt"};
+    "map.pgm",   "map-b.pgm",        "map.yaml",
+    "map.png",   "trajectory.txt",   "trajectory.png",
+    "truth.txt", "ground_truth.txt", "scan_constraints.txt"};
 
 // True for the names WriteTemporaryFile() makes for one of kOwnOutputNames: '.', the name,
 // ".tmp.", then six characters of mkstemp's alphabet (letters and digits).

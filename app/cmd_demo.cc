@@ -99,6 +99,18 @@ bool WriteDemoOutputs(const std::string& dir, const DemoResult& r, std::vector<s
   return true;
 }
 
+// The translation information ratios of the matched scans, summarised as replay does.
+ConstraintSummary DemoConstraints(const DemoResult& r) {
+  std::vector<float> ratios;
+  ratios.reserve(r.scans.size());
+  for (const DemoScanRecord& s : r.scans) {
+    ratios.push_back(s.status == core::LocalSlam2D::ScanStatus::kMatched
+                         ? static_cast<float>(s.translation_information_ratio)
+                         : -1.f);
+  }
+  return SummarizeConstraints(ratios);
+}
+
 void PrintJson(const DemoArgs& args, const std::string& world_name, const DemoResult& r,
                const std::vector<std::string>& files, const std::string& dataset_json) {
   auto error_object = [](const TrajectoryError& e) {
@@ -116,6 +128,7 @@ void PrintJson(const DemoArgs& args, const std::string& world_name, const DemoRe
   }
   file_list += "]";
   const WallMatch& w = r.wall_match;
+  const ConstraintSummary constraints = DemoConstraints(r);
   std::printf(
       "{\"world\": %s, \"solver\": %s, \"scans\": %zu, \"sim_seconds\": %.3f, "
       "\"wall_seconds\": %.3f, \"path_length_m\": %.3f, \"waypoints_reached\": %d, "
@@ -125,7 +138,9 @@ void PrintJson(const DemoArgs& args, const std::string& world_name, const DemoRe
       "\"mean_distance_m\": %.6f, \"p95_distance_m\": %.6f, \"coverage\": %.6f, "
       "\"wall_samples_seen\": %d, \"wall_samples_total\": %d}, "
       "\"lidar_revolutions\": %llu, \"lidar_checksum_errors\": %llu, "
-      "\"chassis_commands\": %llu, \"odometry_samples\": %llu, \"out_dir\": %s, "
+      "\"chassis_commands\": %llu, \"odometry_samples\": %llu, "
+      "\"constraint_ratio_median\": %.4f, \"constraint_ratio_p5\": %.4f, "
+      "\"weakly_constrained_share\": %.4f, \"out_dir\": %s, "
       "\"files\": %s, \"intel\": %s}\n",
       JsonString(world_name).c_str(), JsonString(args.solver).c_str(), r.scans.size(),
       r.sim_seconds, r.wall_seconds, r.path_length_m, r.waypoints_reached, r.waypoints_total,
@@ -138,8 +153,9 @@ void PrintJson(const DemoArgs& args, const std::string& world_name, const DemoRe
       w.samples_total, static_cast<unsigned long long>(r.lidar_revolutions),
       static_cast<unsigned long long>(r.lidar_checksum_errors),
       static_cast<unsigned long long>(r.chassis_commands),
-      static_cast<unsigned long long>(r.odometry_samples), JsonString(args.out).c_str(),
-      file_list.c_str(), dataset_json.c_str());
+      static_cast<unsigned long long>(r.odometry_samples), constraints.median, constraints.p5,
+      constraints.weak_share, JsonString(args.out).c_str(), file_list.c_str(),
+      dataset_json.c_str());
 }
 
 void PrintText(const std::string& world_name, const DemoResult& r,
@@ -148,6 +164,11 @@ void PrintText(const std::string& world_name, const DemoResult& r,
   std::printf("demo: %s, %zu scans over %.1f s simulated (%.1f m, %d/%d waypoints) in %.2f s\n",
               world_name.c_str(), r.scans.size(), r.sim_seconds, r.path_length_m,
               r.waypoints_reached, r.waypoints_total, r.wall_seconds);
+  const ConstraintSummary constraints = DemoConstraints(r);
+  std::printf(
+      "  how well the scans held their translation (lambda_min / lambda_max): median %.3f, "
+      "5th percentile %.3f; %.1f%% below %.2f (corridor-like)\n",
+      constraints.median, constraints.p5, 100.0 * constraints.weak_share, kWeakConstraintRatio);
   if (r.stopped_by_limit) {
     std::printf("  the path was not finished: the driving time limit ended it\n");
   }

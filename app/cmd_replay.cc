@@ -210,6 +210,7 @@ int RunReplayCommand(const ReplayArgs& args) {
   const int submaps = result.slam->submaps().num_submaps_created();
   const core::ScanMatchSolver solver = result.slam->options().ceres_scan_matcher.solver;
   const GlobalFigures global = Figures(result);
+  const ConstraintSummary constraints = SummarizeConstraints(result.constraint_ratios);
   // The verdict with the loop closures global SLAM accepted and refused.
   std::string verdict_json = MapVerdictJson(outputs.verdict);
   verdict_json.pop_back();
@@ -235,7 +236,9 @@ int RunReplayCommand(const ReplayArgs& args) {
         "\"optimizations\": %llu, \"optimization_seconds\": %.3f, "
         "\"max_optimization_ms\": %.1f, \"matching_seconds\": %.3f, "
         "\"global_wait_seconds\": %.3f, \"global_digest\": \"%016llx\", "
-        "\"global_warnings\": \"%s\", \"gaps\": %s, \"verdict\": %s}\n",
+        "\"global_warnings\": \"%s\", \"constraint_ratio_median\": %.4f, "
+        "\"constraint_ratio_p5\": %.4f, \"weakly_constrained_share\": %.4f, "
+        "\"gaps\": %s, \"verdict\": %s}\n",
         static_cast<unsigned long long>(result.scans), result.data_seconds, result.wall_seconds,
         factor, result.mean_scan_us, result.p99_scan_us, submaps,
         static_cast<unsigned long long>(result.counters.inserted),
@@ -257,7 +260,8 @@ int RunReplayCommand(const ReplayArgs& args) {
         global.counters.optimization_seconds, global.counters.max_optimization_seconds * 1e3,
         global.counters.matching_seconds, result.global_wait_seconds,
         static_cast<unsigned long long>(result.global_digest), global.warnings.c_str(),
-        GapsJson(result.gaps).c_str(), verdict_json.c_str());
+        constraints.median, constraints.p5, constraints.weak_share, GapsJson(result.gaps).c_str(),
+        verdict_json.c_str());
   } else {
     std::printf("replayed %s\n", args.log.c_str());
     std::printf("  %llu scans, %.1f s of data in %.2f s: %.0fx real time\n",
@@ -269,6 +273,11 @@ int RunReplayCommand(const ReplayArgs& args) {
     std::printf("  %d submaps, %llu scans inserted, %llu match failures\n", submaps,
                 static_cast<unsigned long long>(result.counters.inserted),
                 static_cast<unsigned long long>(result.counters.match_failures));
+    std::printf(
+        "  how well the scans held their translation (lambda_min / lambda_max, "
+        "scan_constraints.txt): median %.3f, 5th percentile %.3f; %.1f%% below %.2f "
+        "(corridor-like: the prediction decides along it)\n",
+        constraints.median, constraints.p5, 100.0 * constraints.weak_share, kWeakConstraintRatio);
     std::printf(
         "  local SLAM alone: %.2f s on one core; lines out of time order: %llu; ODOM "
         "lines behind the scans skipped: %llu\n",

@@ -548,6 +548,7 @@ bool RunDemoSimulation(const DemoOptions& options, DemoResult* result, std::stri
         record.truth = Compose(truth_first_inverse, truth_at);
         record.odometry = Compose(odometry_first_inverse, odometry_at);
         record.truth_world = truth_at;
+        record.translation_information_ratio = r.translation_information_ratio;
         result->scans.push_back(record);
         pose_times_ns.push_back(r.time_ns);
       }

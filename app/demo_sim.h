@@ -89,6 +89,8 @@ struct DemoScanRecord {
   sim::Pose2D truth;        // the true base pose relative to the truth at the first scan
   sim::Pose2D odometry;     // the chassis odometry relative to its value at the first scan
   sim::Pose2D truth_world;  // the true base pose in the world
+  // ScanResult's translation_information_ratio (0 unless matched).
+  double translation_information_ratio = 0.0;
 };
 
 // Error of a trajectory against the truth, with nothing aligned.

@@ -258,8 +258,30 @@ void StartPoseGraph(const core::PoseGraphOptions2D& options, ReplayResult* resul
       std::make_unique<core::PoseGraph2D>(options, result->slam->options().submaps);
 }
 
+ConstraintSummary SummarizeConstraints(std::span<const float> ratios) {
+  std::vector<float> matched;
+  matched.reserve(ratios.size());
+  for (const float r : ratios) {
+    if (r >= 0.f) matched.push_back(r);
+  }
+  ConstraintSummary summary;
+  summary.matched = matched.size();
+  if (matched.empty()) return summary;
+  std::sort(matched.begin(), matched.end());
+  summary.median = matched[matched.size() / 2];
+  summary.p5 = matched[matched.size() * 5 / 100];
+  const auto weak =
+      std::lower_bound(matched.begin(), matched.end(), static_cast<float>(kWeakConstraintRatio));
+  summary.weak_share =
+      static_cast<double>(weak - matched.begin()) / static_cast<double>(matched.size());
+  return summary;
+}
+
 double FeedPoseGraph(const core::LocalSlam2D::ScanResult& scan, ReplayResult* result) {
   result->trajectory_time_ns.push_back(scan.time_ns);
+  result->constraint_ratios.push_back(scan.status == core::LocalSlam2D::ScanStatus::kMatched
+                                          ? static_cast<float>(scan.translation_information_ratio)
+                                          : -1.f);
   if (!scan.inserted) return 0.0;
   const std::span<const Eigen::Vector2f> points = result->slam->last_matched_points();
   result->verdict_entries.push_back(static_cast<int>(result->trajectory_time_ns.size()) - 1);

@@ -72,6 +72,9 @@ struct ReplayResult {
   // pose (the local pose corrected by the optimized graph) and these say how it went.
   std::unique_ptr<core::PoseGraph2D> pose_graph;
   std::vector<int64_t> trajectory_time_ns;  // pipeline time of each trajectory entry
+  // Per trajectory entry: the scan's translation information ratio (core::LocalSlam2D::
+  // ScanResult; -1 when it was not matched).
+  std::vector<float> constraint_ratios;
   double global_wait_seconds = 0.0;  // after the last scan, until the final optimization ended
   uint64_t global_digest = 0;        // PoseDigest-style hash of the global trajectory
   // For the map verdict: each scan inserted into the submaps, as the index of its trajectory
@@ -81,6 +84,19 @@ struct ReplayResult {
   std::vector<uint32_t> verdict_point_offsets{0};
   std::vector<Eigen::Vector2f> verdict_points;
 };
+
+// How well local SLAM's matched scans held their translation (ScanResult's
+// translation_information_ratio over the matched scans): the median, the 5th percentile and
+// the share below kWeakConstraintRatio (a scan in a corridor: the pose graph's corridor test
+// gives below 0.02, a room above 0.2).
+inline constexpr double kWeakConstraintRatio = 0.05;
+struct ConstraintSummary {
+  uint64_t matched = 0;
+  double median = 0.0;
+  double p5 = 0.0;
+  double weak_share = 0.0;
+};
+ConstraintSummary SummarizeConstraints(std::span<const float> ratios);
 
 // Starts result->pose_graph when options.enabled (call once the pipeline exists).
 void StartPoseGraph(const core::PoseGraphOptions2D& options, ReplayResult* result);

@@ -1,9 +1,11 @@
 #include "app/replay_outputs.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <system_error>
 
+#include "app/atomic_file.h"
 #include "app/map_files.h"
 #include "app/map_verdict.h"
 #include "app/trajectory_file.h"
@@ -72,6 +74,33 @@ core::MapVerdictStatus ComputeReplayVerdict(const ReplayResult& result,
   return core::ComputeMapVerdict2D(map, scans, core::MapVerdictOptions2D{}, verdict);
 }
 
+namespace {
+
+// "time ratio" per trajectory entry (its time, the translation information ratio of its
+// scan, -1 when not matched) under a '#' header.
+bool WriteScanConstraints(const std::string& path, const ReplayResult& result, std::string* error) {
+  return WriteFileAtomically(
+      path,
+      [&result](std::FILE* f) {
+        if (std::fprintf(f,
+                         "# time translation_information_ratio (lambda_min / lambda_max of the "
+                         "matched scan's translation information; -1: not matched)\n") < 0) {
+          return false;
+        }
+        const std::size_t n = std::min(result.trajectory.size(), result.constraint_ratios.size());
+        for (std::size_t i = 0; i < n; ++i) {
+          if (std::fprintf(f, "%.6f %.4f\n", result.trajectory[i].time_s,
+                           static_cast<double>(result.constraint_ratios[i])) < 0) {
+            return false;
+          }
+        }
+        return true;
+      },
+      error);
+}
+
+}  // namespace
+
 bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result, bool images,
                         ReplayOutputs* outputs, std::string* error) {
   std::error_code ec;
@@ -83,6 +112,9 @@ bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result, bool
   const std::string trajectory_path = dir + "/trajectory.txt";
   if (!WriteTrajectoryFile(trajectory_path, result.trajectory, error)) return false;
   outputs->files.push_back(trajectory_path);
+  const std::string constraints_path = dir + "/scan_constraints.txt";
+  if (!WriteScanConstraints(constraints_path, result, error)) return false;
+  outputs->files.push_back(constraints_path);
   if (!RenderMap(*result.slam, result.pose_graph.get(), &outputs->map, error)) {
     if (images) return false;
     return true;  // no map, no verdict: the trajectory is written

@@ -204,6 +204,8 @@ LocalSlam2D::ScanResult LocalSlam2D::AddRangeScan(const LaserScan& scan) {
     const bool finite = std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.theta);
     if (status == ScanMatcher2D::Status::kOk && finite) {
       result.status = ScanStatus::kMatched;
+      result.translation_information_ratio =
+          TranslationInformationRatio2D(AsSpan(w.matched_points), grid.view(), pose);
       ++counters_.matched;
     } else {
       pose = prediction;

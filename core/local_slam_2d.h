@@ -94,6 +94,11 @@ class LocalSlam2D {
     int num_filtered_points = 0;
     int solver_iterations = 0;
     double correlative_score = 0.0;  // 0 unless the correlative matcher ran
+    // How well the matched scan holds the translation: TranslationInformationRatio2D of its
+    // points at the matched pose on the matching grid (near 0: a corridor, the scan slides
+    // along it and the prediction decides there; near 1: held in every direction). 0 unless
+    // matched.
+    double translation_information_ratio = 0.0;
     // When inserted: the submaps the range data went into (indices, older first), and the
     // submap this insertion finished (-1 if none; it is then the newest in the pool).
     int num_insertion_submaps = 0;

@@ -60,29 +60,6 @@ struct FixedRatioSampler {
 
 }  // namespace
 
-double TranslationInformationRatio2D(std::span<const Eigen::Vector2f> points,
-                                     const solvers::GridView2D& grid, const solvers::Pose2D& pose) {
-  const solvers::static_lm::EdgeOccupiedSpace edge(1.0, points, grid);
-  const solvers::static_lm::VertexPose2D vertex(pose);
-  double xx = 0.0;
-  double xy = 0.0;
-  double yy = 0.0;
-  for (int i = 0; i < edge.num_residuals(); ++i) {
-    double residual = 0.0;
-    Eigen::Matrix<double, 1, 3> jacobian;
-    if (!edge.EvaluatePoint(vertex, i, &residual, &jacobian)) continue;
-    xx += jacobian[0] * jacobian[0];
-    xy += jacobian[0] * jacobian[1];
-    yy += jacobian[1] * jacobian[1];
-  }
-  // Eigenvalues of [[xx, xy], [xy, yy]].
-  const double mean = 0.5 * (xx + yy);
-  const double spread = std::hypot(0.5 * (xx - yy), xy);
-  const double largest = mean + spread;
-  if (!(largest > 0.0) || !std::isfinite(largest)) return 0.0;
-  return std::max(0.0, mean - spread) / largest;
-}
-
 std::optional<LoopClosureKernel2D> ParseLoopClosureKernel2D(std::string_view name) {
   if (name == "huber") return LoopClosureKernel2D::kHuber;
   if (name == "dcs") return LoopClosureKernel2D::kDcs;

@@ -141,14 +141,6 @@ struct PoseGraphOptions2D {
 // Empty when the options are valid, otherwise a message naming the bad value.
 [[nodiscard]] std::string_view ValidatePoseGraphOptions2D(const PoseGraphOptions2D& options);
 
-// The smaller over the larger eigenvalue of the translation block of J^T J, J the Jacobian
-// of the occupied-space residuals of `points` (tracking frame) placed at `pose` on `grid`:
-// near 0 where the scan slides along the grid's walls (a corridor), near 1 where it is held
-// in every direction; 0 when nothing constrains it. Allocates: never.
-[[nodiscard]] double TranslationInformationRatio2D(std::span<const Eigen::Vector2f> points,
-                                                   const solvers::GridView2D& grid,
-                                                   const solvers::Pose2D& pose);
-
 // One node as local SLAM gives it (see MakeNodeInput2D).
 struct NodeInput2D {
   int64_t time_ns = 0;

@@ -1,10 +1,13 @@
 #include "core/scan_matcher_2d.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/check.h"
 #include "solvers/ceres/ceres_scan_matcher_2d.h"
+#include "solvers/static_lm/edge_occupied_space_2d.h"
 #include "solvers/static_lm/static_lm_scan_matcher_2d.h"
+#include "solvers/static_lm/vertex_pose_2d.h"
 
 namespace core {
 
@@ -133,6 +136,29 @@ ScanMatcher2D::Status ScanMatcher2D::Solve(const solvers::ScanMatchProblem& prob
   summary->converged =
       ceres_summary.termination == solvers::CeresScanMatcher2D::Termination::kConvergence;
   return Status::kOk;
+}
+
+double TranslationInformationRatio2D(std::span<const Eigen::Vector2f> points,
+                                     const solvers::GridView2D& grid, const solvers::Pose2D& pose) {
+  const solvers::static_lm::EdgeOccupiedSpace edge(1.0, points, grid);
+  const solvers::static_lm::VertexPose2D vertex(pose);
+  double xx = 0.0;
+  double xy = 0.0;
+  double yy = 0.0;
+  for (int i = 0; i < edge.num_residuals(); ++i) {
+    double residual = 0.0;
+    Eigen::Matrix<double, 1, 3> jacobian;
+    if (!edge.EvaluatePoint(vertex, i, &residual, &jacobian)) continue;
+    xx += jacobian[0] * jacobian[0];
+    xy += jacobian[0] * jacobian[1];
+    yy += jacobian[1] * jacobian[1];
+  }
+  // Eigenvalues of [[xx, xy], [xy, yy]].
+  const double mean = 0.5 * (xx + yy);
+  const double spread = std::hypot(0.5 * (xx - yy), xy);
+  const double largest = mean + spread;
+  if (!(largest > 0.0) || !std::isfinite(largest)) return 0.0;
+  return std::max(0.0, mean - spread) / largest;
 }
 
 }  // namespace core

@@ -49,6 +49,14 @@ struct CeresScanMatcherOptions2D {
 [[nodiscard]] std::string_view ValidateCeresScanMatcherOptions2D(
     const CeresScanMatcherOptions2D& options);
 
+// The smaller over the larger eigenvalue of the translation block of J^T J, J the Jacobian
+// of the occupied-space residuals of `points` (tracking frame) placed at `pose` on `grid`:
+// near 0 where the scan slides along the grid's walls (a corridor), near 1 where it is held
+// in every direction; 0 when nothing constrains it. Allocates: never.
+[[nodiscard]] double TranslationInformationRatio2D(std::span<const Eigen::Vector2f> points,
+                                                   const solvers::GridView2D& grid,
+                                                   const solvers::Pose2D& pose);
+
 class ScanMatcher2D {
  public:
   struct Summary {

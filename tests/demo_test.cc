@@ -50,6 +50,20 @@ void Print(const char* name, const DemoResult& r) {
       r.wall_match.p95_distance_m, r.wall_match.coverage, r.wall_match.samples_seen);
 }
 
+// The share of the matched scans whose translation information ratio is below 0.05.
+double WeakShare(const DemoResult& r) {
+  int matched = 0;
+  int weak = 0;
+  for (const DemoScanRecord& s : r.scans) {
+    if (s.status != core::LocalSlam2D::ScanStatus::kMatched) continue;
+    ++matched;
+    EXPECT_GE(s.translation_information_ratio, 0.0);
+    EXPECT_LE(s.translation_information_ratio, 1.0);
+    if (s.translation_information_ratio < 0.05) ++weak;
+  }
+  return matched == 0 ? 0.0 : static_cast<double>(weak) / matched;
+}
+
 TEST(DemoTest, ShortRunMapsTheFlatAccurately) {
   DemoResult r;
   std::string error;
@@ -89,6 +103,7 @@ TEST(DemoTest, ShortRunMapsTheFlatAccurately) {
   EXPECT_GT(r.wall_match.coverage, 0.85);
   // Not every wall was seen: the bedroom and the office are still to come.
   EXPECT_LT(r.wall_match.samples_seen, 0.6 * r.wall_match.samples_total);
+  EXPECT_EQ(WeakShare(r), 0.0);  // rooms hold every scan
 }
 
 // One thread, one manual clock, seeded noise: two runs give the same bits.
@@ -144,6 +159,9 @@ TEST(DemoTest, TheOfficeRingIsDrivenToTheEndWithLoopClosure) {
   EXPECT_GT(r.pose_graph->counters().loop_constraints, 100u);
   EXPECT_LT(r.slam_error.translation_rms_m, r.odometry_error.translation_rms_m);
   EXPECT_LT(r.slam_error.rotation_rms_deg, 0.25 * r.odometry_error.rotation_rms_deg);
+  // The corridors leave most scans unconstrained along them (measured: 54 % of the matched
+  // scans below a translation information ratio of 0.05, the apartment none).
+  EXPECT_GT(WeakShare(r), 0.3);
 }
 
 // A driving limit ends the path where it is, and says so.

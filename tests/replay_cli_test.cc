@@ -156,6 +156,30 @@ TEST_F(ReplayCliTest, WritesMapTrajectoryAndFigures) {
   }
   EXPECT_EQ(n, truth.size());
   EXPECT_LT(worst, 0.08);  // the odometry alone is 4% long: about 1 m off by the end
+
+  // The per-scan constraint report: a line per trajectory entry with its time, -1 for the
+  // first scan (not matched) and a ratio in [0, 1] for the others; the room holds every scan
+  // (the summary's weak share is 0 and its median well above the corridor-like 0.05).
+  std::ifstream constraints(out + "/scan_constraints.txt");
+  std::size_t lines = 0;
+  int unmatched = 0;
+  while (std::getline(constraints, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    double t = 0, ratio = 0;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lf %lf", &t, &ratio), 2) << line;
+    ASSERT_LT(lines, truth.size());
+    EXPECT_EQ(std::llround(t * 1e6), std::llround(truth[lines].time_s * 1e6)) << line;
+    if (ratio < 0.0) {
+      ++unmatched;
+    } else {
+      EXPECT_LE(ratio, 1.0) << line;
+    }
+    ++lines;
+  }
+  EXPECT_EQ(lines, truth.size());
+  EXPECT_EQ(unmatched, 1);
+  EXPECT_GT(JsonNumber(o.output, "constraint_ratio_median"), 0.1) << o.output;
+  EXPECT_EQ(JsonNumber(o.output, "weakly_constrained_share"), 0.0) << o.output;
 }
 
 TEST_F(ReplayCliTest, ReadsBzip2AndTheCeresBackend) {
