@@ -3,7 +3,7 @@ limo_library(NAME limo_app FOLDER app SOURCES atomic_file.cc
   PUBLIC_LIBS limo_core limo_solvers limo_hal limo_tmini_lidar limo_base_can limo_sim_hal
               CLI11::CLI11 PkgConfig::TOMLPP PkgConfig::SYSTEMD)
 add_executable(limo-mapper main.cc
-  cmd_bench.cc bench_plot.cc bench_solvers.cc bench_workloads.cc
+  cmd_bench.cc bench_plot.cc bench_slam.cc bench_solvers.cc bench_workloads.cc
   slam_config.cc daemon_config.cc toml_limits.cc preflight.cc
   cmd_lidar.cc
   cmd_chassis.cc

@@ -1,7 +1,10 @@
 // limo-mapper bench solvers: the seed paper's experiment and a realistic one, Ceres against
 // Ceres' TinySolver and the static LM, side by side (app/bench_solvers.h).
+// limo-mapper bench slam: SLAM on generated office floors with ground truth
+// (app/bench_slam.h).
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <memory>
@@ -9,6 +12,7 @@
 #include <vector>
 
 #include "app/bench_plot.h"
+#include "app/bench_slam.h"
 #include "app/bench_solvers.h"
 #include "app/bench_workloads.h"
 #include "app/commands.h"
@@ -88,6 +92,94 @@ int RunBenchSolvers(const BenchSolversArgs& args) {
   return kExitOk;
 }
 
+struct BenchSlamArgs {
+  BenchSlamOptions options;
+  bool json = false;
+  bool no_loop_closure = false;
+};
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+int RunBenchSlam(const BenchSlamArgs& args) {
+  BenchSlamOptions options = args.options;
+  options.loop_closure = !args.no_loop_closure;
+  std::vector<BuildingFigures> all;
+  if (!args.json) {
+    std::printf(
+        "bench slam: %d generated office floors from seed %llu, the T-mini Pro and LIMO base "
+        "models, %s\n",
+        options.buildings, static_cast<unsigned long long>(options.seed),
+        options.loop_closure ? "local and global SLAM" : "local SLAM alone");
+    std::printf("%6s %11s %5s %7s %5s %9s %9s %6s %9s %11s %7s %6s %6s %6s\n", "seed", "size m",
+                "cross", "path m", "done", "ATE rms", "ATE max", "rot", "odom ATE", "rel 10 s",
+                "walls", "loops", "weak", "speed");
+  }
+  for (int i = 0; i < options.buildings; ++i) {
+    BuildingFigures f;
+    std::string error;
+    if (!RunBenchBuilding(options.seed + static_cast<uint64_t>(i), options, &f, &error)) {
+      std::fprintf(stderr, "limo-mapper bench slam: %s\n", error.c_str());
+      return kExitFailure;
+    }
+    all.push_back(f);
+    if (!args.json) {
+      std::printf(
+          "%6llu %5.1fx%-5.1f %5s %7.1f %5s %7.3f m %7.3f m %5.2f° %7.3f m %6.3f m %4.2f° "
+          "%6.1f%% %6llu %5.1f%% %5.0fx\n",
+          static_cast<unsigned long long>(f.seed), f.length_m, f.width_m,
+          f.cross_corridor ? "yes" : "no", f.path_m, f.path_completed ? "yes" : "no", f.ate_rms_m,
+          f.ate_max_m, f.rotation_rms_deg, f.odometry_ate_rms_m, f.relative_trans_m,
+          f.relative_rot_deg, 100.0 * f.walls_within,
+          static_cast<unsigned long long>(f.loop_closures), 100.0 * f.weak_share,
+          f.wall_seconds > 0.0 ? f.sim_seconds / f.wall_seconds : 0.0);
+      std::fflush(stdout);
+    }
+  }
+  std::vector<double> ate;
+  std::vector<double> walls;
+  for (const BuildingFigures& f : all) {
+    ate.push_back(f.ate_rms_m);
+    walls.push_back(f.walls_within);
+  }
+  const double worst = *std::max_element(ate.begin(), ate.end());
+  const double fewest_walls = *std::min_element(walls.begin(), walls.end());
+  if (args.json) {
+    std::printf("{\"seed\": %llu, \"loop_closure\": %s, \"buildings\": [",
+                static_cast<unsigned long long>(options.seed),
+                options.loop_closure ? "true" : "false");
+    for (std::size_t i = 0; i < all.size(); ++i) {
+      const BuildingFigures& f = all[i];
+      std::printf(
+          "%s{\"seed\": %llu, \"length_m\": %.2f, \"width_m\": %.2f, \"cross_corridor\": %s, "
+          "\"path_m\": %.2f, \"path_completed\": %s, \"scans\": %d, \"sim_seconds\": %.2f, "
+          "\"wall_seconds\": %.3f, \"ate_rms_m\": %.4f, \"ate_max_m\": %.4f, "
+          "\"rotation_rms_deg\": %.3f, \"odometry_ate_rms_m\": %.4f, "
+          "\"relative_trans_m\": %.4f, \"relative_rot_deg\": %.3f, \"walls_within\": %.4f, "
+          "\"loop_closures\": %llu, \"weakly_constrained_share\": %.4f}",
+          i == 0 ? "" : ", ", static_cast<unsigned long long>(f.seed), f.length_m, f.width_m,
+          f.cross_corridor ? "true" : "false", f.path_m, f.path_completed ? "true" : "false",
+          f.scans, f.sim_seconds, f.wall_seconds, f.ate_rms_m, f.ate_max_m, f.rotation_rms_deg,
+          f.odometry_ate_rms_m, f.relative_trans_m, f.relative_rot_deg, f.walls_within,
+          static_cast<unsigned long long>(f.loop_closures), f.weak_share);
+    }
+    std::printf(
+        "], \"median_ate_rms_m\": %.4f, \"worst_ate_rms_m\": %.4f, "
+        "\"median_walls_within\": %.4f, \"fewest_walls_within\": %.4f}\n",
+        Median(ate), worst, Median(walls), fewest_walls);
+  } else {
+    std::printf(
+        "ATE rms: median %.3f m, worst %.3f m; walls within 10 cm: median %.1f%%, fewest "
+        "%.1f%% (rel 10 s: Cartographer's composition over pose pairs 10 s apart; weak: "
+        "scans below a translation information ratio of 0.05)\n",
+        Median(ate), worst, 100.0 * Median(walls), 100.0 * fewest_walls);
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 void AddBenchCommand(CLI::App& parent, int* exit_code) {
@@ -125,6 +217,22 @@ void AddBenchCommand(CLI::App& parent, int* exit_code) {
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
   solvers->callback([args, exit_code] { *exit_code = RunBenchSolvers(*args); });
+
+  CLI::App* slam = bench->add_subcommand(
+      "slam",
+      "SLAM on generated office floors (corridors 30-80 m, loops, rooms, glass) with the "
+      "T-mini Pro and LIMO base models: ATE, relative error, walls, loop closures per floor");
+  auto slam_args = std::make_shared<BenchSlamArgs>();
+  slam->add_option("--buildings", slam_args->options.buildings, "Floors to generate and map")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  slam->add_option("--seed", slam_args->options.seed, "Seed of the first floor (then +1, +2, ...)")
+      ->capture_default_str();
+  slam->add_flag("--json", slam_args->json, "Print one JSON object instead of a table");
+  slam->add_option("--out", slam_args->options.out,
+                   "Write each floor's world file to DIR (office-<seed>.world, for demo --world)");
+  slam->add_flag("--no-loop-closure", slam_args->no_loop_closure, "Local SLAM alone");
+  slam->callback([slam_args, exit_code] { *exit_code = RunBenchSlam(*slam_args); });
 }
 
 }  // namespace app

@@ -9,6 +9,7 @@ limo_library(NAME limo_sim_hal FOLDER sim_hal
     tmini_pro_model.cc
     world_2d.cc
     world_file.cc
+    office_generator.cc
     carmen_log.cc
     raw_log.cc
     raw_log_player.cc
@@ -23,6 +24,8 @@ limo_test(NAME sim_gpio_test SOURCES sim_gpio_test.cc LIBS limo_sim_hal LABELS s
 limo_test(NAME limo_base_model_test SOURCES limo_base_model_test.cc LIBS limo_sim_hal
           LABELS sim_hal chassis)
 limo_test(NAME world_file_test SOURCES world_file_test.cc LIBS limo_sim_hal LABELS sim_hal)
+limo_test(NAME office_generator_test SOURCES office_generator_test.cc LIBS limo_sim_hal
+          LABELS sim_hal)
 limo_test(NAME carmen_log_test SOURCES carmen_log_test.cc LIBS limo_sim_hal BZip2::BZip2
           LABELS sim_hal carmen)
 limo_test(NAME raw_log_test SOURCES raw_log_test.cc LIBS limo_sim_hal LABELS sim_hal recording)

@@ -221,8 +221,8 @@ uint16_t TminiProModel::SampleDistanceMm(double device_angle_deg, int64_t time_n
   const double angle = body.theta + m.theta - device_angle_deg * kDegToRad;
   const std::optional<RayHit2D> hit = world_.CastRay(origin, angle, options_.max_range_m);
   *intensity = 0;
-  if (!hit) {
-    return 0;
+  if (!hit || !(hit->reflectivity > 0.0)) {
+    return 0;  // nothing in range, or glass (reflectivity 0): no return
   }
   const double range = hit->range + options_.range_noise_m * noise_(rng_);
   if (range < options_.min_range_m || range > options_.max_range_m) {

@@ -13,7 +13,8 @@
 //   start x y yaw_deg            the robot's start pose (at most one; default 0 0 0)
 //   waypoint x y                 the next point of the scripted path, in order
 //   reflectivity r               the reflectivity (0..1) of the walls, boxes and circles that
-//                                follow (default 0.8)
+//                                follow (default 0.8); 0 is glass: the lidar models return
+//                                nothing from it
 // Sizes (w, h, r) must be positive, every number finite. Errors name the file and the line:
 // "apartment.world:12: unknown keyword 'wal'", "...: 'box' takes 5 numbers, found 4",
 // "...: '1.2x' is not a number".
