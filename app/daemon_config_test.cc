@@ -432,6 +432,7 @@ TEST(DaemonConfigTest, SimRobotConfigParsesAndItsWorldResolves) {
   EXPECT_EQ(config.slam.laser_mounting.x, 0.10);
   EXPECT_EQ(config.slam.laser_mounting.y, 0.0);
   EXPECT_TRUE(config.slam.use_odometry);
+  EXPECT_TRUE(config.slam.pose_extrapolator.integrate_odometry);
 
   // The world is found from any working directory: it is relative to the file's folder.
   const std::filesystem::path cwd = std::filesystem::current_path();

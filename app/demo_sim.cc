@@ -196,6 +196,11 @@ core::LocalSlamOptions2D DefaultDemoSlamOptions() {
   o.missing_data_ray_length = 5.0;
   o.laser_mounting = {0.10, 0.0, 0.0};
   o.use_odometry = true;
+  // The LIMO's wheel odometry moves the prediction by its own pose change between scans
+  // (not by a constant velocity): the base starts, stops and turns in place, and in a
+  // corridor the prediction decides the pose along it (docs/benchmarks.md, "Generated office
+  // floors").
+  o.pose_extrapolator.integrate_odometry = true;
   return o;
 }
 

@@ -68,7 +68,7 @@ struct DemoOptions {
 };
 
 // Cartographer's defaults adjusted to the T-mini Pro on a LIMO (12 m range, the lidar 10 cm
-// ahead of the base's centre).
+// ahead of the base's centre) and its wheel odometry (integrated by the extrapolator).
 core::LocalSlamOptions2D DefaultDemoSlamOptions();
 // A base with a little wheel slip and gyro bias and noise, so that odometry drifts.
 sim::LimoBaseModelOptions DefaultDemoBaseOptions();

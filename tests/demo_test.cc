@@ -140,9 +140,9 @@ TEST(DemoTest, RunsAreBitIdentical) {
 
 // The office floor (config/worlds/office_ring.world): the whole path, twice round a 60 m x
 // 24 m ring corridor (311 m, about 814 s simulated: no fixed cap on the driving time), with
-// loop closure. Measured: ATE RMS 2.24 m against the odometry's 2.61 m, 830 loop closures;
-// local SLAM alone 3.81 m (docs/benchmarks.md, "Demo"). The bounds say what holds today:
-// the path ends, loops are closed, and SLAM beats odometry and local SLAM alone.
+// loop closure. Measured: ATE RMS 0.46 m (max 0.82 m) against the odometry's 2.61 m, 590 loop
+// closures; local SLAM alone 1.10 m (docs/benchmarks.md, "Demo"). The bounds say what holds
+// today: the path ends, loops are closed, SLAM below 1 m and a fifth of the odometry.
 TEST(DemoTest, TheOfficeRingIsDrivenToTheEndWithLoopClosure) {
   DemoOptions o =
       DefaultDemoOptions(std::string(LIMO_SOURCE_DIR) + "/config/worlds/office_ring.world");
@@ -157,9 +157,10 @@ TEST(DemoTest, TheOfficeRingIsDrivenToTheEndWithLoopClosure) {
   EXPECT_GT(r.path_length_m, 300.0);
   ASSERT_NE(r.pose_graph, nullptr);
   EXPECT_GT(r.pose_graph->counters().loop_constraints, 100u);
-  EXPECT_LT(r.slam_error.translation_rms_m, r.odometry_error.translation_rms_m);
+  EXPECT_LT(r.slam_error.translation_rms_m, 1.0);
+  EXPECT_LT(r.slam_error.translation_rms_m, 0.2 * r.odometry_error.translation_rms_m);
   EXPECT_LT(r.slam_error.rotation_rms_deg, 0.25 * r.odometry_error.rotation_rms_deg);
-  // The corridors leave most scans unconstrained along them (measured: 54 % of the matched
+  // The corridors leave most scans unconstrained along them (measured: 51 % of the matched
   // scans below a translation information ratio of 0.05, the apartment none).
   EXPECT_GT(WeakShare(r), 0.3);
 }
