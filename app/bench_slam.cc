@@ -9,7 +9,6 @@
 
 #include "app/atomic_file.h"
 #include "app/demo_sim.h"
-#include "app/replay.h"
 #include "core/rigid_2d.h"
 #include "sim_hal/office_generator.h"
 
@@ -89,14 +88,7 @@ bool RunBenchBuilding(uint64_t seed, const BenchSlamOptions& options, BuildingFi
   RelativeError(r.scans, &f.relative_trans_m, &f.relative_rot_deg);
   f.walls_within = r.wall_match.fraction_within;
   f.loop_closures = r.pose_graph != nullptr ? r.pose_graph->counters().loop_constraints : 0;
-  int matched = 0;
-  int weak = 0;
-  for (const DemoScanRecord& s : r.scans) {
-    if (s.status != core::LocalSlam2D::ScanStatus::kMatched) continue;
-    ++matched;
-    if (s.translation_information_ratio < kWeakConstraintRatio) ++weak;
-  }
-  f.weak_share = matched > 0 ? static_cast<double>(weak) / matched : 0.0;
+  f.weak_share = WeakConstraintShare(r);
   return true;
 }
 

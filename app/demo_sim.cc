@@ -238,6 +238,17 @@ double DrivingLimitSeconds(const sim::WorldFile& world, std::size_t num_waypoint
          3.0 * static_cast<double>(n) * std::numbers::pi / options.max_angular_radps + 60.0;
 }
 
+double WeakConstraintShare(const DemoResult& result) {
+  int matched = 0;
+  int weak = 0;
+  for (const DemoScanRecord& s : result.scans) {
+    if (s.status != core::LocalSlam2D::ScanStatus::kMatched) continue;
+    ++matched;
+    if (s.translation_information_ratio < core::kWeakConstraintRatio) ++weak;
+  }
+  return matched > 0 ? static_cast<double>(weak) / matched : 0.0;
+}
+
 DemoOptions DefaultDemoOptions(const std::string& world_path) {
   DemoOptions o;
   o.world_path = world_path;

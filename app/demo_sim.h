@@ -150,6 +150,10 @@ struct DemoResult {
   uint64_t odometry_samples = 0;
 };
 
+// The share of the matched scans whose translation information ratio is below
+// core::kWeakConstraintRatio (corridor-like); 0 when none was matched.
+double WeakConstraintShare(const DemoResult& result);
+
 // Loads the world, runs the simulation and fills *result (metrics included). False with
 // *error (naming the file, the option or the device) when the world cannot be loaded, has
 // no waypoints, the options are invalid, a device does not come up, or nothing was mapped.

@@ -87,9 +87,8 @@ struct ReplayResult {
 
 // How well local SLAM's matched scans held their translation (ScanResult's
 // translation_information_ratio over the matched scans): the median, the 5th percentile and
-// the share below kWeakConstraintRatio (a scan in a corridor: the pose graph's corridor test
-// gives below 0.02, a room above 0.2).
-inline constexpr double kWeakConstraintRatio = 0.05;
+// the share below core::kWeakConstraintRatio (corridor-like scans).
+using core::kWeakConstraintRatio;
 struct ConstraintSummary {
   uint64_t matched = 0;
   double median = 0.0;

@@ -293,11 +293,16 @@ TEST(PoseGraph2DTest, DcsLoopClosureRemovesDriftAndCountsRejections) {
 // The ring with a drift of 0.3 degrees per metre: back at the start after a lap (80 m) local
 // SLAM is 24 degrees and 9 m off, beyond the fixed windows (+-10 degrees, 3 m). Corridor
 // matches that slide along the walls are refused (min_translation_information_ratio 0.3).
+// Measured: fixed windows 7.24 m max error (3.48 m RMS), grown 0.417 m (0.253 m), 129 of 139
+// closures satisfied, 12 confirmed after waiting, 1 never.
 PoseGraphOptions2D RingOptions(double linear_growth, double angular_growth) {
   PoseGraphOptions2D o = TestOptions();
   o.constraint_builder.min_translation_information_ratio = 0.3;
   o.constraint_builder.linear_search_window_growth = linear_growth;
   o.constraint_builder.angular_search_window_growth = angular_growth;
+  // Half the room's search effort: the test runs under the sanitizers too.
+  o.constraint_builder.sampling_ratio = 0.05;
+  o.max_points_per_node = 60;
   return o;
 }
 

@@ -53,6 +53,9 @@ struct CeresScanMatcherOptions2D {
 // of the occupied-space residuals of `points` (tracking frame) placed at `pose` on `grid`:
 // near 0 where the scan slides along the grid's walls (a corridor), near 1 where it is held
 // in every direction; 0 when nothing constrains it. Allocates: never.
+// Below this ratio a scan is corridor-like (the corridor of the pose graph's test gives
+// below 0.02, a closed room above 0.2): the prediction decides its pose along the walls.
+inline constexpr double kWeakConstraintRatio = 0.05;
 [[nodiscard]] double TranslationInformationRatio2D(std::span<const Eigen::Vector2f> points,
                                                    const solvers::GridView2D& grid,
                                                    const solvers::Pose2D& pose);

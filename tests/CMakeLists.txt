@@ -75,6 +75,9 @@ endif()
 # world (a shortened path).
 limo_test(NAME demo_test SOURCES demo_test.cc ${PROJECT_SOURCE_DIR}/app/demo_sim.cc
           LIBS limo_app LABELS demo)
+# The demo over the whole office floor (minutes under the sanitizers: label long).
+limo_test(NAME demo_long_test SOURCES demo_long_test.cc ${PROJECT_SOURCE_DIR}/app/demo_sim.cc
+          LIBS limo_app LABELS demo long)
 limo_test(NAME demo_cli_test SOURCES demo_cli_test.cc LABELS demo cli)
 target_compile_definitions(demo_cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>")
 add_dependencies(demo_cli_test limo-mapper)

@@ -153,20 +153,20 @@ TEST(DemoCli, WithoutTheLogsTheReplayIsSkipped) {
   EXPECT_NE(json.out.find("\"intel\": null"), std::string::npos) << json.out;
 }
 
-// bench slam on one generated floor (seed 3: 38.5 m x 28.1 m, one ring, 128 m of path):
+// bench slam on one generated floor (seed 17: 30.3 m x 19.3 m, one ring, 92 m of path):
 // one JSON object with the floor's figures, the path driven to its end, loops closed; the
 // floor's world file is written and the demo drives it.
 TEST(DemoCli, BenchSlamScoresAGeneratedFloorAndWritesItsWorld) {
   const std::string out_dir = std::string(LIMO_TEST_TMP_DIR) + "/bench_slam_worlds";
   std::filesystem::remove_all(out_dir);
-  const Outcome o = RunLimoMapper("bench slam --buildings 1 --seed 3 --json --out " + out_dir);
+  const Outcome o = RunLimoMapper("bench slam --buildings 1 --seed 17 --json --out " + out_dir);
   ASSERT_EQ(o.exit_code, 0) << o.all;
   EXPECT_EQ(o.out.find('\n'), o.out.size() - 1) << o.out;  // one line
   EXPECT_NE(o.out.find("\"path_completed\": true"), std::string::npos) << o.out;
   EXPECT_NE(o.out.find("\"loop_closure\": true"), std::string::npos) << o.out;
-  EXPECT_EQ(NumberAfter(o.out, "seed"), 3.0);
+  EXPECT_EQ(NumberAfter(o.out, "seed"), 17.0);
   EXPECT_GT(NumberAfter(o.out, "length_m"), 30.0);
-  EXPECT_GT(NumberAfter(o.out, "path_m"), 100.0);
+  EXPECT_GT(NumberAfter(o.out, "path_m"), 80.0);
   EXPECT_GT(NumberAfter(o.out, "loop_closures"), 10.0);
   const double ate = NumberAfter(o.out, "ate_rms_m");
   EXPECT_GT(ate, 0.0);
@@ -175,7 +175,7 @@ TEST(DemoCli, BenchSlamScoresAGeneratedFloorAndWritesItsWorld) {
   const double walls = NumberAfter(o.out, "walls_within");
   EXPECT_GT(walls, 0.0);
   EXPECT_LE(walls, 1.0);
-  const std::string world = out_dir + "/office-3.world";
+  const std::string world = out_dir + "/office-17.world";
   ASSERT_TRUE(std::filesystem::is_regular_file(world));
   const Outcome demo = RunLimoMapper(
       "demo --skip-dataset --json --no-loop-closure --max-seconds 20 "

@@ -50,18 +50,14 @@ void Print(const char* name, const DemoResult& r) {
       r.wall_match.p95_distance_m, r.wall_match.coverage, r.wall_match.samples_seen);
 }
 
-// The share of the matched scans whose translation information ratio is below 0.05.
+// WeakConstraintShare, with every matched scan's ratio checked to be in [0, 1].
 double WeakShare(const DemoResult& r) {
-  int matched = 0;
-  int weak = 0;
   for (const DemoScanRecord& s : r.scans) {
     if (s.status != core::LocalSlam2D::ScanStatus::kMatched) continue;
-    ++matched;
     EXPECT_GE(s.translation_information_ratio, 0.0);
     EXPECT_LE(s.translation_information_ratio, 1.0);
-    if (s.translation_information_ratio < 0.05) ++weak;
   }
-  return matched == 0 ? 0.0 : static_cast<double>(weak) / matched;
+  return WeakConstraintShare(r);
 }
 
 TEST(DemoTest, ShortRunMapsTheFlatAccurately) {
@@ -136,33 +132,6 @@ TEST(DemoTest, RunsAreBitIdentical) {
     differs = std::memcmp(&a.scans[i].slam, &c.scans[i].slam, sizeof(sim::Pose2D)) != 0;
   }
   EXPECT_TRUE(differs);
-}
-
-// The office floor (config/worlds/office_ring.world): the whole path, twice round a 60 m x
-// 24 m ring corridor (311 m, about 814 s simulated: no fixed cap on the driving time), with
-// loop closure. Measured: ATE RMS 0.46 m (max 0.82 m) against the odometry's 2.61 m, 590 loop
-// closures; local SLAM alone 1.10 m (docs/benchmarks.md, "Demo"). The bounds say what holds
-// today: the path ends, loops are closed, SLAM below 1 m and a fifth of the odometry.
-TEST(DemoTest, TheOfficeRingIsDrivenToTheEndWithLoopClosure) {
-  DemoOptions o =
-      DefaultDemoOptions(std::string(LIMO_SOURCE_DIR) + "/config/worlds/office_ring.world");
-  DemoResult r;
-  std::string error;
-  ASSERT_TRUE(RunDemoSimulation(o, &r, &error)) << error;
-  Print("office ring", r);
-  EXPECT_TRUE(r.path_completed);
-  EXPECT_FALSE(r.stopped_by_limit);
-  EXPECT_EQ(r.waypoints_reached, 9);
-  EXPECT_GT(r.sim_seconds, 700.0);
-  EXPECT_GT(r.path_length_m, 300.0);
-  ASSERT_NE(r.pose_graph, nullptr);
-  EXPECT_GT(r.pose_graph->counters().loop_constraints, 100u);
-  EXPECT_LT(r.slam_error.translation_rms_m, 1.0);
-  EXPECT_LT(r.slam_error.translation_rms_m, 0.2 * r.odometry_error.translation_rms_m);
-  EXPECT_LT(r.slam_error.rotation_rms_deg, 0.25 * r.odometry_error.rotation_rms_deg);
-  // The corridors leave most scans unconstrained along them (measured: 51 % of the matched
-  // scans below a translation information ratio of 0.05, the apartment none).
-  EXPECT_GT(WeakShare(r), 0.3);
 }
 
 // A driving limit ends the path where it is, and says so.
