@@ -45,6 +45,10 @@ constexpr double kShortcutSpacing = 0.5;
 constexpr std::size_t kMaxHeldClosures = 64;
 constexpr double kConfirmTravel = 20.0;
 
+bool WindowsGrow(const PoseGraphOptions2D::ConstraintBuilder& cb) {
+  return cb.linear_search_window_growth > 0.0 || cb.angular_search_window_growth > 0.0;
+}
+
 struct FixedRatioSampler {
   uint64_t pulses = 0;
   uint64_t samples = 0;
@@ -532,8 +536,11 @@ void PoseGraph2D::MaybeAddLoopConstraint(int n, int submap) {
   const solvers::Pose2D initial_relative =
       Between2D(s.global, w.node_global[static_cast<std::size_t>(n)]);
   // The path between the node and the submap, shortened by the accepted closures, widens the
-  // local search.
-  const double drift = PathBetween(w.node_travel[static_cast<std::size_t>(n)], s.travel);
+  // local search (with fixed windows it is only counted, and not shortened).
+  const bool growing = WindowsGrow(cb);
+  const double node_travel = w.node_travel[static_cast<std::size_t>(n)];
+  const double drift =
+      growing ? PathBetween(node_travel, s.travel) : std::abs(node_travel - s.travel);
   const double linear_window =
       std::min(fast_options.linear_search_window + cb.linear_search_window_growth * drift,
                cb.max_linear_search_window);
@@ -651,10 +658,10 @@ void PoseGraph2D::AddLoopClosure(const LoopCandidate& closure) {
       Constraint{closure.submap, n, closure.relative, ConstraintTag::kLoopClosure, closure.score});
   ++w.num_loop_constraints;
   ++w.counters.loop_constraints;
-  // A closure that closed a loop (its path longer than max_constraint_distance; closures
-  // across a short path tell nothing local SLAM did not) is a shortcut for the uncertainty
-  // of later searches.
-  if (drift > cb.max_constraint_distance) {
+  // With growing windows, a closure that closed a loop (its path longer than
+  // max_constraint_distance; closures across a short path tell nothing local SLAM did not) is
+  // a shortcut for the uncertainty of later searches.
+  if (WindowsGrow(cb) && drift > cb.max_constraint_distance) {
     const double node_travel = w.node_travel[static_cast<std::size_t>(n)];
     const bool spaced = w.shortcuts.empty() ||
                         std::abs(w.shortcuts.back().node_travel - node_travel) > kShortcutSpacing ||
