@@ -17,8 +17,6 @@
 #include "core/probability_grid_2d.h"
 #include "core/rigid_2d.h"
 #include "solvers/pose_graph/sparse_pose_adjustment_2d.h"
-#include "solvers/static_lm/edge_occupied_space_2d.h"
-#include "solvers/static_lm/vertex_pose_2d.h"
 
 namespace core {
 namespace {
