@@ -2,29 +2,77 @@
 #define LIMO_APP_BENCH_SLAM_H_
 
 // limo-mapper bench slam: SLAM on generated office floors with ground truth. Each building
-// is sim::GenerateOfficeWorld(seed + i), driven by the demo's simulated LIMO (the T-mini Pro
-// and base models under the real drivers) with the robot's SLAM (local and, unless turned
-// off, global SLAM with Cartographer's defaults, as config/limo-mapper.toml), and scored
-// against the simulated truth: the ATE (nothing aligned), the relative error over pairs of
-// poses 10 s apart in the composition of Cartographer's compute_relations_metrics
-// ((pose1^-1 pose2) true^-1), the share of the map's walls within 10 cm of the world's, the
-// loop closures and how well the scans held their translation.
+// is sim::GenerateOfficeWorld(seed + i), mapped with one of two sensors:
+//  - kTminiPro: driven by the demo's simulated LIMO (the T-mini Pro and base models under the
+//    real drivers) with the robot's SLAM (local and, unless turned off, global SLAM with
+//    Cartographer's defaults, as config/limo-mapper.toml);
+//  - kLaser180: sim::SimulateLaserLog writes a CARMEN log of a 180-degree 5 Hz laser with the
+//    Freiburg logs' odometry noise, and app::RunReplay replays it with the given options
+//    (config/freiburg.toml by default), exactly as the real logs are replayed.
+// Scored against the simulated truth: the ATE (nothing aligned), the relative error over
+// pairs of poses in both compositions (Cartographer's compute_relations_metrics,
+// (pose1^-1 pose2) true^-1, and Kuemmerle's, true^-1 (pose1^-1 pose2)): for the T-mini Pro
+// pairs 10 s apart, for the laser relations like the Freiburg ones (1 s and 5 s apart, and
+// pairs where the path comes back), the share of the map's walls within 10 cm of the
+// world's, the loop closures right and wrong against the truth, the map verdict
+// (core/map_verdict_2d.h: what the user sees without a truth) and how well the scans held
+// their translation.
 //
 // Units: metres, degrees. Threads: the caller's (and the pose graph's worker). Allocates:
 // freely (an offline tool).
 
 #include <cstdint>
+#include <functional>
+#include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
+#include "app/slam_config.h"
+#include "core/pose_graph_2d.h"
+
 namespace app {
+
+enum class BenchSensor { kTminiPro, kLaser180 };
 
 struct BenchSlamOptions {
   int buildings = 5;
   uint64_t seed = 1;
   bool loop_closure = true;
-  std::string out;  // when not empty: each building's world file is written there
+  // When not empty: each building's world file is written there (and, for kLaser180, its
+  // CARMEN log and relations file, which `replay` and `eval` take as they are).
+  std::string out;
+  BenchSensor sensor = BenchSensor::kTminiPro;
+  SlamOptions laser_slam;  // kLaser180: the options the logs are replayed with
 };
+
+// A loop closure is right when it agrees with the truth within these (Hess et al.'s bounds
+// for a satisfied constraint).
+inline constexpr double kTruthClosureTranslationM = 0.2;
+inline constexpr double kTruthClosureRotationRad = 1.0 * 3.14159265358979323846 / 180.0;
+
+struct TruthClosures {
+  int right = 0;
+  int wrong = 0;
+  // Wrong ones the final graph satisfies within the same bounds: they bent the map (the
+  // rest the robust loss left unsatisfied, outvoted by the other constraints).
+  int wrong_kept = 0;
+  int unknown = 0;  // no truth for one of its nodes
+};
+
+// The graph's loop closures against the truth: closure (submap s, node j) is compared, through
+// the intra-submap constraint of s's first node k, as the relative pose of k and j
+// (z_sk^-1 z_sj) with the true one (truth(k)^-1 truth(j)); a wrong one is kept when the
+// optimized submap and node poses agree with it within the bounds. truth: a node's time
+// (pipeline time) to its true pose, nullopt when unknown. After Finish().
+// The rigid motion A minimising sum |A estimate_i - truth_i|^2 over the positions (closed
+// form: the centroids, then the angle of sum cross / sum dot of the centred points).
+solvers::Pose2D AlignRigid2D(std::span<const solvers::Pose2D> estimate,
+                             std::span<const solvers::Pose2D> truth);
+
+TruthClosures CountClosuresAgainstTruth(
+    const core::PoseGraph2D& graph,
+    const std::function<std::optional<solvers::Pose2D>(int64_t time_ns)>& truth);
 
 struct BuildingFigures {
   uint64_t seed = 0;
@@ -40,11 +88,25 @@ struct BuildingFigures {
   double ate_max_m = 0.0;
   double rotation_rms_deg = 0.0;
   double odometry_ate_rms_m = 0.0;
-  double relative_trans_m = 0.0;  // mean over pairs 10 s apart
+  // Mean relation errors (see above): Cartographer's composition, then Kuemmerle's.
+  double relative_trans_m = 0.0;
   double relative_rot_deg = 0.0;
+  double relative_trans_kuemmerle_m = 0.0;
+  int relations = 0;
   double walls_within = 0.0;  // share of occupied cells within 10 cm of a wall
+  // The same two after the rigid motion that best fits the trajectory to the truth (least
+  // squares over the positions): the map's shape, whatever its heading at the start.
+  double ate_aligned_rms_m = 0.0;
+  double walls_within_aligned = 0.0;
   uint64_t loop_closures = 0;
+  TruthClosures truth_closures;
   double weak_share = 0.0;  // matched scans with a translation information ratio < 0.05
+  // The map verdict: for kLaser180 as `replay` gives it, for kTminiPro as the daemon does
+  // (the graph's nodes; judged = false without loop closure).
+  bool judged = false;
+  bool consistent = false;
+  int disagreeing_places = 0;
+  double disagreeing_share = 0.0;
 };
 
 // Runs one building. False with *error when the simulation fails.

@@ -16,6 +16,8 @@
 #include "app/bench_solvers.h"
 #include "app/bench_workloads.h"
 #include "app/commands.h"
+#include "app/demo_world.h"
+#include "app/slam_config.h"
 
 namespace app {
 namespace {
@@ -96,6 +98,8 @@ struct BenchSlamArgs {
   BenchSlamOptions options;
   bool json = false;
   bool no_loop_closure = false;
+  std::string sensor = "tmini";
+  std::string config;  // laser180: the options the logs are replayed with
 };
 
 double Median(std::vector<double> v) {
@@ -104,19 +108,50 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+const char* VerdictText(const BuildingFigures& f) {
+  if (!f.judged) return "-";
+  return f.consistent ? "consistent" : "places";
+}
+
 int RunBenchSlam(const BenchSlamArgs& args) {
   BenchSlamOptions options = args.options;
   options.loop_closure = !args.no_loop_closure;
+  std::string config_name = "the demo's";
+  if (args.sensor == "laser180") {
+    options.sensor = BenchSensor::kLaser180;
+    std::string error;
+    const bool ok = args.config.empty()
+                        ? ParseSlamOptions(EmbeddedFreiburgConfig(), kEmbeddedFreiburgConfigName,
+                                           &options.laser_slam, &error)
+                        : LoadSlamOptions(args.config, &options.laser_slam, &error);
+    if (!ok) {
+      std::fprintf(stderr, "limo-mapper bench slam: %s\n", error.c_str());
+      return kExitUsage;
+    }
+    config_name = args.config.empty() ? std::string(kEmbeddedFreiburgConfigName) : args.config;
+  } else if (args.sensor != "tmini") {
+    std::fprintf(stderr, "limo-mapper bench slam: --sensor '%s' is not tmini or laser180\n",
+                 args.sensor.c_str());
+    return kExitUsage;
+  } else if (!args.config.empty()) {
+    std::fprintf(stderr,
+                 "limo-mapper bench slam: --config is for --sensor laser180 (the T-mini Pro "
+                 "runs the demo's options)\n");
+    return kExitUsage;
+  }
+  const bool laser = options.sensor == BenchSensor::kLaser180;
   std::vector<BuildingFigures> all;
   if (!args.json) {
-    std::printf(
-        "bench slam: %d generated office floors from seed %llu, the T-mini Pro and LIMO base "
-        "models, %s\n",
-        options.buildings, static_cast<unsigned long long>(options.seed),
-        options.loop_closure ? "local and global SLAM" : "local SLAM alone");
-    std::printf("%6s %11s %5s %7s %5s %9s %9s %6s %9s %11s %7s %6s %6s %6s\n", "seed", "size m",
-                "cross", "path m", "done", "ATE rms", "ATE max", "rot", "odom ATE", "rel 10 s",
-                "walls", "loops", "weak", "speed");
+    std::printf("bench slam: %d generated office floors from seed %llu, %s, %s, options %s\n",
+                options.buildings, static_cast<unsigned long long>(options.seed),
+                laser ? "a 180-degree 5 Hz laser with the Freiburg logs' odometry noise"
+                      : "the T-mini Pro and LIMO base models",
+                options.loop_closure ? "local and global SLAM" : "local SLAM alone",
+                config_name.c_str());
+    std::printf("%6s %11s %5s %7s %5s %9s %9s %9s %6s %9s %15s %15s %6s %14s %10s %6s %6s\n",
+                "seed", "size m", "cross", "path m", "done", "ATE rms", "ATE max", "aligned", "rot",
+                "odom ATE", "rel C / K", "walls / aligned", "loops", "right/bad/kept", "verdict",
+                "weak", "speed");
   }
   for (int i = 0; i < options.buildings; ++i) {
     BuildingFigures f;
@@ -128,28 +163,38 @@ int RunBenchSlam(const BenchSlamArgs& args) {
     all.push_back(f);
     if (!args.json) {
       std::printf(
-          "%6llu %5.1fx%-5.1f %5s %7.1f %5s %7.3f m %7.3f m %5.2f° %7.3f m %6.3f m %4.2f° "
-          "%6.1f%% %6llu %5.1f%% %5.0fx\n",
+          "%6llu %5.1fx%-5.1f %5s %7.1f %5s %7.3f m %7.3f m %7.3f m %5.2f° %7.3f m %6.3f/%6.3f m "
+          "%5.1f%%/%5.1f%% %6llu %4d/%-3d/%-3d %10s %5.1f%% %5.0fx\n",
           static_cast<unsigned long long>(f.seed), f.length_m, f.width_m,
           f.cross_corridor ? "yes" : "no", f.path_m, f.path_completed ? "yes" : "no", f.ate_rms_m,
-          f.ate_max_m, f.rotation_rms_deg, f.odometry_ate_rms_m, f.relative_trans_m,
-          f.relative_rot_deg, 100.0 * f.walls_within,
-          static_cast<unsigned long long>(f.loop_closures), 100.0 * f.weak_share,
+          f.ate_max_m, f.ate_aligned_rms_m, f.rotation_rms_deg, f.odometry_ate_rms_m,
+          f.relative_trans_m, f.relative_trans_kuemmerle_m, 100.0 * f.walls_within,
+          100.0 * f.walls_within_aligned, static_cast<unsigned long long>(f.loop_closures),
+          f.truth_closures.right, f.truth_closures.wrong, f.truth_closures.wrong_kept,
+          VerdictText(f), 100.0 * f.weak_share,
           f.wall_seconds > 0.0 ? f.sim_seconds / f.wall_seconds : 0.0);
       std::fflush(stdout);
     }
   }
   std::vector<double> ate;
+  std::vector<double> aligned;
   std::vector<double> walls;
+  int wrong = 0;
+  int wrong_kept = 0;
+  int consistent = 0;
   for (const BuildingFigures& f : all) {
     ate.push_back(f.ate_rms_m);
+    aligned.push_back(f.ate_aligned_rms_m);
     walls.push_back(f.walls_within);
+    wrong += f.truth_closures.wrong;
+    wrong_kept += f.truth_closures.wrong_kept;
+    consistent += f.consistent ? 1 : 0;
   }
   const double worst = *std::max_element(ate.begin(), ate.end());
   const double fewest_walls = *std::min_element(walls.begin(), walls.end());
   if (args.json) {
-    std::printf("{\"seed\": %llu, \"loop_closure\": %s, \"buildings\": [",
-                static_cast<unsigned long long>(options.seed),
+    std::printf("{\"seed\": %llu, \"sensor\": \"%s\", \"loop_closure\": %s, \"buildings\": [",
+                static_cast<unsigned long long>(options.seed), laser ? "laser180" : "tmini",
                 options.loop_closure ? "true" : "false");
     for (std::size_t i = 0; i < all.size(); ++i) {
       const BuildingFigures& f = all[i];
@@ -158,24 +203,49 @@ int RunBenchSlam(const BenchSlamArgs& args) {
           "\"path_m\": %.2f, \"path_completed\": %s, \"scans\": %d, \"sim_seconds\": %.2f, "
           "\"wall_seconds\": %.3f, \"ate_rms_m\": %.4f, \"ate_max_m\": %.4f, "
           "\"rotation_rms_deg\": %.3f, \"odometry_ate_rms_m\": %.4f, "
-          "\"relative_trans_m\": %.4f, \"relative_rot_deg\": %.3f, \"walls_within\": %.4f, "
-          "\"loop_closures\": %llu, \"weakly_constrained_share\": %.4f}",
+          "\"ate_aligned_rms_m\": %.4f, \"walls_within_aligned\": %.4f, "
+          "\"relations\": %d, \"relative_trans_m\": %.4f, \"relative_trans_kuemmerle_m\": %.4f, "
+          "\"relative_rot_deg\": %.3f, \"walls_within\": %.4f, "
+          "\"loop_closures\": %llu, \"closures_right\": %d, \"closures_wrong\": %d, "
+          "\"closures_wrong_kept\": %d, \"closures_unknown\": %d, \"verdict_judged\": %s, "
+          "\"consistent\": %s, "
+          "\"disagreeing_places\": %d, \"disagreeing_share\": %.4f, "
+          "\"weakly_constrained_share\": %.4f}",
           i == 0 ? "" : ", ", static_cast<unsigned long long>(f.seed), f.length_m, f.width_m,
           f.cross_corridor ? "true" : "false", f.path_m, f.path_completed ? "true" : "false",
           f.scans, f.sim_seconds, f.wall_seconds, f.ate_rms_m, f.ate_max_m, f.rotation_rms_deg,
-          f.odometry_ate_rms_m, f.relative_trans_m, f.relative_rot_deg, f.walls_within,
-          static_cast<unsigned long long>(f.loop_closures), f.weak_share);
+          f.odometry_ate_rms_m, f.ate_aligned_rms_m, f.walls_within_aligned, f.relations,
+          f.relative_trans_m, f.relative_trans_kuemmerle_m, f.relative_rot_deg, f.walls_within,
+          static_cast<unsigned long long>(f.loop_closures), f.truth_closures.right,
+          f.truth_closures.wrong, f.truth_closures.wrong_kept, f.truth_closures.unknown,
+          f.judged ? "true" : "false", f.consistent ? "true" : "false", f.disagreeing_places,
+          f.disagreeing_share, f.weak_share);
     }
     std::printf(
         "], \"median_ate_rms_m\": %.4f, \"worst_ate_rms_m\": %.4f, "
-        "\"median_walls_within\": %.4f, \"fewest_walls_within\": %.4f}\n",
-        Median(ate), worst, Median(walls), fewest_walls);
+        "\"median_ate_aligned_rms_m\": %.4f, \"worst_ate_aligned_rms_m\": %.4f, "
+        "\"median_walls_within\": %.4f, \"fewest_walls_within\": %.4f, "
+        "\"closures_wrong\": %d, \"closures_wrong_kept\": %d, \"consistent_buildings\": %d}\n",
+        Median(ate), worst, Median(aligned), *std::max_element(aligned.begin(), aligned.end()),
+        Median(walls), fewest_walls, wrong, wrong_kept, consistent);
   } else {
     std::printf(
-        "ATE rms: median %.3f m, worst %.3f m; walls within 10 cm: median %.1f%%, fewest "
-        "%.1f%% (rel 10 s: Cartographer's composition over pose pairs 10 s apart; weak: "
-        "scans below a translation information ratio of 0.05)\n",
-        Median(ate), worst, 100.0 * Median(walls), 100.0 * fewest_walls);
+        "ATE rms: median %.3f m, worst %.3f m (aligned: %.3f m, %.3f m); walls within 10 cm: "
+        "median %.1f%%, fewest "
+        "%.1f%%; %d wrong loop closures in all, %d of them kept by the final graph; %s\n"
+        "(aligned: after the rigid motion that best fits the trajectory to the truth; rel C / K: "
+        "mean relation error in Cartographer's and Kuemmerle's composition, %s; "
+        "walls: the share of the map's occupied cells within 10 cm of the world's walls, as "
+        "placed and aligned; right/bad/kept: loop closures within 20 cm and 1 deg of the truth, "
+        "not, and wrong "
+        "but satisfied by the final graph; weak: scans "
+        "below a translation information ratio of 0.05)\n",
+        Median(ate), worst, Median(aligned), *std::max_element(aligned.begin(), aligned.end()),
+        100.0 * Median(walls), 100.0 * fewest_walls, wrong, wrong_kept,
+        (std::to_string(consistent) + " of " + std::to_string(all.size()) +
+         " maps judged consistent by the map verdict")
+            .c_str(),
+        laser ? "pairs 1 s and 5 s apart and where the path comes back" : "pairs 10 s apart");
   }
   return kExitOk;
 }
@@ -221,7 +291,8 @@ void AddBenchCommand(CLI::App& parent, int* exit_code) {
   CLI::App* slam = bench->add_subcommand(
       "slam",
       "SLAM on generated office floors (corridors 30-80 m, loops, rooms, glass) with the "
-      "T-mini Pro and LIMO base models: ATE, relative error, walls, loop closures per floor");
+      "T-mini Pro and LIMO base models, or a 180-degree laser replayed as a CARMEN log: ATE, "
+      "relation errors, walls, loop closures right and wrong, map verdict per floor");
   auto slam_args = std::make_shared<BenchSlamArgs>();
   slam->add_option("--buildings", slam_args->options.buildings, "Floors to generate and map")
       ->check(CLI::Range(1, 1000))
@@ -230,8 +301,17 @@ void AddBenchCommand(CLI::App& parent, int* exit_code) {
       ->capture_default_str();
   slam->add_flag("--json", slam_args->json, "Print one JSON object instead of a table");
   slam->add_option("--out", slam_args->options.out,
-                   "Write each floor's world file to DIR (office-<seed>.world, for demo --world)");
+                   "Write each floor's world file to DIR (office-<seed>.world, for demo --world); "
+                   "laser180: also its office-<seed>.clf and .relations, for replay and eval");
   slam->add_flag("--no-loop-closure", slam_args->no_loop_closure, "Local SLAM alone");
+  slam->add_option("--sensor", slam_args->sensor,
+                   "tmini: the simulated LIMO (demo options); laser180: a 180-degree 5 Hz laser "
+                   "with the Freiburg logs' odometry noise, written as a CARMEN log and replayed")
+      ->capture_default_str();
+  slam->add_option("--config", slam_args->config,
+                   "laser180: TOML options to replay the logs with (default: the built-in "
+                   "config/freiburg.toml)")
+      ->check(CLI::ExistingFile);
   slam->callback([slam_args, exit_code] { *exit_code = RunBenchSlam(*slam_args); });
 }
 

@@ -10,6 +10,7 @@ limo_library(NAME limo_sim_hal FOLDER sim_hal
     world_2d.cc
     world_file.cc
     office_generator.cc
+    laser_log_simulator.cc
     carmen_log.cc
     raw_log.cc
     raw_log_player.cc
@@ -26,6 +27,8 @@ limo_test(NAME limo_base_model_test SOURCES limo_base_model_test.cc LIBS limo_si
 limo_test(NAME world_file_test SOURCES world_file_test.cc LIBS limo_sim_hal LABELS sim_hal)
 limo_test(NAME office_generator_test SOURCES office_generator_test.cc LIBS limo_sim_hal
           LABELS sim_hal)
+limo_test(NAME laser_log_simulator_test SOURCES laser_log_simulator_test.cc LIBS limo_sim_hal
+          LABELS sim_hal carmen)
 limo_test(NAME carmen_log_test SOURCES carmen_log_test.cc LIBS limo_sim_hal BZip2::BZip2
           LABELS sim_hal carmen)
 limo_test(NAME raw_log_test SOURCES raw_log_test.cc LIBS limo_sim_hal LABELS sim_hal recording)

@@ -5,28 +5,25 @@
 #include <cstdio>
 #include <string>
 
+#include "sim_hal/split_mix64.h"
+
 namespace sim {
 namespace {
 
-// SplitMix64: the same numbers everywhere.
+// The floor's random choices, rounded to centimetres so that the world file says exactly
+// what was drawn.
 class Rng {
  public:
-  explicit Rng(uint64_t seed) : state_(seed) {}
-  uint64_t Next() {
-    uint64_t z = (state_ += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return z ^ (z >> 31);
-  }
+  explicit Rng(uint64_t seed) : generator_(seed) {}
+  uint64_t Next() { return generator_.Next(); }
   // Uniform in [lo, hi), rounded to centimetres.
   double Uniform(double lo, double hi) {
-    const double u = static_cast<double>(Next() >> 11) * 0x1.0p-53;
-    return std::round((lo + u * (hi - lo)) * 100.0) / 100.0;
+    return std::round(generator_.Between(lo, hi) * 100.0) / 100.0;
   }
-  bool Chance(double p) { return static_cast<double>(Next() >> 11) * 0x1.0p-53 < p; }
+  bool Chance(double p) { return generator_.Chance(p); }
 
  private:
-  uint64_t state_;
+  SplitMix64 generator_;
 };
 
 struct Vec {

@@ -175,6 +175,11 @@ TEST(DemoCli, BenchSlamScoresAGeneratedFloorAndWritesItsWorld) {
   const double walls = NumberAfter(o.out, "walls_within");
   EXPECT_GT(walls, 0.0);
   EXPECT_LE(walls, 1.0);
+  // Every loop closure is judged against the truth (its nodes' true poses are known).
+  EXPECT_EQ(NumberAfter(o.out, "closures_unknown"), 0.0);
+  EXPECT_EQ(NumberAfter(o.out, "closures_right") + NumberAfter(o.out, "closures_wrong"),
+            NumberAfter(o.out, "loop_closures"));
+  EXPECT_GT(NumberAfter(o.out, "closures_right"), NumberAfter(o.out, "closures_wrong"));
   const std::string world = out_dir + "/office-17.world";
   ASSERT_TRUE(std::filesystem::is_regular_file(world));
   const Outcome demo = RunLimoMapper(
@@ -187,6 +192,55 @@ TEST(DemoCli, BenchSlamScoresAGeneratedFloorAndWritesItsWorld) {
   const Outcome bad = RunLimoMapper("bench slam --buildings 0");
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.all.find("--buildings"), std::string::npos) << bad.all;
+}
+
+// With the 180-degree laser, bench slam writes the floor's CARMEN log and relations file, and
+// its figures are what `replay` and `eval` give on them: the relation errors in both
+// compositions, from the same replay (the replay is deterministic). The loop closures are
+// judged against the truth and the map verdict is given.
+TEST(DemoCli, BenchSlamWithTheLaserWritesALogThatReplayAndEvalScoreTheSame) {
+  const std::string out_dir = std::string(LIMO_TEST_TMP_DIR) + "/bench_slam_laser";
+  std::filesystem::remove_all(out_dir);
+  const std::string config = std::string(LIMO_CONFIG_DIR) + "/" + LIMO_LASER_CONFIG;
+  const Outcome o = RunLimoMapper(
+      "bench slam --sensor laser180 --buildings 1 --seed 3 --json "
+      "--config " +
+      config + " --out " + out_dir);
+  ASSERT_EQ(o.exit_code, 0) << o.all;
+  EXPECT_NE(o.out.find("\"sensor\": \"laser180\""), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("\"path_completed\": true"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("\"verdict_judged\": true"), std::string::npos) << o.out;
+  EXPECT_GT(NumberAfter(o.out, "relations"), 100.0);
+  EXPECT_GT(NumberAfter(o.out, "loop_closures"), 0.0);
+  EXPECT_EQ(NumberAfter(o.out, "closures_unknown"), 0.0);
+  EXPECT_EQ(NumberAfter(o.out, "closures_right") + NumberAfter(o.out, "closures_wrong"),
+            NumberAfter(o.out, "loop_closures"));
+  // SLAM beats the odometry (a few degrees per metre of heading drift) by far.
+  EXPECT_LT(NumberAfter(o.out, "ate_rms_m"), 0.2 * NumberAfter(o.out, "odometry_ate_rms_m"));
+  const std::string log = out_dir + "/office-3.clf";
+  const std::string relations = out_dir + "/office-3.relations";
+  ASSERT_TRUE(std::filesystem::is_regular_file(log));
+  ASSERT_TRUE(std::filesystem::is_regular_file(relations));
+  ASSERT_TRUE(std::filesystem::is_regular_file(out_dir + "/office-3.world"));
+  const Outcome replay = RunLimoMapper("replay " + log + " --config " + config +
+                                       " --no-images --json --out " + out_dir + "/replay");
+  ASSERT_EQ(replay.exit_code, 0) << replay.all;
+  EXPECT_EQ(NumberAfter(replay.out, "scans"), NumberAfter(o.out, "scans"));
+  const Outcome eval = RunLimoMapper("eval --relations " + relations + " --trajectory " + out_dir +
+                                     "/replay/trajectory.txt --json");
+  ASSERT_EQ(eval.exit_code, 0) << eval.all;
+  EXPECT_EQ(NumberAfter(eval.out, "relations"), NumberAfter(o.out, "relations"));
+  const std::size_t cartographer = eval.out.find("\"cartographer\"");
+  const std::size_t kuemmerle = eval.out.find("\"kuemmerle\": {");
+  ASSERT_NE(cartographer, std::string::npos) << eval.out;
+  ASSERT_NE(kuemmerle, std::string::npos) << eval.out;
+  EXPECT_NEAR(NumberAfter(eval.out, "trans_abs_mean", cartographer),
+              NumberAfter(o.out, "relative_trans_m"), 1e-4);
+  EXPECT_NEAR(NumberAfter(eval.out, "trans_abs_mean", kuemmerle),
+              NumberAfter(o.out, "relative_trans_kuemmerle_m"), 1e-4);
+  const Outcome bad = RunLimoMapper("bench slam --sensor sonar");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.all.find("sonar"), std::string::npos) << bad.all;
 }
 
 }  // namespace

@@ -1,0 +1,205 @@
+#include "sim_hal/laser_log_simulator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <optional>
+#include <string>
+
+#include "sim_hal/split_mix64.h"
+
+namespace sim {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kStepSeconds = 0.01;
+
+double Wrap(double a) { return std::remainder(a, 2.0 * kPi); }
+
+// Moves `value` towards `target` by at most `max_change`.
+double Approach(double value, double target, double max_change) {
+  return value + std::clamp(target - value, -max_change, max_change);
+}
+
+bool CheckOptions(const LaserLogOptions& o, std::string* error) {
+  const auto positive = [error](double v, const char* name) {
+    if (std::isfinite(v) && v > 0.0) return true;
+    *error =
+        std::string("laser log: ") + name + " must be positive and finite, is " + std::to_string(v);
+    return false;
+  };
+  const auto non_negative = [error](double v, const char* name) {
+    if (std::isfinite(v) && v >= 0.0) return true;
+    *error =
+        std::string("laser log: ") + name + " must be >= 0 and finite, is " + std::to_string(v);
+    return false;
+  };
+  if (o.beams < 2 || o.beams > 1440) {
+    *error = "laser log: beams must be in [2, 1440], is " + std::to_string(o.beams);
+    return false;
+  }
+  return positive(o.rate_hz, "rate_hz") && positive(o.max_range_m, "max_range_m") &&
+         non_negative(o.range_noise_m, "range_noise_m") &&
+         non_negative(o.min_incidence_cos, "min_incidence_cos") &&
+         positive(o.no_return_range_m, "no_return_range_m") &&
+         positive(o.linear_mps, "linear_mps") && positive(o.angular_radps, "angular_radps") &&
+         positive(o.linear_accel_mps2, "linear_accel_mps2") &&
+         positive(o.angular_accel_radps2, "angular_accel_radps2") &&
+         positive(o.waypoint_tolerance_m, "waypoint_tolerance_m") &&
+         non_negative(o.max_translation_scale_error, "max_translation_scale_error") &&
+         non_negative(o.max_heading_drift_rad_per_m, "max_heading_drift_rad_per_m") &&
+         non_negative(o.translation_noise_per_sqrt_m, "translation_noise_per_sqrt_m") &&
+         non_negative(o.lateral_noise_per_sqrt_m, "lateral_noise_per_sqrt_m") &&
+         non_negative(o.heading_noise_per_sqrt_m, "heading_noise_per_sqrt_m") &&
+         non_negative(o.heading_noise_per_sqrt_rad, "heading_noise_per_sqrt_rad") &&
+         non_negative(o.start_time_s, "start_time_s") &&
+         non_negative(o.settle_seconds, "settle_seconds") &&
+         non_negative(o.max_seconds, "max_seconds");
+}
+
+class LogWriter {
+ public:
+  LogWriter(const WorldFile& world, const LaserLogOptions& options, SimulatedLaserLog* log)
+      : world_(world),
+        options_(options),
+        log_(log),
+        noise_(options.seed * 0x9e3779b97f4a7c15ULL + 7) {
+    log_->clf += "# limo-mapper simulated 180-degree laser log (sim::SimulateLaserLog)\n";
+  }
+
+  void Scan(double time_s, const Pose2D& truth, const Pose2D& odometry) {
+    std::string& out = log_->clf;
+    char number[32];
+    std::snprintf(number, sizeof(number), "FLASER %d", options_.beams);
+    out += number;
+    const double step = kPi / options_.beams;
+    for (int i = 0; i < options_.beams; ++i) {
+      const double angle = truth.theta - kPi / 2.0 + step * i;
+      double range = options_.no_return_range_m;
+      const std::optional<RayHit2D> hit =
+          world_.world.CastRay({truth.x, truth.y}, angle, options_.max_range_m);
+      if (hit && hit->reflectivity > 0.0 && hit->incidence_cos >= options_.min_incidence_cos) {
+        range = std::max(0.001, hit->range + options_.range_noise_m * noise_.Gaussian());
+      } else {
+        ++log_->no_returns;
+      }
+      std::snprintf(number, sizeof(number), " %.3f", range);
+      out += number;
+    }
+    char tail[256];
+    // The laser sits on the robot's centre: laser pose = odometry pose.
+    std::snprintf(tail, sizeof(tail), " %.6f %.6f %.6f %.6f %.6f %.6f %.6f sim %.6f\n", odometry.x,
+                  odometry.y, odometry.theta, odometry.x, odometry.y, odometry.theta, time_s,
+                  time_s);
+    out += tail;
+    log_->scans.push_back({time_s, truth, odometry});
+  }
+
+ private:
+  const WorldFile& world_;
+  const LaserLogOptions& options_;
+  SimulatedLaserLog* log_;
+  SplitMix64 noise_;
+};
+
+}  // namespace
+
+bool SimulateLaserLog(const WorldFile& world, const LaserLogOptions& options,
+                      SimulatedLaserLog* log, std::string* error) {
+  if (!CheckOptions(options, error)) return false;
+  if (world.waypoints.empty()) {
+    *error = "laser log: the world has no waypoints";
+    return false;
+  }
+  *log = SimulatedLaserLog{};
+  SplitMix64 rng(options.seed * 0xd1342543de82ef95ULL + 3);
+  log->translation_scale_error =
+      rng.Between(-options.max_translation_scale_error, options.max_translation_scale_error);
+  log->heading_drift_rad_per_m =
+      rng.Between(-options.max_heading_drift_rad_per_m, options.max_heading_drift_rad_per_m);
+
+  double needed = 0.0;
+  Vec2 from{world.start.x, world.start.y};
+  for (const Vec2& w : world.waypoints) {
+    needed +=
+        std::hypot(w.x - from.x, w.y - from.y) / options.linear_mps + kPi / options.angular_radps;
+    from = w;
+  }
+  const double limit = options.max_seconds > 0.0 ? options.max_seconds : 3.0 * needed + 60.0;
+
+  LogWriter writer(world, options, log);
+  Pose2D truth = world.start;
+  Pose2D odometry{};  // the odometry frame starts at the robot's start
+  double v = 0.0;
+  double w = 0.0;
+  std::size_t next = 0;
+  bool turning = true;
+  const double scan_period = 1.0 / options.rate_hz;
+  double next_scan = 0.0;
+  double settle_end = -1.0;  // after the last waypoint: stand still until then
+  const int steps_per_second = static_cast<int>(std::lround(1.0 / kStepSeconds));
+  for (int64_t k = 0;; ++k) {
+    const double t = static_cast<double>(k) / steps_per_second;
+    if (t + 1e-9 >= next_scan) {
+      writer.Scan(options.start_time_s + t, truth, odometry);
+      next_scan += scan_period;
+    }
+    if (settle_end >= 0.0 && t >= settle_end) break;
+    if (t > limit + 2.0 * options.settle_seconds) break;
+    double v_target = 0.0;
+    double w_target = 0.0;
+    if (t >= options.settle_seconds && next < world.waypoints.size()) {
+      const Vec2& goal = world.waypoints[next];
+      const double dx = goal.x - truth.x;
+      const double dy = goal.y - truth.y;
+      const double distance = std::hypot(dx, dy);
+      const double bearing = Wrap(std::atan2(dy, dx) - truth.theta);
+      if (distance < options.waypoint_tolerance_m) {
+        ++next;
+        turning = true;
+        if (next == world.waypoints.size()) {
+          log->path_completed = true;
+          settle_end = t + options.settle_seconds;
+        }
+      } else if (turning) {
+        // Turn on the spot, slowing near the heading (the speed a stop within the angle allows).
+        const double stop = std::sqrt(2.0 * options.angular_accel_radps2 * std::abs(bearing));
+        w_target = std::copysign(std::min(options.angular_radps, stop), bearing);
+        if (std::abs(bearing) < 0.01 && std::abs(w) < 0.05) turning = false;
+      } else {
+        const double stop = std::sqrt(2.0 * options.linear_accel_mps2 * distance);
+        v_target = std::min(options.linear_mps, stop);
+        w_target = std::clamp(2.0 * bearing, -options.angular_radps, options.angular_radps);
+        if (std::abs(bearing) > 0.5 && distance > 0.3) turning = true;
+      }
+    }
+    if (settle_end < 0.0 && t > limit) settle_end = t + options.settle_seconds;
+    v = Approach(v, v_target, options.linear_accel_mps2 * kStepSeconds);
+    w = Approach(w, w_target, options.angular_accel_radps2 * kStepSeconds);
+    // The true motion of this step, in the robot frame (midpoint heading).
+    const double ds = v * kStepSeconds;
+    const double dtheta = w * kStepSeconds;
+    const double mid = truth.theta + 0.5 * dtheta;
+    truth.x += ds * std::cos(mid);
+    truth.y += ds * std::sin(mid);
+    truth.theta = Wrap(truth.theta + dtheta);
+    log->path_m += std::abs(ds);
+    // What the wheels report for it.
+    const double d = std::abs(ds);
+    const double along = ds * (1.0 + log->translation_scale_error) +
+                         options.translation_noise_per_sqrt_m * std::sqrt(d) * rng.Gaussian();
+    const double across = options.lateral_noise_per_sqrt_m * std::sqrt(d) * rng.Gaussian();
+    const double turn =
+        dtheta + log->heading_drift_rad_per_m * d +
+        options.heading_noise_per_sqrt_m * std::sqrt(d) * rng.Gaussian() +
+        options.heading_noise_per_sqrt_rad * std::sqrt(std::abs(dtheta)) * rng.Gaussian();
+    const double omid = odometry.theta + 0.5 * turn;
+    odometry.x += along * std::cos(omid) - across * std::sin(omid);
+    odometry.y += along * std::sin(omid) + across * std::cos(omid);
+    odometry.theta = Wrap(odometry.theta + turn);
+    log->seconds = t;
+  }
+  return true;
+}
+
+}  // namespace sim
