@@ -21,7 +21,7 @@ file(CONFIGURE OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/demo_world_embedded.cc" CONTE
      "#include \"app/demo_world.h\"\n\nnamespace app {\n\nstd::string_view EmbeddedDemoWorld() {\n  return R\"limo_world(${LIMO_DEMO_WORLD_TEXT})limo_world\";\n}\n\n}  // namespace app\n"
      @ONLY)
 # And the Freiburg-log options the demo's recorded-data part replays Intel with (global SLAM).
-set(LIMO_FREIBURG_CONFIG "${PROJECT_SOURCE_DIR}/config/freiburg_global.toml")
+set(LIMO_FREIBURG_CONFIG "${PROJECT_SOURCE_DIR}/config/freiburg.toml")
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${LIMO_FREIBURG_CONFIG}")
 file(READ "${LIMO_FREIBURG_CONFIG}" LIMO_FREIBURG_CONFIG_TEXT)
 file(CONFIGURE OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/freiburg_config_embedded.cc" CONTENT

@@ -17,9 +17,9 @@ inline constexpr std::string_view kEmbeddedDemoWorldName = "apartment.world (bui
 // The text of config/worlds/apartment.world as it was when the binary was built.
 std::string_view EmbeddedDemoWorld();
 
-// config/freiburg_global.toml as it was at build time: the options the demo replays Intel
-// with (local and global SLAM).
-inline constexpr std::string_view kEmbeddedFreiburgConfigName = "freiburg_global.toml (built in)";
+// config/freiburg.toml as it was at build time: the options the demo replays Intel with
+// (local and global SLAM).
+inline constexpr std::string_view kEmbeddedFreiburgConfigName = "freiburg.toml (built in)";
 std::string_view EmbeddedFreiburgConfig();
 
 }  // namespace app

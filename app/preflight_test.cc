@@ -37,8 +37,8 @@ TEST(PreflightTest, FormatBytes) {
 }
 
 TEST(PreflightTest, ShippedConfigsFitTheDefaultBudget) {
-  for (const char* name : {"limo-mapper.toml", "sim-robot.toml", "freiburg.toml",
-                           "freiburg_global.toml", "revo_lds.toml"}) {
+  for (const char* name :
+       {"limo-mapper.toml", "sim-robot.toml", "freiburg.toml", "revo_lds.toml"}) {
     app::DaemonConfig config;
     std::string error;
     ASSERT_TRUE(

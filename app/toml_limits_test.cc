@@ -47,8 +47,8 @@ bool Passes(const std::string& text) {
 }
 
 TEST(TomlLimitsTest, ShippedConfigsPass) {
-  for (const char* name : {"limo-mapper.toml", "sim-robot.toml", "freiburg.toml",
-                           "freiburg_global.toml", "revo_lds.toml"}) {
+  for (const char* name :
+       {"limo-mapper.toml", "sim-robot.toml", "freiburg.toml", "revo_lds.toml"}) {
     std::ifstream in(std::string(LIMO_SOURCE_DIR) + "/config/" + name);
     const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     ASSERT_FALSE(text.empty()) << name;

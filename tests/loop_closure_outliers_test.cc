@@ -1,5 +1,5 @@
 // Wrong loop closures injected into the Intel graph (../shared/data; skips, saying so, where
-// the log is absent). Intel is replayed once with config/freiburg_global.toml and the
+// the log is absent). Intel is replayed once with config/freiburg.toml and the
 // loop-closure loss set to dynamic covariance scaling (pose_graph.optimization_problem.
 // loop_closure_robust_kernel = "dcs"); the final graph's optimization problem is taken out
 // (core::PoseGraph2D::CopyOptimizationProblem) and solved again, from its optimum, with 10, 30
@@ -41,7 +41,7 @@ using solvers::pose_graph::SpaStatus;
 using solvers::pose_graph::SpaSummary;
 
 const std::string kIntel = std::string(LIMO_SHARED_DATA_DIR) + "/intel/intel.clf.bz2";
-const std::string kGlobalConfig = std::string(LIMO_SOURCE_DIR) + "/config/freiburg_global.toml";
+const std::string kConfig = std::string(LIMO_SOURCE_DIR) + "/config/freiburg.toml";
 
 struct Difference {
   double max = 0.0;  // metres, over the nodes
@@ -67,7 +67,7 @@ TEST(LoopClosureOutliersTest, DcsKeepsTheIntelTrajectoryUnderWrongClosures) {
   }
   app::SlamOptions slam;
   std::string error;
-  ASSERT_TRUE(app::LoadSlamOptions(kGlobalConfig, &slam, &error)) << error;
+  ASSERT_TRUE(app::LoadSlamOptions(kConfig, &slam, &error)) << error;
   slam.pose_graph.optimization_problem.loop_closure_robust_kernel = core::LoopClosureKernel2D::kDcs;
   app::ReplayOptions options;
   options.log_path = kIntel;

@@ -131,8 +131,9 @@ Errors ErrorsOf(const std::vector<Pose>& poses, const std::vector<sim::Pose2D>& 
   return errors;
 }
 
-// Cartographer's defaults with the weights and submap size of config/freiburg.toml, for a
-// 12 m lidar.
+// Cartographer's defaults with the weights and submap size of the former local-only Freiburg
+// tuning (config/freiburg.toml before it took the loop-closure tuning, whose correlative
+// window is 7 degrees and rotation weight 10), for a 12 m lidar.
 core::LocalSlamOptions2D TestOptions() {
   core::LocalSlamOptions2D options;
   options.max_range = 12.0;
