@@ -80,7 +80,7 @@ limo_test(NAME demo_long_test SOURCES demo_long_test.cc ${PROJECT_SOURCE_DIR}/ap
           LIBS limo_app LABELS demo long)
 limo_test(NAME demo_cli_test SOURCES demo_cli_test.cc LABELS demo cli)
 target_compile_definitions(demo_cli_test PRIVATE LIMO_MAPPER_BIN="$<TARGET_FILE:limo-mapper>"
-    LIMO_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config" LIMO_LASER_CONFIG="freiburg_global.toml")
+    LIMO_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config" LIMO_LASER_CONFIG="freiburg.toml")
 add_dependencies(demo_cli_test limo-mapper)
 
 # limo-mapper replay end to end on a generated log.
