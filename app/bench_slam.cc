@@ -163,7 +163,11 @@ bool RunTminiBuilding(const sim::GeneratedOffice& office, const std::string& nam
                       std::string* error) {
   DemoOptions demo = DefaultDemoOptions(name);
   demo.world_text = office.text;
-  demo.pose_graph.enabled = options.loop_closure;
+  if (options.tmini_slam) {
+    demo.slam = options.tmini_slam->local;
+    demo.pose_graph = options.tmini_slam->pose_graph;
+  }
+  demo.pose_graph.enabled = demo.pose_graph.enabled && options.loop_closure;
   DemoResult r;
   if (!RunDemoSimulation(demo, &r, error)) return false;
   BuildingFigures& f = *figures;

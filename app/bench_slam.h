@@ -44,6 +44,9 @@ struct BenchSlamOptions {
   std::string out;
   BenchSensor sensor = BenchSensor::kTminiPro;
   SlamOptions laser_slam;  // kLaser180: the options the logs are replayed with
+  // kTminiPro: when set, these replace the demo's SLAM options (DefaultDemoSlamOptions and
+  // Cartographer's [pose_graph]); the lidar and base models stay the demo's.
+  std::optional<SlamOptions> tmini_slam;
 };
 
 // A loop closure is right when it agrees with the truth within these (Hess et al.'s bounds

@@ -134,10 +134,14 @@ int RunBenchSlam(const BenchSlamArgs& args) {
                  args.sensor.c_str());
     return kExitUsage;
   } else if (!args.config.empty()) {
-    std::fprintf(stderr,
-                 "limo-mapper bench slam: --config is for --sensor laser180 (the T-mini Pro "
-                 "runs the demo's options)\n");
-    return kExitUsage;
+    std::string error;
+    SlamOptions slam;
+    if (!LoadSlamOptions(args.config, &slam, &error)) {
+      std::fprintf(stderr, "limo-mapper bench slam: %s\n", error.c_str());
+      return kExitUsage;
+    }
+    options.tmini_slam = slam;
+    config_name = args.config;
   }
   const bool laser = options.sensor == BenchSensor::kLaser180;
   std::vector<BuildingFigures> all;
@@ -309,8 +313,9 @@ void AddBenchCommand(CLI::App& parent, int* exit_code) {
                    "with the Freiburg logs' odometry noise, written as a CARMEN log and replayed")
       ->capture_default_str();
   slam->add_option("--config", slam_args->config,
-                   "laser180: TOML options to replay the logs with (default: the built-in "
-                   "config/freiburg.toml)")
+                   "TOML options of the SLAM: laser180, the options to replay the logs with "
+                   "(default: the built-in config/freiburg.toml); tmini, instead of the demo's "
+                   "(for instance config/sim-robot.toml)")
       ->check(CLI::ExistingFile);
   slam->callback([slam_args, exit_code] { *exit_code = RunBenchSlam(*slam_args); });
 }
