@@ -186,6 +186,7 @@ int RunBenchSlam(const BenchSlamArgs& args) {
   int wrong = 0;
   int wrong_kept = 0;
   int consistent = 0;
+  int judged = 0;
   for (const BuildingFigures& f : all) {
     ate.push_back(f.ate_rms_m);
     aligned.push_back(f.ate_aligned_rms_m);
@@ -193,6 +194,7 @@ int RunBenchSlam(const BenchSlamArgs& args) {
     wrong += f.truth_closures.wrong;
     wrong_kept += f.truth_closures.wrong_kept;
     consistent += f.consistent ? 1 : 0;
+    judged += f.judged ? 1 : 0;
   }
   const double worst = *std::max_element(ate.begin(), ate.end());
   const double fewest_walls = *std::min_element(walls.begin(), walls.end());
@@ -229,9 +231,10 @@ int RunBenchSlam(const BenchSlamArgs& args) {
         "], \"median_ate_rms_m\": %.4f, \"worst_ate_rms_m\": %.4f, "
         "\"median_ate_aligned_rms_m\": %.4f, \"worst_ate_aligned_rms_m\": %.4f, "
         "\"median_walls_within\": %.4f, \"fewest_walls_within\": %.4f, "
-        "\"closures_wrong\": %d, \"closures_wrong_kept\": %d, \"consistent_buildings\": %d}\n",
+        "\"closures_wrong\": %d, \"closures_wrong_kept\": %d, \"judged_buildings\": %d, "
+        "\"consistent_buildings\": %d}\n",
         Median(ate), worst, Median(aligned), *std::max_element(aligned.begin(), aligned.end()),
-        Median(walls), fewest_walls, wrong, wrong_kept, consistent);
+        Median(walls), fewest_walls, wrong, wrong_kept, judged, consistent);
   } else {
     std::printf(
         "ATE rms: median %.3f m, worst %.3f m (aligned: %.3f m, %.3f m); walls within 10 cm: "
@@ -246,8 +249,9 @@ int RunBenchSlam(const BenchSlamArgs& args) {
         "below a translation information ratio of 0.05)\n",
         Median(ate), worst, Median(aligned), *std::max_element(aligned.begin(), aligned.end()),
         100.0 * Median(walls), 100.0 * fewest_walls, wrong, wrong_kept,
-        (std::to_string(consistent) + " of " + std::to_string(all.size()) +
-         " maps judged consistent by the map verdict")
+        (judged == 0 ? std::string("no map verdict (local SLAM alone on the T-mini Pro floors)")
+                     : std::to_string(consistent) + " of " + std::to_string(judged) +
+                           " maps judged consistent by the map verdict")
             .c_str(),
         laser ? "pairs 1 s and 5 s apart and where the path comes back" : "pairs 10 s apart");
   }

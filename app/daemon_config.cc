@@ -598,8 +598,8 @@ bool ParseImpl(std::string_view toml_text, std::string_view source_name,
   try {
     root = toml::parse(toml_text, source_name);
   } catch (const toml::parse_error& e) {
-    *error = std::string(source_name) + ":" + std::to_string(e.source().begin.line) + ":" +
-             std::to_string(e.source().begin.column) + ": " + std::string(e.description());
+    *error = TomlParseErrorMessage(source_name, static_cast<int>(e.source().begin.line),
+                                   static_cast<int>(e.source().begin.column), e.description());
     return false;
   }
 
@@ -702,6 +702,7 @@ void FormatSlam(const core::LocalSlamOptions2D& o, Writer* w) {
   w->Double("pose_extrapolator.constant_velocity.pose_queue_duration",
             pe.constant_velocity.pose_queue_duration);
   w->Bool("pose_extrapolator.integrate_odometry", pe.integrate_odometry);
+  w->Bool("pose_extrapolator.estimate_odometry_scale", pe.estimate_odometry_scale);
   const auto& sm = o.submaps;
   w->Int("submaps.num_range_data", sm.num_range_data);
   w->Double("submaps.grid_options_2d.resolution", sm.grid_options_2d.resolution);

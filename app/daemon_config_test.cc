@@ -116,6 +116,7 @@ std::vector<std::string> Differences(const DaemonConfig& a, const DaemonConfig& 
   LIMO_SLAM(pose_extrapolator.constant_velocity.imu_gravity_time_constant);
   LIMO_SLAM(pose_extrapolator.constant_velocity.pose_queue_duration);
   LIMO_SLAM(pose_extrapolator.integrate_odometry);
+  LIMO_SLAM(pose_extrapolator.estimate_odometry_scale);
   LIMO_SLAM(submaps.num_range_data);
   LIMO_SLAM(submaps.grid_options_2d.resolution);
   LIMO_SLAM(submaps.grid_options_2d.num_x_cells);
@@ -319,7 +320,8 @@ DaemonConfig AllChanged() {
   s.ceres_scan_matcher.solver = core::ScanMatchSolver::kCeres;
   s.motion_filter = {4.0, 0.1, 0.02};
   s.pose_extrapolator.constant_velocity = {9.0, 0.5};
-  s.pose_extrapolator.integrate_odometry = true;
+  s.pose_extrapolator.integrate_odometry = false;
+  s.pose_extrapolator.estimate_odometry_scale = false;
   s.submaps.num_range_data = 45;
   s.submaps.grid_options_2d = {0.025, 512, 384};
   s.submaps.range_data_inserter = {0.6, 0.4, false};
@@ -381,7 +383,7 @@ TEST(DaemonConfigTest, DifferencesSeesEveryField) {
   EXPECT_EQ(sizeof(core::PoseGraphOptions2D), 248u);
   // And the checker itself sees a change in every field.
   const DaemonConfig all = AllChanged();
-  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 45u + 38u + 38u);  // all but lidar.baud
+  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 45u + 39u + 38u);  // all but lidar.baud
 }
 
 TEST(DaemonConfigTest, ShippedConfigEqualsTheDefaults) {
@@ -820,6 +822,8 @@ TEST(DaemonConfigTest, MalformedTomlGivesTheParsersLineAndColumn) {
       "[chassis]\ndeadman_s = 0.2.5\n",
       "[sim]\nworld = \"\xff\xfe\"\n",
       std::string("[lidar]\nbaud = 1\0\n", 17),
+      // The parser quotes the damaged value, newline and all: the message stays one line.
+      "[pose_graph]\nenabled = tr\ne\n",
   };
   for (const std::string& text : texts) {
     SCOPED_TRACE(text);

@@ -201,6 +201,9 @@ core::LocalSlamOptions2D DefaultDemoSlamOptions() {
   // corridor the prediction decides the pose along it (docs/benchmarks.md, "Generated office
   // floors").
   o.pose_extrapolator.integrate_odometry = true;
+  // Its scale error (the base's wheel slip) is learnt where the scans hold the translation,
+  // so the corridors the lidar cannot see the ends of come out as long as they are.
+  o.pose_extrapolator.estimate_odometry_scale = true;
   return o;
 }
 

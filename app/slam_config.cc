@@ -255,6 +255,8 @@ const std::array kEntries = {
           LIMO_FIELD(slam.pose_extrapolator.constant_velocity.pose_queue_duration)},
     Entry{"trajectory_builder_2d.pose_extrapolator.integrate_odometry",
           LIMO_FIELD(slam.pose_extrapolator.integrate_odometry)},
+    Entry{"trajectory_builder_2d.pose_extrapolator.estimate_odometry_scale",
+          LIMO_FIELD(slam.pose_extrapolator.estimate_odometry_scale)},
     Entry{"trajectory_builder_2d.submaps.num_range_data", LIMO_FIELD(slam.submaps.num_range_data)},
     Entry{"trajectory_builder_2d.submaps.grid_options_2d.grid_type",
           FixedString{"PROBABILITY_GRID"}},
@@ -634,8 +636,8 @@ bool ParseImpl(std::string_view toml_text, std::string_view source_name, SlamOpt
   try {
     root = toml::parse(toml_text, source_name);
   } catch (const toml::parse_error& e) {
-    *error = std::string(source_name) + ":" + std::to_string(e.source().begin.line) + ":" +
-             std::to_string(e.source().begin.column) + ": " + std::string(e.description());
+    *error = TomlParseErrorMessage(source_name, static_cast<int>(e.source().begin.line),
+                                   static_cast<int>(e.source().begin.column), e.description());
     return false;
   }
 
@@ -704,6 +706,29 @@ struct FdCloser {
 };
 
 }  // namespace
+
+std::string TomlParseErrorMessage(std::string_view source_name, int line, int column,
+                                  std::string_view description) {
+  std::string out =
+      std::string(source_name) + ":" + std::to_string(line) + ":" + std::to_string(column) + ": ";
+  for (const char c : description) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\r') {
+      out += "\\r";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (u < 0x20 || u == 0x7f) {
+      char hex[8];
+      std::snprintf(hex, sizeof(hex), "\\x%02x", u);
+      out += hex;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
 
 bool ReadConfigFile(const std::string& path, std::string* text, std::string* error) {
   try {

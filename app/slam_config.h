@@ -75,6 +75,11 @@ struct SlamOptions {
 // regular file: "f is not a regular file (a FIFO)"). Never blocks on a FIFO or a device (the
 // file is opened O_NONBLOCK and must be a regular file before it is read).
 [[nodiscard]] bool ReadConfigFile(const std::string& path, std::string* text, std::string* error);
+
+// "<source>:<line>:<column>: <what>" for a TOML parser's error, on one line: control
+// characters the parser quotes from a damaged file ("tr\ne") are written as escapes.
+[[nodiscard]] std::string TomlParseErrorMessage(std::string_view source_name, int line, int column,
+                                                std::string_view description);
 // Larger files are refused (a config is a few kilobytes; this keeps a wrong path to a
 // huge file from being read whole).
 inline constexpr std::size_t kMaxConfigBytes = 1 << 20;

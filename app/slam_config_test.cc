@@ -75,6 +75,7 @@ std::vector<std::string> Differences(const Options& a, const Options& b) {
   LIMO_DIFF(pose_extrapolator.constant_velocity.pose_queue_duration,
             "pose_extrapolator.constant_velocity.pose_queue_duration");
   LIMO_DIFF(pose_extrapolator.integrate_odometry, "pose_extrapolator.integrate_odometry");
+  LIMO_DIFF(pose_extrapolator.estimate_odometry_scale, "pose_extrapolator.estimate_odometry_scale");
   LIMO_DIFF(submaps.num_range_data, "submaps.num_range_data");
   LIMO_DIFF(submaps.grid_options_2d.resolution, "submaps.grid_options_2d.resolution");
   LIMO_DIFF(submaps.grid_options_2d.num_x_cells, "submaps.grid_options_2d.num_x_cells");
@@ -152,8 +153,10 @@ const std::vector<FieldRow>& FieldRows() {
        [](Options& o) { o.pose_extrapolator.constant_velocity.imu_gravity_time_constant = 5.0; }},
       {"pose_extrapolator.constant_velocity.pose_queue_duration", "0.5",
        [](Options& o) { o.pose_extrapolator.constant_velocity.pose_queue_duration = 0.5; }},
-      {"pose_extrapolator.integrate_odometry", "true",
-       [](Options& o) { o.pose_extrapolator.integrate_odometry = true; }},
+      {"pose_extrapolator.integrate_odometry", "false",
+       [](Options& o) { o.pose_extrapolator.integrate_odometry = false; }},
+      {"pose_extrapolator.estimate_odometry_scale", "false",
+       [](Options& o) { o.pose_extrapolator.estimate_odometry_scale = false; }},
       {"submaps.num_range_data", "35", [](Options& o) { o.submaps.num_range_data = 35; }},
       {"submaps.grid_options_2d.resolution", "0.1",
        [](Options& o) { o.submaps.grid_options_2d.resolution = 0.1; }},

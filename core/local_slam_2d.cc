@@ -213,7 +213,7 @@ LocalSlam2D::ScanResult LocalSlam2D::AddRangeScan(const LaserScan& scan) {
       ++counters_.match_failures;
     }
   }
-  extrapolator_.AddPose(time_ns, pose);
+  extrapolator_.AddPose(time_ns, pose, result.translation_information_ratio);
   result.pose = pose;
 
   // 4. Insert when the robot moved enough.
@@ -236,7 +236,10 @@ LocalSlam2D::ScanResult LocalSlam2D::AddRangeScan(const LaserScan& scan) {
         finished_before) {
       result.finished_submap = result.insertion_submaps[0];
     }
-    result.has_odometry_pose = extrapolator_.InterpolateOdometry(time_ns, &result.odometry_pose);
+    result.has_odometry_pose =
+        options_.pose_extrapolator.estimate_odometry_scale
+            ? extrapolator_.CorrectedOdometry(&result.odometry_pose)
+            : extrapolator_.InterpolateOdometry(time_ns, &result.odometry_pose);
     ++counters_.inserted;
   }
   return result;

@@ -57,10 +57,28 @@ int64_t PoseExtrapolator2D::last_pose_time_ns() const {
   return pose_at(num_poses_ - 1).time_ns;
 }
 
-void PoseExtrapolator2D::AddPose(int64_t time_ns, const solvers::Pose2D& pose) {
+void PoseExtrapolator2D::AddPose(int64_t time_ns, const solvers::Pose2D& pose,
+                                 double translation_information_ratio) {
   if (num_poses_ > 0 && time_ns < last_pose_time_ns()) {
     ++rejected_samples_;
     return;
+  }
+  if (options_.estimate_odometry_scale) {
+    // The step since the last pose at the scale in use so far, then the estimate.
+    const bool covered = num_poses_ > 0 && num_odometry_ >= 2 &&
+                         last_pose_time_ns() >= odom_at(0).time_ns &&
+                         time_ns <= odom_at(num_odometry_ - 1).time_ns;
+    if (covered && corrected_valid_) {
+      solvers::Pose2D step = Between(OdometryPoseAt(last_pose_time_ns()), OdometryPoseAt(time_ns));
+      step.x *= odometry_scale_;
+      step.y *= odometry_scale_;
+      corrected_odometry_ = Compose(corrected_odometry_, step);
+    } else {
+      solvers::Pose2D raw;
+      corrected_valid_ = InterpolateOdometry(time_ns, &raw);
+      if (corrected_valid_) corrected_odometry_ = raw;
+    }
+    UpdateOdometryScale(time_ns, pose, translation_information_ratio);
   }
   if (num_poses_ == kMaxQueuedPoses) {
     pose_head_ = (pose_head_ + 1) % kMaxQueuedPoses;
@@ -71,6 +89,32 @@ void PoseExtrapolator2D::AddPose(int64_t time_ns, const solvers::Pose2D& pose) {
   TrimPoses();
   UpdatePoseVelocity();
   TrimOdometry();
+}
+
+void PoseExtrapolator2D::UpdateOdometryScale(int64_t time_ns, const solvers::Pose2D& pose,
+                                             double ratio) {
+  const double previous_ratio = last_ratio_;
+  last_ratio_ = std::isfinite(ratio) ? ratio : 0.0;
+  if (num_poses_ == 0 || num_odometry_ < 2 || previous_ratio < kScaleMinInformationRatio ||
+      last_ratio_ < kScaleMinInformationRatio) {
+    return;
+  }
+  const TimedPose& last = pose_at(num_poses_ - 1);
+  const int64_t newest_odometry = odom_at(num_odometry_ - 1).time_ns;
+  if (last.time_ns < odom_at(0).time_ns || time_ns > newest_odometry || time_ns <= last.time_ns) {
+    return;  // the odometry does not cover the interval
+  }
+  const solvers::Pose2D m = Between(last.pose, pose);
+  const solvers::Pose2D o = Between(OdometryPoseAt(last.time_ns), OdometryPoseAt(time_ns));
+  const double distance = std::hypot(o.x, o.y);
+  if (!std::isfinite(distance) || distance <= 0.0) return;
+  const double fade = std::exp(-distance / kScaleMemoryMetres);
+  scale_mo_ = fade * scale_mo_ + (m.x * o.x + m.y * o.y);
+  scale_oo_ = fade * scale_oo_ + (o.x * o.x + o.y * o.y);
+  scale_metres_ = fade * scale_metres_ + distance;
+  if (scale_metres_ >= kScaleMinMetres && scale_oo_ > 0.0) {
+    odometry_scale_ = std::clamp(scale_mo_ / scale_oo_, kMinOdometryScale, kMaxOdometryScale);
+  }
 }
 
 void PoseExtrapolator2D::TrimPoses() {
@@ -184,12 +228,22 @@ bool PoseExtrapolator2D::InterpolateOdometry(int64_t time_ns, solvers::Pose2D* p
   return true;
 }
 
+bool PoseExtrapolator2D::CorrectedOdometry(solvers::Pose2D* pose) const {
+  if (num_poses_ == 0) return false;
+  if (!options_.estimate_odometry_scale) return InterpolateOdometry(last_pose_time_ns(), pose);
+  if (!corrected_valid_) return false;
+  *pose = corrected_odometry_;
+  return true;
+}
+
 solvers::Pose2D PoseExtrapolator2D::ExtrapolatePose(int64_t time_ns) const {
   LIMO_CHECK(num_poses_ > 0);
   const TimedPose& last = pose_at(num_poses_ - 1);
   const int64_t t = std::max(time_ns, last.time_ns);
   if (options_.integrate_odometry && num_odometry_ >= 2) {
-    const solvers::Pose2D delta = Between(OdometryPoseAt(last.time_ns), OdometryPoseAt(t));
+    solvers::Pose2D delta = Between(OdometryPoseAt(last.time_ns), OdometryPoseAt(t));
+    delta.x *= odometry_scale_;
+    delta.y *= odometry_scale_;
     solvers::Pose2D pose = Compose(last.pose, delta);
     if (imu_yaw_rate_.has_value()) {
       pose.theta =

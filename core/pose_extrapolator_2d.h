@@ -13,10 +13,24 @@
 //     frame) when two odometry samples exist, else the velocity of the pose queue;
 //   * rotation: the last angle plus (t - t_last) times the yaw rate: the gyro's when IMU
 //     samples came, else the odometry's, else the pose queue's.
-// With `integrate_odometry` (ours, off in Cartographer), the motion between t_last and t is
-// instead the odometry's own pose change between those times (interpolated between samples,
-// extrapolated at the newest samples' velocity beyond them), which follows a turning robot
+// With `integrate_odometry` (ours, on by default; off in Cartographer), the motion between t_last
+// and t is instead the odometry's own pose change between those times (interpolated between
+// samples, extrapolated at the newest samples' velocity beyond them), which follows a turning robot
 // more closely than a constant velocity.
+//
+// With `estimate_odometry_scale` as well (ours), that pose change's translation is scaled by
+// an estimate of the odometry's scale error, learnt online where the scans hold the
+// translation: over every pair of consecutive poses both matched with a translation
+// information ratio of at least kScaleMinInformationRatio (a room, a corridor's end: not a
+// corridor, where the odometry itself decides), scale = sum(m . o) / sum(o . o) of the matched
+// displacements m and the odometry's o over the same interval, with a memory of
+// kScaleMemoryMetres of such travel (older pairs fade exponentially with the distance), used
+// once kScaleMinMetres of it were seen and kept within [kMinOdometryScale,
+// kMaxOdometryScale]. A systematic wheel slip of a few percent otherwise lengthens or
+// shortens every corridor the lidar cannot see the ends of by as much, and closing a loop
+// made of such corridors cannot see it. InterpolateOdometry hands out the odometry's own
+// poses; CorrectedOdometry the odometry with every step between added poses scaled by the
+// estimate in use then (for the pose graph's odometry constraints).
 //
 // Units: nanoseconds of the monotonic clock, metres, radians (angles not wrapped). Owns
 // fixed-capacity queues (kMaxQueuedPoses, kMaxQueuedOdometry; the oldest entries are dropped
@@ -38,8 +52,12 @@ struct PoseExtrapolatorOptions2D {
     double imu_gravity_time_constant = 10.0;  // parsed for compatibility; no effect in 2D
     double pose_queue_duration = 0.001;       // seconds
   } constant_velocity;
-  // Ours: move by the odometry's own pose change rather than its velocity.
-  bool integrate_odometry = false;
+  // Ours: move by the odometry's own pose change rather than its velocity. On by default,
+  // for the LIMO's wheel odometry (its base starts, stops and turns in place); false is
+  // Cartographer's behaviour (config/freiburg.toml and config/revo_lds.toml keep it).
+  bool integrate_odometry = true;
+  // Ours: with integrate_odometry, scale that change by the odometry's learnt scale error.
+  bool estimate_odometry_scale = true;
 };
 
 [[nodiscard]] std::string_view ValidatePoseExtrapolatorOptions2D(
@@ -49,6 +67,14 @@ class PoseExtrapolator2D {
  public:
   static constexpr int kMaxQueuedPoses = 64;
   static constexpr int kMaxQueuedOdometry = 256;
+  // The odometry scale estimate (estimate_odometry_scale); the ratio is a room's
+  // (PoseGraph2DTest.TranslationInformationRatioTellsACorridorFromARoom: a corridor below
+  // 0.02, a closed room above 0.2).
+  static constexpr double kScaleMinInformationRatio = 0.2;
+  static constexpr double kScaleMemoryMetres = 100.0;
+  static constexpr double kScaleMinMetres = 5.0;
+  static constexpr double kMinOdometryScale = 0.8;
+  static constexpr double kMaxOdometryScale = 1.25;
 
   explicit PoseExtrapolator2D(const PoseExtrapolatorOptions2D& options);
 
@@ -58,7 +84,10 @@ class PoseExtrapolator2D {
 
   // A scan-matched (or initial) pose at `time_ns`, which must not be before the last one
   // (earlier poses are ignored and counted in rejected_samples()).
-  void AddPose(int64_t time_ns, const solvers::Pose2D& pose);
+  void AddPose(int64_t time_ns, const solvers::Pose2D& pose) { AddPose(time_ns, pose, 0.0); }
+  // The same for a matched pose whose scan had this translation information ratio (for the
+  // odometry scale estimate; 0: not informative).
+  void AddPose(int64_t time_ns, const solvers::Pose2D& pose, double translation_information_ratio);
   // Samples older than the newest one already added are ignored and counted.
   void AddOdometry(const OdometrySample& sample);
   void AddImu(const ImuSample& sample);
@@ -68,6 +97,13 @@ class PoseExtrapolator2D {
   solvers::Pose2D ExtrapolatePose(int64_t time_ns) const;
 
   uint64_t rejected_samples() const { return rejected_samples_; }
+  // At the last added pose's time: the odometry pose with every step between added poses
+  // scaled by the scale estimate in use then (the odometry's own pose without
+  // estimate_odometry_scale). False when the odometry does not cover that time.
+  bool CorrectedOdometry(solvers::Pose2D* pose) const;
+  // The odometry scale in use (1 until estimated) and the informative travel it rests on.
+  double odometry_scale() const { return odometry_scale_; }
+  double odometry_scale_metres() const { return scale_metres_; }
 
   // The odometry pose (its own frame) at `time_ns`, interpolated between the kept samples
   // around it; false when they do not cover the time (fewer than two, or outside them).
@@ -104,6 +140,16 @@ class PoseExtrapolator2D {
   double odometry_angular_velocity_ = 0.0;
   std::optional<double> imu_yaw_rate_;
   uint64_t rejected_samples_ = 0;
+  // The odometry scale estimate.
+  void UpdateOdometryScale(int64_t time_ns, const solvers::Pose2D& pose, double ratio);
+  double last_ratio_ = 0.0;  // of the last pose added
+  double scale_mo_ = 0.0;    // sum of m . o, faded
+  double scale_oo_ = 0.0;    // sum of o . o, faded
+  double scale_metres_ = 0.0;
+  double odometry_scale_ = 1.0;
+  // The corrected odometry at the last pose's time, and whether it has a start yet.
+  solvers::Pose2D corrected_odometry_;
+  bool corrected_valid_ = false;
 };
 
 }  // namespace core

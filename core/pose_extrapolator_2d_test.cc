@@ -18,10 +18,19 @@ OdometrySample Odom(int64_t time_ns, double x, double y, double heading) {
   return sample;
 }
 
+// Cartographer's extrapolator: by the velocity, not the odometry's pose change (ours, on by
+// default).
+PoseExtrapolatorOptions2D Cartographers() {
+  PoseExtrapolatorOptions2D options;
+  options.integrate_odometry = false;
+  options.estimate_odometry_scale = false;
+  return options;
+}
+
 // Cartographer's ExtrapolateWithPoses in the plane: 5 poses at v = (0, 0.1) m/s and a yaw
 // rate of 0.1 rad/s, queue 0.5 s; extrapolating 0.1 s matches within 1e-2.
 TEST(PoseExtrapolator2DTest, ExtrapolatesFromPoses) {
-  PoseExtrapolatorOptions2D options;
+  PoseExtrapolatorOptions2D options = Cartographers();
   options.constant_velocity.pose_queue_duration = 0.5;
   PoseExtrapolator2D extrapolator(options);
   for (int i = 0; i < 5; ++i) {
@@ -39,7 +48,7 @@ TEST(PoseExtrapolator2DTest, ExtrapolatesFromPoses) {
 // With two odometry samples, the odometry's forward velocity (robot frame) is applied along
 // the last pose's heading, not the pose queue's velocity.
 TEST(PoseExtrapolator2DTest, OdometryVelocityReplacesPoseVelocity) {
-  PoseExtrapolator2D extrapolator(PoseExtrapolatorOptions2D{});
+  PoseExtrapolator2D extrapolator(Cartographers());
   extrapolator.AddPose(0, {1.0, 2.0, M_PI / 2});
   // The odometry frame differs from the local frame: only its motion matters.
   extrapolator.AddOdometry(Odom(0, 10.0, 0.0, 0.0));
@@ -59,7 +68,7 @@ TEST(PoseExtrapolator2DTest, IntegratedOdometryFollowsAnArc) {
                 radius * (1.0 - std::cos(rate * t)), rate * t);
   };
   for (const bool integrate : {false, true}) {
-    PoseExtrapolatorOptions2D options;
+    PoseExtrapolatorOptions2D options = Cartographers();
     options.integrate_odometry = integrate;
     PoseExtrapolator2D extrapolator(options);
     extrapolator.AddPose(0, {0.0, 0.0, 0.0});
@@ -77,8 +86,52 @@ TEST(PoseExtrapolator2DTest, IntegratedOdometryFollowsAnArc) {
   }
 }
 
+// Odometry that reports 5 % more than the robot drives (a wheel slip): with the scale
+// estimate, poses matched in well-held scans (ratio 0.5) teach it the scale, and the
+// prediction and the corrected odometry then follow the robot; from corridor-like scans
+// (ratio 0.01) it learns nothing; without the option the odometry is taken as it is.
+TEST(PoseExtrapolator2DTest, LearnsTheOdometryScaleWhereTheScansHoldTheTranslation) {
+  constexpr double kOverReport = 1.05;
+  constexpr double kSpeed = 0.4;  // m/s along x
+  for (const double ratio : {0.5, 0.01}) {
+    for (const bool estimate : {true, false}) {
+      SCOPED_TRACE(::testing::Message() << "ratio " << ratio << " estimate " << estimate);
+      PoseExtrapolatorOptions2D options;
+      options.integrate_odometry = true;
+      options.estimate_odometry_scale = estimate;
+      PoseExtrapolator2D extrapolator(options);
+      // 50 s: odometry at 50 Hz, matched poses (the truth) at 10 Hz, 20 m in all.
+      solvers::Pose2D corrected;
+      for (int k = 0; k <= 2500; ++k) {
+        const double t = 0.02 * k;
+        const int64_t time_ns = static_cast<int64_t>(std::llround(t * kSecond));
+        extrapolator.AddOdometry(Odom(time_ns, kOverReport * kSpeed * t, 0.0, 0.0));
+        if (k % 5 == 0) extrapolator.AddPose(time_ns, {kSpeed * t, 0.0, 0.0}, ratio);
+      }
+      ASSERT_TRUE(extrapolator.CorrectedOdometry(&corrected));
+      const bool learns = estimate && ratio >= PoseExtrapolator2D::kScaleMinInformationRatio;
+      const double scale = extrapolator.odometry_scale();
+      EXPECT_NEAR(scale, learns ? 1.0 / kOverReport : 1.0, 1e-9);
+      // One more odometry sample 0.1 s later, and the prediction there.
+      const int64_t next_ns = 50 * kSecond + kSecond / 10;
+      extrapolator.AddOdometry(Odom(next_ns, kOverReport * kSpeed * 50.1, 0.0, 0.0));
+      const double predicted = extrapolator.ExtrapolatePose(next_ns).x;
+      if (learns) {
+        EXPECT_NEAR(predicted, kSpeed * 50.1, 1e-9);
+        // The corrected odometry starts at the first pose's odometry (0) and is scaled from
+        // kScaleMinMetres on: it ends within the first 5 m's excess of the truth.
+        EXPECT_GT(corrected.x, kSpeed * 50.0);
+        EXPECT_LT(corrected.x, kSpeed * 50.0 + 0.06 * PoseExtrapolator2D::kScaleMinMetres);
+      } else {
+        EXPECT_NEAR(predicted, kSpeed * 50.0 + kOverReport * kSpeed * 0.1, 1e-9);
+        EXPECT_NEAR(corrected.x, kOverReport * kSpeed * 50.0, 1e-9);
+      }
+    }
+  }
+}
+
 TEST(PoseExtrapolator2DTest, GyroYawRateDrivesRotation) {
-  PoseExtrapolator2D extrapolator(PoseExtrapolatorOptions2D{});
+  PoseExtrapolator2D extrapolator(Cartographers());
   extrapolator.AddPose(0, {0.0, 0.0, 0.0});
   extrapolator.AddPose(kSecond, {0.0, 0.0, 0.5});  // the poses turn at 0.5 rad/s
   EXPECT_NEAR(extrapolator.ExtrapolatePose(2 * kSecond).theta, 1.0, 1e-9);
@@ -89,7 +142,7 @@ TEST(PoseExtrapolator2DTest, GyroYawRateDrivesRotation) {
 }
 
 TEST(PoseExtrapolator2DTest, RefusesSamplesFromThePast) {
-  PoseExtrapolator2D extrapolator(PoseExtrapolatorOptions2D{});
+  PoseExtrapolator2D extrapolator(Cartographers());
   EXPECT_FALSE(extrapolator.initialized());
   extrapolator.AddPose(kSecond, {0.0, 0.0, 0.0});
   extrapolator.AddPose(kSecond / 2, {5.0, 0.0, 0.0});

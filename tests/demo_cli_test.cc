@@ -180,6 +180,12 @@ TEST(DemoCli, BenchSlamScoresAGeneratedFloorAndWritesItsWorld) {
   EXPECT_EQ(NumberAfter(o.out, "closures_right") + NumberAfter(o.out, "closures_wrong"),
             NumberAfter(o.out, "loop_closures"));
   EXPECT_GT(NumberAfter(o.out, "closures_right"), NumberAfter(o.out, "closures_wrong"));
+  // docs/benchmarks.md, "Generated office floors": with the odometry's scale learnt, every
+  // floor's shape within 0.06 m (this one 0.056 m aligned, the worst of 20) and no wrong
+  // closure kept.
+  EXPECT_LT(NumberAfter(o.out, "ate_aligned_rms_m"), 0.08);
+  EXPECT_EQ(NumberAfter(o.out, "closures_wrong_kept"), 0.0);
+  EXPECT_NE(o.out.find("\"verdict_judged\": true"), std::string::npos) << o.out;
   const std::string world = out_dir + "/office-17.world";
   ASSERT_TRUE(std::filesystem::is_regular_file(world));
   const Outcome demo = RunLimoMapper(
@@ -215,8 +221,11 @@ TEST(DemoCli, BenchSlamWithTheLaserWritesALogThatReplayAndEvalScoreTheSame) {
   EXPECT_EQ(NumberAfter(o.out, "closures_unknown"), 0.0);
   EXPECT_EQ(NumberAfter(o.out, "closures_right") + NumberAfter(o.out, "closures_wrong"),
             NumberAfter(o.out, "loop_closures"));
-  // SLAM beats the odometry (a few degrees per metre of heading drift) by far.
+  // SLAM beats the odometry (a few degrees per metre of heading drift) by far; the map's
+  // shape holds (measured 0.063 m aligned) and no wrong closure is kept.
   EXPECT_LT(NumberAfter(o.out, "ate_rms_m"), 0.2 * NumberAfter(o.out, "odometry_ate_rms_m"));
+  EXPECT_LT(NumberAfter(o.out, "ate_aligned_rms_m"), 0.1);
+  EXPECT_EQ(NumberAfter(o.out, "closures_wrong_kept"), 0.0);
   const std::string log = out_dir + "/office-3.clf";
   const std::string relations = out_dir + "/office-3.relations";
   ASSERT_TRUE(std::filesystem::is_regular_file(log));

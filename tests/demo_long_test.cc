@@ -15,9 +15,11 @@ namespace {
 
 // The office floor (config/worlds/office_ring.world): the whole path, twice round a 60 m x
 // 24 m ring corridor (311 m, about 814 s simulated: no fixed cap on the driving time), with
-// loop closure. Measured: ATE RMS 0.46 m (max 0.82 m) against the odometry's 2.61 m, 590 loop
-// closures; local SLAM alone 1.10 m (docs/benchmarks.md, "Demo"). The bounds say what holds
-// today: the path ends, loops are closed, SLAM below 1 m and a fifth of the odometry.
+// loop closure. Measured: ATE RMS 0.146 m (max 0.235 m) against the odometry's 2.61 m, 604
+// loop closures, 61.6 % of the walls within 10 cm; local SLAM alone 0.73 m
+// (docs/benchmarks.md, "Demo"). The bounds say what holds today: the path ends, loops are
+// closed, SLAM below 0.25 m and a tenth of the odometry (the odometry's scale learnt: 0.46 m
+// without it), more than half of the walls within 10 cm.
 TEST(DemoTest, TheOfficeRingIsDrivenToTheEndWithLoopClosure) {
   DemoOptions o =
       DefaultDemoOptions(std::string(LIMO_SOURCE_DIR) + "/config/worlds/office_ring.world");
@@ -37,8 +39,9 @@ TEST(DemoTest, TheOfficeRingIsDrivenToTheEndWithLoopClosure) {
   EXPECT_GT(r.path_length_m, 300.0);
   ASSERT_NE(r.pose_graph, nullptr);
   EXPECT_GT(r.pose_graph->counters().loop_constraints, 100u);
-  EXPECT_LT(r.slam_error.translation_rms_m, 1.0);
-  EXPECT_LT(r.slam_error.translation_rms_m, 0.2 * r.odometry_error.translation_rms_m);
+  EXPECT_LT(r.slam_error.translation_rms_m, 0.25);
+  EXPECT_LT(r.slam_error.translation_rms_m, 0.1 * r.odometry_error.translation_rms_m);
+  EXPECT_GT(r.wall_match.fraction_within, 0.5);
   EXPECT_LT(r.slam_error.rotation_rms_deg, 0.25 * r.odometry_error.rotation_rms_deg);
   // The corridors leave most scans unconstrained along them (measured: 51 % of the matched
   // scans below a translation information ratio of 0.05, the apartment none).
