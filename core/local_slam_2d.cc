@@ -236,10 +236,20 @@ LocalSlam2D::ScanResult LocalSlam2D::AddRangeScan(const LaserScan& scan) {
         finished_before) {
       result.finished_submap = result.insertion_submaps[0];
     }
-    result.has_odometry_pose =
-        options_.pose_extrapolator.estimate_odometry_scale
-            ? extrapolator_.CorrectedOdometry(&result.odometry_pose)
-            : extrapolator_.InterpolateOdometry(time_ns, &result.odometry_pose);
+    if (options_.pose_extrapolator.estimate_odometry_scale) {
+      result.has_odometry_pose = extrapolator_.CorrectedOdometry(&result.odometry_pose);
+      if (result.has_odometry_pose) {
+        const uint64_t epoch = extrapolator_.corrected_odometry_epoch();
+        // A new frame: this pose starts the next chain of odometry constraints.
+        if (inserted_with_odometry_ && epoch != inserted_odometry_epoch_) {
+          result.has_odometry_pose = false;
+        }
+        inserted_odometry_epoch_ = epoch;
+        inserted_with_odometry_ = true;
+      }
+    } else {
+      result.has_odometry_pose = extrapolator_.InterpolateOdometry(time_ns, &result.odometry_pose);
+    }
     ++counters_.inserted;
   }
   return result;

@@ -105,7 +105,9 @@ class LocalSlam2D {
     int insertion_submaps[2] = {-1, -1};
     int finished_submap = -1;
     // When inserted and odometry covers the scan's time: the odometry pose then (odometry
-    // frame), for global SLAM's odometry constraints.
+    // frame; with pose_extrapolator.estimate_odometry_scale the scale-corrected odometry,
+    // and false for the first inserted scan after that restarted, so that no odometry
+    // constraint spans two of its frames), for global SLAM's odometry constraints.
     bool has_odometry_pose = false;
     solvers::Pose2D odometry_pose;
   };
@@ -150,6 +152,9 @@ class LocalSlam2D {
 
   const LocalSlamOptions2D options_;
   PoseExtrapolator2D extrapolator_;
+  // The corrected-odometry epoch of the last inserted scan that had an odometry pose.
+  uint64_t inserted_odometry_epoch_ = 0;
+  bool inserted_with_odometry_ = false;
   MotionFilter2D motion_filter_;
   std::unique_ptr<ActiveSubmaps2D> submaps_;
   std::unique_ptr<ScanMatcher2D> scan_matcher_;

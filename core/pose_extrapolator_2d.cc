@@ -75,8 +75,10 @@ void PoseExtrapolator2D::AddPose(int64_t time_ns, const solvers::Pose2D& pose,
       corrected_odometry_ = Compose(corrected_odometry_, step);
     } else {
       solvers::Pose2D raw;
+      const bool was_valid = corrected_valid_;
       corrected_valid_ = InterpolateOdometry(time_ns, &raw);
       if (corrected_valid_) corrected_odometry_ = raw;
+      if (corrected_valid_ || was_valid) ++corrected_epoch_;
     }
     UpdateOdometryScale(time_ns, pose, translation_information_ratio);
   }

@@ -101,6 +101,10 @@ class PoseExtrapolator2D {
   // scaled by the scale estimate in use then (the odometry's own pose without
   // estimate_odometry_scale). False when the odometry does not cover that time.
   bool CorrectedOdometry(solvers::Pose2D* pose) const;
+  // Incremented whenever the corrected odometry starts again from the odometry's own pose
+  // (at the first pose, and after the odometry stopped covering the time between two poses):
+  // corrected poses of different epochs are in different frames and must not be compared.
+  uint64_t corrected_odometry_epoch() const { return corrected_epoch_; }
   // The odometry scale in use (1 until estimated) and the informative travel it rests on.
   double odometry_scale() const { return odometry_scale_; }
   double odometry_scale_metres() const { return scale_metres_; }
@@ -150,6 +154,7 @@ class PoseExtrapolator2D {
   // The corrected odometry at the last pose's time, and whether it has a start yet.
   solvers::Pose2D corrected_odometry_;
   bool corrected_valid_ = false;
+  uint64_t corrected_epoch_ = 0;
 };
 
 }  // namespace core

@@ -130,6 +130,40 @@ TEST(PoseExtrapolator2DTest, LearnsTheOdometryScaleWhereTheScansHoldTheTranslati
   }
 }
 
+// When the odometry stops covering the time between two poses (a gap in its samples), the
+// corrected odometry starts again from the odometry's own pose, in another frame, and says
+// so by a new epoch; while it covers them, the epoch stays.
+TEST(PoseExtrapolator2DTest, CorrectedOdometryStartsANewEpochAfterAGap) {
+  PoseExtrapolatorOptions2D options;
+  options.integrate_odometry = true;
+  options.estimate_odometry_scale = true;
+  PoseExtrapolator2D extrapolator(options);
+  const auto drive = [&extrapolator](double from_s, double to_s) {
+    for (double t = from_s; t <= to_s + 1e-9; t += 0.02) {
+      const int64_t time_ns = static_cast<int64_t>(std::llround(t * kSecond));
+      extrapolator.AddOdometry(Odom(time_ns, 1.05 * 0.4 * t, 0.0, 0.0));
+      if (std::llround(t * 50) % 5 == 0) extrapolator.AddPose(time_ns, {0.4 * t, 0.0, 0.0}, 0.5);
+    }
+  };
+  drive(0.0, 20.0);
+  const uint64_t epoch = extrapolator.corrected_odometry_epoch();
+  EXPECT_EQ(epoch, 1u);
+  solvers::Pose2D before;
+  ASSERT_TRUE(extrapolator.CorrectedOdometry(&before));
+  drive(20.02, 30.0);
+  EXPECT_EQ(extrapolator.corrected_odometry_epoch(), epoch);
+  // Poses for 5 s with no odometry after them, then the odometry again.
+  for (int k = 1; k <= 50; ++k) {
+    extrapolator.AddPose(30 * kSecond + k * kSecond / 10, {12.0 + 0.04 * k, 0.0, 0.0}, 0.5);
+  }
+  drive(35.02, 40.0);
+  EXPECT_GT(extrapolator.corrected_odometry_epoch(), epoch);
+  solvers::Pose2D after;
+  ASSERT_TRUE(extrapolator.CorrectedOdometry(&after));
+  // The new frame starts at the odometry's own pose: 5 % beyond the corrected one.
+  EXPECT_NEAR(after.x, 1.05 * 0.4 * 40.0, 0.2);
+}
+
 TEST(PoseExtrapolator2DTest, GyroYawRateDrivesRotation) {
   PoseExtrapolator2D extrapolator(Cartographers());
   extrapolator.AddPose(0, {0.0, 0.0, 0.0});
