@@ -64,10 +64,13 @@ void PoseExtrapolator2D::AddPose(int64_t time_ns, const solvers::Pose2D& pose,
     return;
   }
   if (options_.estimate_odometry_scale) {
-    // The step since the last pose at the scale in use so far, then the estimate.
-    const bool covered = num_poses_ > 0 && num_odometry_ >= 2 &&
-                         last_pose_time_ns() >= odom_at(0).time_ns &&
-                         time_ns <= odom_at(num_odometry_ - 1).time_ns;
+    // The step since the last pose at the scale in use so far, then the estimate. The
+    // odometry must reach back to the last pose; a pose at most kMaxCorrectedExtrapolationNs
+    // newer than its newest sample (in real time the wheels report at their own rate) takes
+    // the step extrapolated along the last two samples, as the prediction does.
+    const bool covered =
+        num_poses_ > 0 && num_odometry_ >= 2 && last_pose_time_ns() >= odom_at(0).time_ns &&
+        time_ns - odom_at(num_odometry_ - 1).time_ns <= kMaxCorrectedExtrapolationNs;
     if (covered && corrected_valid_) {
       solvers::Pose2D step = Between(OdometryPoseAt(last_pose_time_ns()), OdometryPoseAt(time_ns));
       step.x *= odometry_scale_;

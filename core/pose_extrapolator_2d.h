@@ -75,6 +75,10 @@ class PoseExtrapolator2D {
   static constexpr double kScaleMinMetres = 5.0;
   static constexpr double kMinOdometryScale = 0.8;
   static constexpr double kMaxOdometryScale = 1.25;
+  // The corrected odometry extrapolates its newest sample by at most this (five periods of
+  // odometry at 50 Hz, the chassis frames' nominal rate); a longer gap restarts it (a new
+  // epoch).
+  static constexpr int64_t kMaxCorrectedExtrapolationNs = 100'000'000;
 
   explicit PoseExtrapolator2D(const PoseExtrapolatorOptions2D& options);
 
@@ -102,7 +106,8 @@ class PoseExtrapolator2D {
   // estimate_odometry_scale). False when the odometry does not cover that time.
   bool CorrectedOdometry(solvers::Pose2D* pose) const;
   // Incremented whenever the corrected odometry starts again from the odometry's own pose
-  // (at the first pose, and after the odometry stopped covering the time between two poses):
+  // (at the first pose, and after a gap in the odometry's samples: they no longer reach back
+  // to the last pose, or the newest is more than kMaxCorrectedExtrapolationNs old):
   // corrected poses of different epochs are in different frames and must not be compared.
   uint64_t corrected_odometry_epoch() const { return corrected_epoch_; }
   // The odometry scale in use (1 until estimated) and the informative travel it rests on.
