@@ -236,7 +236,7 @@ LocalSlam2D::ScanResult LocalSlam2D::AddRangeScan(const LaserScan& scan) {
         finished_before) {
       result.finished_submap = result.insertion_submaps[0];
     }
-    if (options_.pose_extrapolator.estimate_odometry_scale) {
+    if (extrapolator_.EstimatesScale()) {
       result.has_odometry_pose = extrapolator_.CorrectedOdometry(&result.odometry_pose);
       if (result.has_odometry_pose) {
         const uint64_t epoch = extrapolator_.corrected_odometry_epoch();

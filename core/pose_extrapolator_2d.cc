@@ -63,7 +63,7 @@ void PoseExtrapolator2D::AddPose(int64_t time_ns, const solvers::Pose2D& pose,
     ++rejected_samples_;
     return;
   }
-  if (options_.estimate_odometry_scale) {
+  if (EstimatesScale()) {
     // The step since the last pose at the scale in use so far, then the estimate. The
     // odometry must reach back to the last pose; a pose at most kMaxCorrectedExtrapolationNs
     // newer than its newest sample (in real time the wheels report at their own rate) takes
@@ -235,7 +235,7 @@ bool PoseExtrapolator2D::InterpolateOdometry(int64_t time_ns, solvers::Pose2D* p
 
 bool PoseExtrapolator2D::CorrectedOdometry(solvers::Pose2D* pose) const {
   if (num_poses_ == 0) return false;
-  if (!options_.estimate_odometry_scale) return InterpolateOdometry(last_pose_time_ns(), pose);
+  if (!EstimatesScale()) return InterpolateOdometry(last_pose_time_ns(), pose);
   if (!corrected_valid_) return false;
   *pose = corrected_odometry_;
   return true;

@@ -56,7 +56,8 @@ struct PoseExtrapolatorOptions2D {
   // for the LIMO's wheel odometry (its base starts, stops and turns in place); false is
   // Cartographer's behaviour (config/freiburg.toml and config/revo_lds.toml keep it).
   bool integrate_odometry = true;
-  // Ours: with integrate_odometry, scale that change by the odometry's learnt scale error.
+  // Ours: with integrate_odometry, scale that change by the odometry's learnt scale error
+  // (without integrate_odometry it has no effect).
   bool estimate_odometry_scale = true;
 };
 
@@ -110,6 +111,10 @@ class PoseExtrapolator2D {
   // to the last pose, or the newest is more than kMaxCorrectedExtrapolationNs old):
   // corrected poses of different epochs are in different frames and must not be compared.
   uint64_t corrected_odometry_epoch() const { return corrected_epoch_; }
+  // estimate_odometry_scale takes effect with integrate_odometry only.
+  bool EstimatesScale() const {
+    return options_.integrate_odometry && options_.estimate_odometry_scale;
+  }
   // The odometry scale in use (1 until estimated) and the informative travel it rests on.
   double odometry_scale() const { return odometry_scale_; }
   double odometry_scale_metres() const { return scale_metres_; }

@@ -130,6 +130,26 @@ TEST(PoseExtrapolator2DTest, LearnsTheOdometryScaleWhereTheScansHoldTheTranslati
   }
 }
 
+// Without integrate_odometry the scale option has no effect: nothing is learnt and the
+// odometry poses handed out are the odometry's own.
+TEST(PoseExtrapolator2DTest, TheScaleNeedsIntegratedOdometry) {
+  PoseExtrapolatorOptions2D options;
+  options.integrate_odometry = false;
+  options.estimate_odometry_scale = true;
+  PoseExtrapolator2D extrapolator(options);
+  EXPECT_FALSE(extrapolator.EstimatesScale());
+  for (int k = 0; k <= 1000; ++k) {
+    const double t = 0.02 * k;
+    const int64_t time_ns = static_cast<int64_t>(std::llround(t * kSecond));
+    extrapolator.AddOdometry(Odom(time_ns, 1.05 * 0.4 * t, 0.0, 0.0));
+    if (k % 5 == 0) extrapolator.AddPose(time_ns, {0.4 * t, 0.0, 0.0}, 0.5);
+  }
+  EXPECT_EQ(extrapolator.odometry_scale(), 1.0);
+  solvers::Pose2D odometry;
+  ASSERT_TRUE(extrapolator.CorrectedOdometry(&odometry));
+  EXPECT_NEAR(odometry.x, 1.05 * 0.4 * 20.0, 1e-9);
+}
+
 // When the odometry stops covering the time between two poses (a gap in its samples), the
 // corrected odometry starts again from the odometry's own pose, in another frame, and says
 // so by a new epoch; while it covers them, the epoch stays.
