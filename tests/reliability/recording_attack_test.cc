@@ -519,19 +519,23 @@ TEST_F(RecordingAttackTest, DamagedHeadersAreNamed) {
 TEST_F(RecordingAttackTest, MutatedRecordingsNeverHangNorCrash) {
   const Session session = SplitRecording(recording_, dir_ + "/session");
   ASSERT_GE(session.files.size(), 2u);
-  // One small file from inside the session that replays by itself with a few scans.
+  // One small file from inside the session that replays by itself with a few scans, tried
+  // where the mutants are replayed (alone in their folder, without the session's other files,
+  // which a replay in place would join).
+  const std::string path = dir_ + "/mutant.lmlog";
   std::string good;
   for (std::size_t f = 1; f < session.files.size() && good.empty(); ++f) {
+    const std::string candidate = ReadText(session.files[f]);
+    WriteBytes(path, candidate);
     const CommandOutcome o =
-        Replay(session.files[f] + " --json --no-images --no-loop-closure --out " + dir_ + "/out");
-    if (o.exit_code == 0 && JsonNumber(o.output, "scans") >= 2) good = ReadText(session.files[f]);
+        Replay(path + " --json --no-images --no-loop-closure --out " + dir_ + "/out");
+    if (o.exit_code == 0 && JsonNumber(o.output, "scans") >= 2) good = candidate;
   }
-  ASSERT_GT(good.size(), 2000u) << "no file of the session replays with scans";
+  ASSERT_GT(good.size(), 2000u) << "no file of the session replays by itself with scans";
   std::mt19937 rng(20261224);
   auto pick = [&](std::size_t n) {
     return static_cast<std::size_t>(rng() % std::max<std::size_t>(n, 1));
   };
-  const std::string path = dir_ + "/mutant.lmlog";
   int tried = 0;
   int ok = 0;
   int refused = 0;
