@@ -238,6 +238,7 @@ int RunReplayCommand(const ReplayArgs& args) {
         "\"global_wait_seconds\": %.3f, \"global_digest\": \"%016llx\", "
         "\"global_warnings\": \"%s\", \"constraint_ratio_median\": %.4f, "
         "\"constraint_ratio_p5\": %.4f, \"weakly_constrained_share\": %.4f, "
+        "\"odometry_scale\": %.4f, \"odometry_scale_metres\": %.1f, "
         "\"gaps\": %s, \"verdict\": %s}\n",
         static_cast<unsigned long long>(result.scans), result.data_seconds, result.wall_seconds,
         factor, result.mean_scan_us, result.p99_scan_us, submaps,
@@ -260,7 +261,9 @@ int RunReplayCommand(const ReplayArgs& args) {
         global.counters.optimization_seconds, global.counters.max_optimization_seconds * 1e3,
         global.counters.matching_seconds, result.global_wait_seconds,
         static_cast<unsigned long long>(result.global_digest), global.warnings.c_str(),
-        constraints.median, constraints.p5, constraints.weak_share, GapsJson(result.gaps).c_str(),
+        constraints.median, constraints.p5, constraints.weak_share,
+        result.slam->extrapolator().odometry_scale(),
+        result.slam->extrapolator().odometry_scale_metres(), GapsJson(result.gaps).c_str(),
         verdict_json.c_str());
   } else {
     std::printf("replayed %s\n", args.log.c_str());
@@ -283,6 +286,11 @@ int RunReplayCommand(const ReplayArgs& args) {
         "lines behind the scans skipped: %llu\n",
         result.slam_seconds, static_cast<unsigned long long>(result.out_of_order_lines),
         static_cast<unsigned long long>(result.odometry_skipped));
+    if (result.slam->extrapolator().EstimatesScale()) {
+      std::printf("  wheel odometry scale learnt: %.4f over %.1f m the scans held\n",
+                  result.slam->extrapolator().odometry_scale(),
+                  result.slam->extrapolator().odometry_scale_metres());
+    }
     std::printf("  laser mounting %s: x %.3f m, y %.3f m, yaw %.4f rad\n",
                 raw ? "(SLAM options)" : "from the log", result.mounting.x, result.mounting.y,
                 result.mounting.yaw);

@@ -651,7 +651,9 @@ std::string Daemon::Impl::Status() {
        ",\"match_failures\":" + std::to_string(s.counters.match_failures) +
        ",\"dropped_empty\":" + std::to_string(s.counters.dropped_empty) +
        ",\"dropped_early\":" + std::to_string(s.counters.dropped_early) +
-       ",\"invalid_beams\":" + std::to_string(s.counters.invalid_beams) + "}";
+       ",\"invalid_beams\":" + std::to_string(s.counters.invalid_beams) +
+       ",\"odometry_scale\":" + JsonNumber(s.odometry_scale) +
+       ",\"odometry_scale_metres\":" + JsonNumber(s.odometry_scale_metres) + "}";
   if (s.global_slam) {
     // Appended piece by piece (GCC 12's -Wrestrict misfires on long + chains of temporaries).
     const core::PoseGraph2D::Counters& g = s.global;

@@ -365,6 +365,8 @@ SlamLoopStatus SlamLoop::status() const {
   if (slam_ != nullptr) {
     s.counters = slam_->counters();
     s.submaps = slam_->submaps().num_submaps_created();
+    s.odometry_scale = slam_->extrapolator().odometry_scale();
+    s.odometry_scale_metres = slam_->extrapolator().odometry_scale_metres();
   }
   if (pose_graph_ != nullptr) {
     s.global_slam = true;

@@ -124,6 +124,10 @@ struct SlamLoopStatus {
   uint64_t pose_digest = 0;
   bool realtime = false;  // the thread runs with the requested SCHED_FIFO priority
   core::LocalSlam2D::Counters counters;
+  // The wheel odometry's scale in use (pose_extrapolator.estimate_odometry_scale; 1 until
+  // learnt) and the informative travel it rests on, metres.
+  double odometry_scale = 1.0;
+  double odometry_scale_metres = 0.0;
   bool global_slam = false;
   core::PoseGraph2D::Counters global;  // when global_slam
   std::string global_warnings;

@@ -105,9 +105,13 @@ void PoseExtrapolator2D::UpdateOdometryScale(int64_t time_ns, const solvers::Pos
     return;
   }
   const TimedPose& last = pose_at(num_poses_ - 1);
+  // The odometry must cover the interval as the corrected odometry's steps need it: from
+  // the last pose to at most kMaxCorrectedExtrapolationNs beyond its newest sample (in real
+  // time a scan is newer than the wheels' last report).
   const int64_t newest_odometry = odom_at(num_odometry_ - 1).time_ns;
-  if (last.time_ns < odom_at(0).time_ns || time_ns > newest_odometry || time_ns <= last.time_ns) {
-    return;  // the odometry does not cover the interval
+  if (last.time_ns < odom_at(0).time_ns ||
+      time_ns - newest_odometry > kMaxCorrectedExtrapolationNs || time_ns <= last.time_ns) {
+    return;
   }
   const solvers::Pose2D m = Between(last.pose, pose);
   const solvers::Pose2D o = Between(OdometryPoseAt(last.time_ns), OdometryPoseAt(time_ns));

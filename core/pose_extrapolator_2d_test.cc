@@ -130,6 +130,40 @@ TEST(PoseExtrapolator2DTest, LearnsTheOdometryScaleWhereTheScansHoldTheTranslati
   }
 }
 
+// In real time a scan is newer than the wheels' last report: the daemon gives the odometry
+// up to the scan's time, then the scan. The scale is learnt there as well, along the last
+// two samples (the corrected odometry's steps extrapolate the same way), but not from a
+// newest sample older than kMaxCorrectedExtrapolationNs.
+TEST(PoseExtrapolator2DTest, LearnsTheScaleWhenEveryScanIsNewerThanTheOdometry) {
+  constexpr double kOverReport = 1.05;
+  constexpr double kSpeed = 0.4;
+  for (const int64_t behind_ns : {int64_t{7'000'000}, int64_t{150'000'000}}) {
+    SCOPED_TRACE(::testing::Message() << "odometry behind the scans by " << behind_ns << " ns");
+    PoseExtrapolatorOptions2D options;
+    options.integrate_odometry = true;
+    options.estimate_odometry_scale = true;
+    PoseExtrapolator2D extrapolator(options);
+    // Odometry at 50 Hz; each scan at 10 Hz comes behind_ns after the newest sample given.
+    for (int k = 0; k <= 2500; ++k) {
+      const int64_t time_ns = static_cast<int64_t>(k) * kSecond / 50;
+      const double t = static_cast<double>(time_ns) / kSecond;
+      extrapolator.AddOdometry(Odom(time_ns, kOverReport * kSpeed * t, 0.0, 0.0));
+      if (k % 5 == 0) {
+        const int64_t scan_ns = time_ns + behind_ns;
+        const double scan_t = static_cast<double>(scan_ns) / kSecond;
+        extrapolator.AddPose(scan_ns, {kSpeed * scan_t, 0.0, 0.0}, 0.5);
+      }
+    }
+    if (behind_ns <= PoseExtrapolator2D::kMaxCorrectedExtrapolationNs) {
+      EXPECT_NEAR(extrapolator.odometry_scale(), 1.0 / kOverReport, 1e-9);
+      EXPECT_GT(extrapolator.odometry_scale_metres(), 15.0);
+    } else {
+      EXPECT_EQ(extrapolator.odometry_scale(), 1.0);
+      EXPECT_EQ(extrapolator.odometry_scale_metres(), 0.0);
+    }
+  }
+}
+
 // Without integrate_odometry the scale option has no effect: nothing is learnt and the
 // odometry poses handed out are the odometry's own.
 TEST(PoseExtrapolator2DTest, TheScaleNeedsIntegratedOdometry) {

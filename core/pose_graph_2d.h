@@ -118,9 +118,16 @@ struct PoseGraphOptions2D {
     double huber_scale = 1e1;
     double local_slam_pose_translation_weight = 1e5;
     double local_slam_pose_rotation_weight = 1e5;
-    // Between consecutive nodes that both have an odometry pose; 0 and 0: none.
-    double odometry_translation_weight = 1e5;
-    double odometry_rotation_weight = 1e5;
+    // Between consecutive nodes that both have an odometry pose; 0 and 0: none. Ours: a
+    // tenth of the local SLAM pose's (Cartographer: equal, 1e5). Between two nodes the scan
+    // match is the better measurement wherever the scan holds: the wheels slip, the heading
+    // rate has a bias, and in real time each CAN frame is integrated over its reception
+    // interval, which load makes uneven. At equal weights the graph splits every such error
+    // with local SLAM, node after node. Where the scan does not hold (a corridor), local
+    // SLAM's pose along it comes from the same odometry (integrate_odometry), so there the
+    // weight does not decide.
+    double odometry_translation_weight = 1e4;
+    double odometry_rotation_weight = 1e4;
     int max_num_iterations = 50;  // ceres_solver_options.max_num_iterations
     // Ours: the loss on loop closures and DCS's phi, in the units of the closure's squared
     // weighted error |r|^2 (r = weight * error). 3e5 is where a closure one 5 cm grid cell

@@ -181,8 +181,8 @@ TEST(DemoCli, BenchSlamScoresAGeneratedFloorAndWritesItsWorld) {
             NumberAfter(o.out, "loop_closures"));
   EXPECT_GT(NumberAfter(o.out, "closures_right"), NumberAfter(o.out, "closures_wrong"));
   // docs/benchmarks.md, "Generated office floors": with the odometry's scale learnt, every
-  // floor's shape within 0.06 m (this one 0.056 m aligned, the worst of 20) and no wrong
-  // closure kept.
+  // floor's shape within 0.05 m aligned (this one 0.028 m; 0.056 m with the odometry weighed
+  // as local SLAM) and no wrong closure kept on it.
   EXPECT_LT(NumberAfter(o.out, "ate_aligned_rms_m"), 0.08);
   EXPECT_EQ(NumberAfter(o.out, "closures_wrong_kept"), 0.0);
   EXPECT_NE(o.out.find("\"verdict_judged\": true"), std::string::npos) << o.out;
