@@ -392,7 +392,9 @@ TEST(DaemonConfigTest, ShippedConfigEqualsTheDefaults) {
   config.slam.max_range = -1.0;
   std::string error;
   ASSERT_TRUE(app::LoadDaemonConfig(kShippedPath, &config, &error)) << error;
-  EXPECT_THAT(Differences(config, DaemonConfig{}), IsEmpty());
+  // All but the LIMO's own geometry: its lidar 0.103 m ahead of the chassis centre.
+  EXPECT_THAT(Differences(config, DaemonConfig{}), ElementsAre("slam.laser_mounting.x"));
+  EXPECT_EQ(config.slam.laser_mounting.x, 0.103);
   EXPECT_EQ(config.source_path, kShippedPath);
   std::ifstream in(kShippedPath);
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

@@ -249,7 +249,10 @@ TEST(SlamConfigTest, ShippedConfigEqualsTheDefaults) {
   options.max_range = -1.0;  // must be overwritten
   std::string error;
   ASSERT_TRUE(app::LoadLocalSlamOptions(kConfigPath, &options, &error)) << error;
-  EXPECT_THAT(Differences(options, Options{}), IsEmpty());
+  // All but the LIMO's own geometry: its lidar 0.103 m ahead of the chassis centre.
+  EXPECT_THAT(Differences(options, Options{}),
+              ElementsAre("trajectory_builder_2d.laser_mounting.x"));
+  EXPECT_EQ(options.laser_mounting.x, 0.103);
 }
 
 TEST(SlamConfigTest, ShippedConfigSetsEveryKey) {
@@ -813,7 +816,8 @@ TEST(SlamConfigTest, ShippedConfigEqualsThePoseGraphDefaults) {
   std::string error;
   ASSERT_TRUE(app::LoadSlamOptions(kConfigPath, &options, &error)) << error;
   EXPECT_THAT(PoseGraphDifferences(options.pose_graph, PoseGraphOptions{}), IsEmpty());
-  EXPECT_THAT(Differences(options.local, Options{}), IsEmpty());
+  EXPECT_THAT(Differences(options.local, Options{}),
+              ElementsAre("trajectory_builder_2d.laser_mounting.x"));
 }
 
 TEST(SlamConfigTest, ShippedConfigSetsEveryPoseGraphKey) {
