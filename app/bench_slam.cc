@@ -214,6 +214,8 @@ bool RunLaserBuilding(const sim::GeneratedOffice& office, const std::string& nam
   if (!world) return false;
   sim::LaserLogOptions log_options;
   log_options.seed = figures->seed;
+  log_options.people = options.people;
+  log_options.spurious_return_share = options.spurious_return_share;
   sim::SimulatedLaserLog log;
   if (!sim::SimulateLaserLog(*world, log_options, &log, error)) return false;
 

@@ -47,6 +47,9 @@ struct BenchSlamOptions {
   // kTminiPro: when set, these replace the demo's SLAM options (DefaultDemoSlamOptions and
   // Cartographer's [pose_graph]); the lidar and base models stay the demo's.
   std::optional<SlamOptions> tmini_slam;
+  // kLaser180: people walking and spurious returns in the logs (sim::LaserLogOptions).
+  int people = 0;
+  double spurious_return_share = 0.0;
 };
 
 // A loop closure is right when it agrees with the truth within these (Hess et al.'s bounds

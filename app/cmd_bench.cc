@@ -144,6 +144,12 @@ int RunBenchSlam(const BenchSlamArgs& args) {
     config_name = args.config;
   }
   const bool laser = options.sensor == BenchSensor::kLaser180;
+  if (!laser && (options.people > 0 || options.spurious_return_share > 0.0)) {
+    std::fprintf(stderr,
+                 "limo-mapper bench slam: --people and --spurious-returns need --sensor "
+                 "laser180\n");
+    return kExitUsage;
+  }
   std::vector<BuildingFigures> all;
   if (!args.json) {
     std::printf("bench slam: %d generated office floors from seed %llu, %s, %s, options %s\n",
@@ -152,6 +158,11 @@ int RunBenchSlam(const BenchSlamArgs& args) {
                       : "the T-mini Pro and LIMO base models",
                 options.loop_closure ? "local and global SLAM" : "local SLAM alone",
                 config_name.c_str());
+    if (options.people > 0 || options.spurious_return_share > 0.0) {
+      std::printf(
+          "  in the logs: %d people walking along the path's legs, %.1f%% spurious returns\n",
+          options.people, 100.0 * options.spurious_return_share);
+    }
     std::printf("%6s %11s %5s %7s %5s %9s %9s %9s %6s %9s %15s %15s %6s %14s %10s %6s %6s\n",
                 "seed", "size m", "cross", "path m", "done", "ATE rms", "ATE max", "aligned", "rot",
                 "odom ATE", "rel C / K", "walls / aligned", "loops", "right/bad/kept", "verdict",
@@ -199,9 +210,11 @@ int RunBenchSlam(const BenchSlamArgs& args) {
   const double worst = *std::max_element(ate.begin(), ate.end());
   const double fewest_walls = *std::min_element(walls.begin(), walls.end());
   if (args.json) {
-    std::printf("{\"seed\": %llu, \"sensor\": \"%s\", \"loop_closure\": %s, \"buildings\": [",
-                static_cast<unsigned long long>(options.seed), laser ? "laser180" : "tmini",
-                options.loop_closure ? "true" : "false");
+    std::printf(
+        "{\"seed\": %llu, \"sensor\": \"%s\", \"loop_closure\": %s, \"people\": %d, "
+        "\"spurious_return_share\": %.4f, \"buildings\": [",
+        static_cast<unsigned long long>(options.seed), laser ? "laser180" : "tmini",
+        options.loop_closure ? "true" : "false", options.people, options.spurious_return_share);
     for (std::size_t i = 0; i < all.size(); ++i) {
       const BuildingFigures& f = all[i];
       std::printf(
@@ -321,6 +334,14 @@ void AddBenchCommand(CLI::App& parent, int* exit_code) {
                    "(default: the built-in config/freiburg.toml); tmini, instead of the demo's "
                    "(for instance config/sim-robot.toml)")
       ->check(CLI::ExistingFile);
+  slam->add_option("--people", slam_args->options.people,
+                   "laser180: people walking to and fro along the path's legs in every log")
+      ->check(CLI::Range(0, 100))
+      ->capture_default_str();
+  slam->add_option("--spurious-returns", slam_args->options.spurious_return_share,
+                   "laser180: the share of readings replaced by a spurious shorter range")
+      ->check(CLI::Range(0.0, 0.5))
+      ->capture_default_str();
   slam->callback([slam_args, exit_code] { *exit_code = RunBenchSlam(*slam_args); });
 }
 

@@ -38,6 +38,15 @@ bool CheckOptions(const LaserLogOptions& o, std::string* error) {
     *error = "laser log: beams must be in [2, 1440], is " + std::to_string(o.beams);
     return false;
   }
+  if (o.people < 0 || o.people > 1000) {
+    *error = "laser log: people must be in [0, 1000], is " + std::to_string(o.people);
+    return false;
+  }
+  if (!(o.spurious_return_share >= 0.0 && o.spurious_return_share <= 0.5)) {
+    *error = "laser log: spurious_return_share must be in [0, 0.5], is " +
+             std::to_string(o.spurious_return_share);
+    return false;
+  }
   return positive(o.rate_hz, "rate_hz") && positive(o.max_range_m, "max_range_m") &&
          non_negative(o.range_noise_m, "range_noise_m") &&
          non_negative(o.min_incidence_cos, "min_incidence_cos") &&
@@ -57,13 +66,90 @@ bool CheckOptions(const LaserLogOptions& o, std::string* error) {
          non_negative(o.max_seconds, "max_seconds");
 }
 
+constexpr double kPersonRadius = 0.25;
+// Nearer than this to the laser a person has stepped aside (the robot would stop).
+constexpr double kPersonClearance = 0.6;
+
+// People walking to and fro along the path's legs (from the start through every waypoint).
+class People {
+ public:
+  People(const WorldFile& world, int count, uint64_t seed) : rng_(seed * 0x94d049bb133111ebULL) {
+    Vec2 from{world.start.x, world.start.y};
+    for (const Vec2& w : world.waypoints) {
+      const double length = std::hypot(w.x - from.x, w.y - from.y);
+      if (length > 1.0) legs_.push_back({from, w, length});
+      from = w;
+    }
+    if (legs_.empty()) return;
+    for (int i = 0; i < count; ++i) {
+      Person p;
+      p.leg = static_cast<std::size_t>(rng_.Between(0.0, static_cast<double>(legs_.size())));
+      p.leg = std::min(p.leg, legs_.size() - 1);
+      p.phase_m = rng_.Between(0.0, 2.0 * legs_[p.leg].length);
+      p.speed_mps = rng_.Between(0.5, 1.3);
+      p.offset_m = rng_.Between(-0.5, 0.5);  // beside the leg's line
+      people_.push_back(p);
+    }
+  }
+
+  // The nearest person the ray from `origin` along `angle` meets within `max_range`.
+  std::optional<double> Hit(double time_s, const Vec2& origin, double angle,
+                            double max_range) const {
+    std::optional<double> nearest;
+    const double dx = std::cos(angle);
+    const double dy = std::sin(angle);
+    for (const Person& p : people_) {
+      const Vec2 c = Where(p, time_s);
+      const double ox = c.x - origin.x;
+      const double oy = c.y - origin.y;
+      if (std::hypot(ox, oy) < kPersonClearance) continue;
+      const double along = ox * dx + oy * dy;
+      const double across2 = ox * ox + oy * oy - along * along;
+      const double r2 = kPersonRadius * kPersonRadius;
+      if (along <= 0.0 || across2 > r2) continue;
+      const double range = along - std::sqrt(r2 - across2);
+      if (range > 0.0 && range <= max_range && (!nearest || range < *nearest)) nearest = range;
+    }
+    return nearest;
+  }
+
+ private:
+  struct Leg {
+    Vec2 from, to;
+    double length;
+  };
+  struct Person {
+    std::size_t leg = 0;
+    double phase_m = 0.0;
+    double speed_mps = 1.0;
+    double offset_m = 0.0;
+  };
+
+  Vec2 Where(const Person& p, double time_s) const {
+    const Leg& leg = legs_[p.leg];
+    // Back and forth: a triangle wave over twice the leg's length.
+    const double s = std::fmod(p.phase_m + p.speed_mps * time_s, 2.0 * leg.length);
+    const double f = (s <= leg.length ? s : 2.0 * leg.length - s) / leg.length;
+    const double ux = (leg.to.x - leg.from.x) / leg.length;
+    const double uy = (leg.to.y - leg.from.y) / leg.length;
+    return {leg.from.x + f * (leg.to.x - leg.from.x) - uy * p.offset_m,
+            leg.from.y + f * (leg.to.y - leg.from.y) + ux * p.offset_m};
+  }
+
+  SplitMix64 rng_;
+  std::vector<Leg> legs_;
+  std::vector<Person> people_;
+};
+
 class LogWriter {
  public:
   LogWriter(const WorldFile& world, const LaserLogOptions& options, SimulatedLaserLog* log)
       : world_(world),
         options_(options),
         log_(log),
-        noise_(options.seed * 0x9e3779b97f4a7c15ULL + 7) {
+        noise_(options.seed * 0x9e3779b97f4a7c15ULL + 7),
+        clutter_(options.seed * 0xbf58476d1ce4e5b9ULL + 11),
+        people_(world, options.people, options.seed) {
     log_->clf += "# limo-mapper simulated 180-degree laser log (sim::SimulateLaserLog)\n";
   }
 
@@ -78,11 +164,27 @@ class LogWriter {
       double range = options_.no_return_range_m;
       const std::optional<RayHit2D> hit =
           world_.world.CastRay({truth.x, truth.y}, angle, options_.max_range_m);
-      if (hit && hit->reflectivity > 0.0 && hit->incidence_cos >= options_.min_incidence_cos) {
+      const bool wall =
+          hit && hit->reflectivity > 0.0 && hit->incidence_cos >= options_.min_incidence_cos;
+      if (wall) {
         range = std::max(0.001, hit->range + options_.range_noise_m * noise_.Gaussian());
-      } else {
-        ++log_->no_returns;
       }
+      if (options_.people > 0) {
+        const std::optional<double> person =
+            people_.Hit(time_s - options_.start_time_s, {truth.x, truth.y}, angle,
+                        hit ? hit->range : options_.max_range_m);
+        if (person) {
+          range = std::max(0.001, *person + options_.range_noise_m * noise_.Gaussian());
+          ++log_->people_returns;
+        }
+      }
+      if (options_.spurious_return_share > 0.0 &&
+          clutter_.Unit() < options_.spurious_return_share) {
+        const double reach = range < options_.no_return_range_m ? range : options_.max_range_m;
+        range = std::max(0.001, clutter_.Between(0.0, reach));
+        ++log_->spurious_returns;
+      }
+      if (range >= options_.no_return_range_m) ++log_->no_returns;
       std::snprintf(number, sizeof(number), " %.3f", range);
       out += number;
     }
@@ -100,6 +202,8 @@ class LogWriter {
   const LaserLogOptions& options_;
   SimulatedLaserLog* log_;
   SplitMix64 noise_;
+  SplitMix64 clutter_;
+  People people_;
 };
 
 }  // namespace

@@ -22,6 +22,12 @@
 // per 15 deg turned; ACES: +0.4 %, +0.3 deg/m, 0.46 deg rms per 0.38 m, 2.1 deg rms per
 // 15 deg): the run's scale and drift are drawn from the seed within the defaults' bounds.
 //
+// What the Freiburg logs have and a world file does not, on request (both off by default):
+// people walking (`people`: circles of 0.25 m radius going back and forth along the path's
+// legs at 0.5 to 1.3 m/s, each from its own point and direction; the laser sees them, the
+// map must not keep them), and spurious returns (`spurious_return_share` of the readings
+// replaced by a range uniform between 0 and the true one: dust, a cable, a reflection).
+//
 // Units: metres, radians, seconds (the log's ipc_timestamp starts at start_time_s).
 // Threads: any. Allocates: freely (an offline tool).
 
@@ -55,6 +61,9 @@ struct LaserLogOptions {
   double lateral_noise_per_sqrt_m = 0.02;      // m per sqrt(m), across it
   double heading_noise_per_sqrt_m = 0.0128;    // rad per sqrt(m): 0.73 deg per sqrt(m)
   double heading_noise_per_sqrt_rad = 0.068;   // rad per sqrt(rad): 1.8 deg per 15 deg
+  // What the world file does not have (see above); 0 and 0: the world alone.
+  int people = 0;
+  double spurious_return_share = 0.0;
   double start_time_s = 1000.0;
   double settle_seconds = 1.0;  // standing still before and after the path
   // Give up on the path after this much simulated time (0: three times what the path needs
@@ -76,7 +85,9 @@ struct SimulatedLaserLog {
   bool path_completed = false;
   double translation_scale_error = 0.0;  // the run's
   double heading_drift_rad_per_m = 0.0;
-  int no_returns = 0;  // readings written as no return
+  int no_returns = 0;        // readings written as no return
+  int people_returns = 0;    // readings that ended on a person
+  int spurious_returns = 0;  // readings replaced by a spurious range
 };
 
 // False with *error when the options are out of range or the world has no waypoints.

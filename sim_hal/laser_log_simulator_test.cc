@@ -163,6 +163,57 @@ TEST(LaserLogSimulatorTest, TheSeedDecidesTheLog) {
   EXPECT_NE(a.clf, c.clf);
 }
 
+// People and spurious returns only ever shorten a reading: without noise every reading is the
+// world's range or shorter (a no-return may become a return), the changed ones are what the
+// log counts, and the options' bounds are named.
+TEST(LaserLogSimulatorTest, PeopleAndSpuriousReturnsShortenReadingsAsCounted) {
+  const WorldFile world = Parse(kCorridor);
+  LaserLogOptions o = Exact();
+  SimulatedLaserLog plain;
+  std::string error;
+  ASSERT_TRUE(SimulateLaserLog(world, o, &plain, &error)) << error;
+  EXPECT_EQ(plain.people_returns, 0);
+  EXPECT_EQ(plain.spurious_returns, 0);
+  o.people = 4;
+  o.spurious_return_share = 0.02;
+  SimulatedLaserLog busy;
+  ASSERT_TRUE(SimulateLaserLog(world, o, &busy, &error)) << error;
+  ASSERT_EQ(busy.scans.size(), plain.scans.size());
+  EXPECT_GT(busy.people_returns, 100);
+  const int readings = static_cast<int>(plain.scans.size()) * o.beams;
+  EXPECT_NEAR(busy.spurious_returns, 0.02 * readings, 0.005 * readings);
+
+  CarmenLogReader plain_reader;
+  CarmenLogReader busy_reader;
+  ASSERT_EQ(plain_reader.Open(WriteLog(plain.clf, "plain.clf")), CarmenStatus::kOk);
+  ASSERT_EQ(busy_reader.Open(WriteLog(busy.clf, "busy.clf")), CarmenStatus::kOk);
+  CarmenRecord a;
+  CarmenRecord b;
+  int shorter = 0;
+  int longer = 0;
+  while (plain_reader.Next(&a) == CarmenStatus::kOk) {
+    ASSERT_EQ(busy_reader.Next(&b), CarmenStatus::kOk);
+    for (std::size_t i = 0; i < a.laser.scan.beams.size(); ++i) {
+      const float world_range = a.laser.scan.beams[i].range_m;  // 0: no return
+      const float range = b.laser.scan.beams[i].range_m;
+      if (range == world_range) continue;
+      if (world_range != 0.0f && (range == 0.0f || range > world_range + 1e-3f)) ++longer;
+      ++shorter;
+    }
+  }
+  EXPECT_EQ(longer, 0);
+  // Every changed reading is counted; a few counted ones land on the same range by chance.
+  EXPECT_LE(shorter, busy.people_returns + busy.spurious_returns);
+  EXPECT_GT(shorter, (busy.people_returns + busy.spurious_returns) * 9 / 10);
+  o.people = -1;
+  EXPECT_FALSE(SimulateLaserLog(world, o, &busy, &error));
+  EXPECT_NE(error.find("people"), std::string::npos) << error;
+  o.people = 0;
+  o.spurious_return_share = 0.9;
+  EXPECT_FALSE(SimulateLaserLog(world, o, &busy, &error));
+  EXPECT_NE(error.find("spurious_return_share"), std::string::npos) << error;
+}
+
 TEST(LaserLogSimulatorTest, BadOptionsAreNamed) {
   const WorldFile world = Parse(kCorridor);
   SimulatedLaserLog log;

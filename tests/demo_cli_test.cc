@@ -250,6 +250,13 @@ TEST(DemoCli, BenchSlamWithTheLaserWritesALogThatReplayAndEvalScoreTheSame) {
   const Outcome bad = RunLimoMapper("bench slam --sensor sonar");
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.all.find("sonar"), std::string::npos) << bad.all;
+  // People and spurious returns belong to the laser's logs.
+  const Outcome people = RunLimoMapper("bench slam --people 3");
+  EXPECT_EQ(people.exit_code, 2);
+  EXPECT_NE(people.all.find("laser180"), std::string::npos) << people.all;
+  const Outcome share = RunLimoMapper("bench slam --sensor laser180 --spurious-returns 0.7");
+  EXPECT_EQ(share.exit_code, 2);
+  EXPECT_NE(share.all.find("--spurious-returns"), std::string::npos) << share.all;
 }
 
 }  // namespace
