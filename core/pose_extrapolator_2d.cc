@@ -216,7 +216,20 @@ solvers::Pose2D PoseExtrapolator2D::OdometryPoseAt(int64_t time_ns) const {
   LIMO_CHECK(num_odometry_ >= 2);
   int hi = 1;
   while (hi < num_odometry_ - 1 && odom_at(hi).time_ns < time_ns) ++hi;
-  const OdometrySample& a = odom_at(hi - 1);
+  int lo = hi - 1;
+  if (time_ns > odom_at(hi).time_ns) {
+    // Beyond the newest: along the last kMinExtrapolationBaselineNs (or all that is kept).
+    while (lo > 0 && odom_at(hi).time_ns - odom_at(lo).time_ns < kMinExtrapolationBaselineNs) {
+      --lo;
+    }
+  } else if (time_ns < odom_at(lo).time_ns) {
+    // Before the oldest: along the first kMinExtrapolationBaselineNs.
+    while (hi < num_odometry_ - 1 &&
+           odom_at(hi).time_ns - odom_at(lo).time_ns < kMinExtrapolationBaselineNs) {
+      ++hi;
+    }
+  }
+  const OdometrySample& a = odom_at(lo);
   const OdometrySample& b = odom_at(hi);
   const solvers::Pose2D pa = FromSample(a);
   if (b.time_ns == a.time_ns) return FromSample(b);

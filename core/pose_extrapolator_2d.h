@@ -80,6 +80,7 @@ class PoseExtrapolator2D {
   // odometry at 50 Hz, the chassis frames' nominal rate); a longer gap restarts it (a new
   // epoch).
   static constexpr int64_t kMaxCorrectedExtrapolationNs = 100'000'000;
+  static constexpr int64_t kMinExtrapolationBaselineNs = 20'000'000;
 
   explicit PoseExtrapolator2D(const PoseExtrapolatorOptions2D& options);
 
@@ -136,7 +137,10 @@ class PoseExtrapolator2D {
   void TrimOdometry();
   void UpdatePoseVelocity();
   double YawRate() const;
-  // The odometry pose at `time_ns` (interpolated, or extrapolated from the last two samples).
+  // The odometry pose at `time_ns`: interpolated between the samples around `time_ns`; outside them
+  // extrapolated along the motion between the outermost sample and the next one at least
+  // kMinExtrapolationBaselineNs from it (two sources' samples can be microseconds apart: their
+  // difference is no rate).
   solvers::Pose2D OdometryPoseAt(int64_t time_ns) const;
 
   const PoseExtrapolatorOptions2D options_;

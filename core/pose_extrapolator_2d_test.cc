@@ -86,6 +86,36 @@ TEST(PoseExtrapolator2DTest, IntegratedOdometryFollowsAnArc) {
   }
 }
 
+// The chassis gives a sample per frame of two sources (motion state and gyro), so two samples
+// can be microseconds apart, their headings a rounding apart. Beyond the newest sample the
+// prediction extrapolates along at least kMinExtrapolationBaselineNs of the odometry, not
+// along those two: turning at 0.5 rad/s, 4 ms beyond the newest sample it is within 0.02 deg
+// of the turn (along the last two samples it was 4 deg off).
+TEST(PoseExtrapolator2DTest, ExtrapolatesAlongABaselineNotAlongTwoCoincidentSamples) {
+  constexpr double kRate = 0.5;  // rad/s
+  PoseExtrapolatorOptions2D options;
+  options.integrate_odometry = true;
+  options.estimate_odometry_scale = false;
+  PoseExtrapolator2D extrapolator(options);
+  extrapolator.AddPose(0, {0.0, 0.0, 0.0});
+  int64_t newest = 0;
+  for (int i = 0; i <= 10; ++i) {
+    const int64_t t = static_cast<int64_t>(i) * kSecond / 100;  // 100 Hz
+    extrapolator.AddOdometry(Odom(t, 0.0, 0.0, kRate * static_cast<double>(t) / kSecond));
+    // The other source's sample 10 us later, its heading 0.01 deg ahead.
+    const int64_t u = t + 10'000;
+    extrapolator.AddOdometry(
+        Odom(u, 0.0, 0.0, kRate * static_cast<double>(u) / kSecond + 0.01 * M_PI / 180.0));
+    newest = u;
+  }
+  const int64_t ahead = newest + 4'000'000;
+  const double expected = kRate * static_cast<double>(ahead) / kSecond;
+  // Within twice the newest sample's own 0.01 deg.
+  EXPECT_NEAR(extrapolator.ExtrapolatePose(ahead).theta, expected, 0.02 * M_PI / 180.0);
+  // Between the samples it interpolates as before.
+  EXPECT_NEAR(extrapolator.ExtrapolatePose(kSecond / 20).theta, kRate * 0.05, 1e-9);
+}
+
 // Odometry that reports 5 % more than the robot drives (a wheel slip): with the scale
 // estimate, poses matched in well-held scans (ratio 0.5) teach it the scale, and the
 // prediction and the corrected odometry then follow the robot; from corridor-like scans

@@ -19,19 +19,4 @@ if(TARGET daemon_test)
   endforeach()
   target_include_directories(daemon_test PRIVATE "${PROJECT_SOURCE_DIR}")
   target_include_directories(daemon_faults_test PRIVATE "${PROJECT_SOURCE_DIR}")
-  # The end-to-end map is measured with the daemon on a machine of its own, as on the robot:
-  # no other test beside it. Starved of the CPU (a sanitizer suite beside it) its map can
-  # break at the start of a turn (docs/benchmarks.md, "Daemon"), which this test does not
-  # measure.
-  set(serial_script "${CMAKE_CURRENT_BINARY_DIR}/daemon_test_serial.cmake")
-  file(WRITE "${serial_script}"
-       "if(daemon_test_TESTS)
-"
-       "  set_tests_properties(DaemonTest.MapsTheFurnishedRoomAndItsRecordingReplaysToTheSameTrajectory
-"
-       "                       PROPERTIES RUN_SERIAL TRUE)
-"
-       "endif()
-")
-  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${serial_script}")
 endif()
