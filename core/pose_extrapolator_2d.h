@@ -80,6 +80,8 @@ class PoseExtrapolator2D {
   // odometry at 50 Hz, the chassis frames' nominal rate); a longer gap restarts it (a new
   // epoch).
   static constexpr int64_t kMaxCorrectedExtrapolationNs = 100'000'000;
+  // One period of the chassis' motion-state frames (50 Hz): the shortest span a rate is
+  // taken over when extrapolating the odometry (OdometryPoseAt).
   static constexpr int64_t kMinExtrapolationBaselineNs = 20'000'000;
 
   explicit PoseExtrapolator2D(const PoseExtrapolatorOptions2D& options);
