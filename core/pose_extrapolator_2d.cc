@@ -64,13 +64,8 @@ void PoseExtrapolator2D::AddPose(int64_t time_ns, const solvers::Pose2D& pose,
     return;
   }
   if (EstimatesScale()) {
-    // The step since the last pose at the scale in use so far, then the estimate. The
-    // odometry must reach back to the last pose; a pose at most kMaxCorrectedExtrapolationNs
-    // newer than its newest sample (in real time the wheels report at their own rate) takes
-    // the step extrapolated along the last two samples, as the prediction does.
-    const bool covered =
-        num_poses_ > 0 && num_odometry_ >= 2 && last_pose_time_ns() >= odom_at(0).time_ns &&
-        time_ns - odom_at(num_odometry_ - 1).time_ns <= kMaxCorrectedExtrapolationNs;
+    // The step since the last pose at the scale in use so far, then the estimate.
+    const bool covered = num_poses_ > 0 && OdometryReaches(last_pose_time_ns(), time_ns);
     if (covered && corrected_valid_) {
       solvers::Pose2D step = Between(OdometryPoseAt(last_pose_time_ns()), OdometryPoseAt(time_ns));
       step.x *= odometry_scale_;
@@ -105,14 +100,7 @@ void PoseExtrapolator2D::UpdateOdometryScale(int64_t time_ns, const solvers::Pos
     return;
   }
   const TimedPose& last = pose_at(num_poses_ - 1);
-  // The odometry must cover the interval as the corrected odometry's steps need it: from
-  // the last pose to at most kMaxCorrectedExtrapolationNs beyond its newest sample (in real
-  // time a scan is newer than the wheels' last report).
-  const int64_t newest_odometry = odom_at(num_odometry_ - 1).time_ns;
-  if (last.time_ns < odom_at(0).time_ns ||
-      time_ns - newest_odometry > kMaxCorrectedExtrapolationNs || time_ns <= last.time_ns) {
-    return;
-  }
+  if (time_ns <= last.time_ns || !OdometryReaches(last.time_ns, time_ns)) return;
   const solvers::Pose2D m = Between(last.pose, pose);
   const solvers::Pose2D o = Between(OdometryPoseAt(last.time_ns), OdometryPoseAt(time_ns));
   const double distance = std::hypot(o.x, o.y);
@@ -124,6 +112,11 @@ void PoseExtrapolator2D::UpdateOdometryScale(int64_t time_ns, const solvers::Pos
   if (scale_metres_ >= kScaleMinMetres && scale_oo_ > 0.0) {
     odometry_scale_ = std::clamp(scale_mo_ / scale_oo_, kMinOdometryScale, kMaxOdometryScale);
   }
+}
+
+bool PoseExtrapolator2D::OdometryReaches(int64_t from_ns, int64_t to_ns) const {
+  return num_odometry_ >= 2 && from_ns >= odom_at(0).time_ns &&
+         to_ns - odom_at(num_odometry_ - 1).time_ns <= kMaxCorrectedExtrapolationNs;
 }
 
 void PoseExtrapolator2D::TrimPoses() {

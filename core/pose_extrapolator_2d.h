@@ -137,6 +137,10 @@ class PoseExtrapolator2D {
   }
   void TrimPoses();
   void TrimOdometry();
+  // The odometry covers [from_ns, to_ns] as the corrected odometry's steps and the scale
+  // estimate need it: back to from_ns, and to_ns at most kMaxCorrectedExtrapolationNs beyond
+  // its newest sample (in real time a scan is newer than the wheels' last report).
+  bool OdometryReaches(int64_t from_ns, int64_t to_ns) const;
   void UpdatePoseVelocity();
   double YawRate() const;
   // The odometry pose at `time_ns`: interpolated between the samples around `time_ns`; outside them
