@@ -47,6 +47,8 @@ limo_test(NAME slam_config_test SOURCES slam_config_test.cc slam_config.cc toml_
 limo_test(NAME daemon_config_test SOURCES daemon_config_test.cc daemon_config.cc slam_config.cc
           toml_limits.cc LIBS limo_app LABELS config)
 # The bounded pre-check of TOML text (depth, line length, size) before toml++ parses it.
+# How bench slam judges a loop closure against the truth.
+limo_test(NAME bench_slam_test SOURCES bench_slam_test.cc LIBS limo_app LABELS slam)
 limo_test(NAME toml_limits_test SOURCES toml_limits_test.cc toml_limits.cc slam_config.cc
           daemon_config.cc LIBS limo_app LABELS config)
 # Whether a valid config can run here (memory of the capacities, output folder).

@@ -388,20 +388,22 @@ TruthClosures CountClosuresAgainstTruth(
     }
     const solvers::Pose2D measured =
         core::Compose2D(core::Inverse2D(it->second->relative), c.relative);
-    const solvers::Pose2D error =
-        core::Compose2D(core::Inverse2D(core::Between2D(*tk, *tj)), measured);
-    const auto within = [](const solvers::Pose2D& e) {
-      return std::hypot(e.x, e.y) <= kTruthClosureTranslationM &&
-             std::abs(core::NormalizeAngle2D(e.theta)) <= kTruthClosureRotationRad;
-    };
-    if (within(error)) {
-      ++out.right;
-      continue;
-    }
-    ++out.wrong;
     const solvers::Pose2D optimized =
-        core::Between2D(graph.submap_global_pose(c.submap_or_node), graph.node_global_pose(c.node));
-    if (within(core::Compose2D(core::Inverse2D(optimized), c.relative))) ++out.wrong_kept;
+        core::Between2D(graph.node_global_pose(it->second->node), graph.node_global_pose(c.node));
+    switch (JudgeClosureAgainstTruth(measured, optimized, core::Between2D(*tk, *tj))) {
+      case ClosureAgainstTruth::kRight:
+        ++out.right;
+        break;
+      case ClosureAgainstTruth::kWrongKept:
+        ++out.wrong_kept;
+        [[fallthrough]];
+      case ClosureAgainstTruth::kWrongSatisfied:
+        ++out.wrong_satisfied;
+        [[fallthrough]];
+      case ClosureAgainstTruth::kWrong:
+        ++out.wrong;
+        break;
+    }
   }
   return out;
 }

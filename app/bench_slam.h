@@ -21,6 +21,7 @@
 // Units: metres, degrees. Threads: the caller's (and the pose graph's worker). Allocates:
 // freely (an offline tool).
 
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -30,6 +31,7 @@
 
 #include "app/slam_config.h"
 #include "core/pose_graph_2d.h"
+#include "core/rigid_2d.h"
 
 namespace app {
 
@@ -57,20 +59,49 @@ struct BenchSlamOptions {
 inline constexpr double kTruthClosureTranslationM = 0.2;
 inline constexpr double kTruthClosureRotationRad = 1.0 * 3.14159265358979323846 / 180.0;
 
+// One loop closure against the truth, all three as the relative pose of the same two nodes k
+// and j: the closure's measurement, the final graph's and the true one.
+//   kRight: the closure agrees with the truth within the bounds;
+//   kWrong: it does not, and the graph does not satisfy it (the robust loss let it go, or
+//           the other constraints outvoted it);
+//   kWrongSatisfied: wrong, and the graph agrees with it within the bounds, as it does with
+//           the truth (a closure just beyond the bounds, 0.21 m off say, and a graph between);
+//   kWrongKept: wrong, the graph agrees with it and not with the truth: it bent the map.
+enum class ClosureAgainstTruth { kRight, kWrong, kWrongSatisfied, kWrongKept };
+inline bool WithinTruthClosureBounds(const solvers::Pose2D& error) {
+  return std::hypot(error.x, error.y) <= kTruthClosureTranslationM &&
+         std::abs(core::NormalizeAngle2D(error.theta)) <= kTruthClosureRotationRad;
+}
+inline ClosureAgainstTruth JudgeClosureAgainstTruth(const solvers::Pose2D& measured,
+                                                    const solvers::Pose2D& graph,
+                                                    const solvers::Pose2D& truth) {
+  const solvers::Pose2D truth_inverse = core::Inverse2D(truth);
+  if (WithinTruthClosureBounds(core::Compose2D(truth_inverse, measured))) {
+    return ClosureAgainstTruth::kRight;
+  }
+  if (!WithinTruthClosureBounds(core::Compose2D(core::Inverse2D(measured), graph))) {
+    return ClosureAgainstTruth::kWrong;
+  }
+  return WithinTruthClosureBounds(core::Compose2D(truth_inverse, graph))
+             ? ClosureAgainstTruth::kWrongSatisfied
+             : ClosureAgainstTruth::kWrongKept;
+}
+
 struct TruthClosures {
   int right = 0;
   int wrong = 0;
-  // Wrong ones the final graph satisfies within the same bounds: they bent the map (the
-  // rest the robust loss left unsatisfied, outvoted by the other constraints).
+  // Wrong ones the final graph satisfies within the same bounds (kWrongSatisfied and
+  // kWrongKept), and of those the ones it follows away from the truth (kWrongKept).
+  int wrong_satisfied = 0;
   int wrong_kept = 0;
   int unknown = 0;  // no truth for one of its nodes
 };
 
 // The graph's loop closures against the truth: closure (submap s, node j) is compared, through
 // the intra-submap constraint of s's first node k, as the relative pose of k and j
-// (z_sk^-1 z_sj) with the true one (truth(k)^-1 truth(j)); a wrong one is kept when the
-// optimized submap and node poses agree with it within the bounds. truth: a node's time
-// (pipeline time) to its true pose, nullopt when unknown. After Finish().
+// (z_sk^-1 z_sj) with the true one (truth(k)^-1 truth(j)) and the optimized one (k^-1 j):
+// JudgeClosureAgainstTruth. truth: a node's time (pipeline time) to its true pose, nullopt
+// when unknown. After Finish().
 // The rigid motion A minimising sum |A estimate_i - truth_i|^2 over the positions (closed
 // form: the centroids, then the angle of sum cross / sum dot of the centred points).
 solvers::Pose2D AlignRigid2D(std::span<const solvers::Pose2D> estimate,

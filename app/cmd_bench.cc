@@ -163,10 +163,10 @@ int RunBenchSlam(const BenchSlamArgs& args) {
           "  in the logs: %d people walking along the path's legs, %.1f%% spurious returns\n",
           options.people, 100.0 * options.spurious_return_share);
     }
-    std::printf("%6s %11s %5s %7s %5s %9s %9s %9s %6s %9s %15s %15s %6s %14s %10s %6s %6s\n",
+    std::printf("%6s %11s %5s %7s %5s %9s %9s %9s %6s %9s %15s %15s %6s %17s %10s %6s %6s\n",
                 "seed", "size m", "cross", "path m", "done", "ATE rms", "ATE max", "aligned", "rot",
-                "odom ATE", "rel C / K", "walls / aligned", "loops", "right/bad/kept", "verdict",
-                "weak", "speed");
+                "odom ATE", "rel C / K", "walls / aligned", "loops", "right/bad/sat/kept",
+                "verdict", "weak", "speed");
   }
   for (int i = 0; i < options.buildings; ++i) {
     BuildingFigures f;
@@ -179,14 +179,14 @@ int RunBenchSlam(const BenchSlamArgs& args) {
     if (!args.json) {
       std::printf(
           "%6llu %5.1fx%-5.1f %5s %7.1f %5s %7.3f m %7.3f m %7.3f m %5.2f° %7.3f m %6.3f/%6.3f m "
-          "%5.1f%%/%5.1f%% %6llu %4d/%-3d/%-3d %10s %5.1f%% %5.0fx\n",
+          "%5.1f%%/%5.1f%% %6llu %4d/%-3d/%-3d/%-2d %10s %5.1f%% %5.0fx\n",
           static_cast<unsigned long long>(f.seed), f.length_m, f.width_m,
           f.cross_corridor ? "yes" : "no", f.path_m, f.path_completed ? "yes" : "no", f.ate_rms_m,
           f.ate_max_m, f.ate_aligned_rms_m, f.rotation_rms_deg, f.odometry_ate_rms_m,
           f.relative_trans_m, f.relative_trans_kuemmerle_m, 100.0 * f.walls_within,
           100.0 * f.walls_within_aligned, static_cast<unsigned long long>(f.loop_closures),
-          f.truth_closures.right, f.truth_closures.wrong, f.truth_closures.wrong_kept,
-          VerdictText(f), 100.0 * f.weak_share,
+          f.truth_closures.right, f.truth_closures.wrong, f.truth_closures.wrong_satisfied,
+          f.truth_closures.wrong_kept, VerdictText(f), 100.0 * f.weak_share,
           f.wall_seconds > 0.0 ? f.sim_seconds / f.wall_seconds : 0.0);
       std::fflush(stdout);
     }
@@ -195,6 +195,7 @@ int RunBenchSlam(const BenchSlamArgs& args) {
   std::vector<double> aligned;
   std::vector<double> walls;
   int wrong = 0;
+  int wrong_satisfied = 0;
   int wrong_kept = 0;
   int consistent = 0;
   int judged = 0;
@@ -203,6 +204,7 @@ int RunBenchSlam(const BenchSlamArgs& args) {
     aligned.push_back(f.ate_aligned_rms_m);
     walls.push_back(f.walls_within);
     wrong += f.truth_closures.wrong;
+    wrong_satisfied += f.truth_closures.wrong_satisfied;
     wrong_kept += f.truth_closures.wrong_kept;
     consistent += f.consistent ? 1 : 0;
     judged += f.judged ? 1 : 0;
@@ -226,7 +228,8 @@ int RunBenchSlam(const BenchSlamArgs& args) {
           "\"relations\": %d, \"relative_trans_m\": %.4f, \"relative_trans_kuemmerle_m\": %.4f, "
           "\"relative_rot_deg\": %.3f, \"walls_within\": %.4f, "
           "\"loop_closures\": %llu, \"closures_right\": %d, \"closures_wrong\": %d, "
-          "\"closures_wrong_kept\": %d, \"closures_unknown\": %d, \"verdict_judged\": %s, "
+          "\"closures_wrong_satisfied\": %d, \"closures_wrong_kept\": %d, "
+          "\"closures_unknown\": %d, \"verdict_judged\": %s, "
           "\"consistent\": %s, "
           "\"disagreeing_places\": %d, \"disagreeing_share\": %.4f, "
           "\"weakly_constrained_share\": %.4f}",
@@ -236,32 +239,34 @@ int RunBenchSlam(const BenchSlamArgs& args) {
           f.odometry_ate_rms_m, f.ate_aligned_rms_m, f.walls_within_aligned, f.relations,
           f.relative_trans_m, f.relative_trans_kuemmerle_m, f.relative_rot_deg, f.walls_within,
           static_cast<unsigned long long>(f.loop_closures), f.truth_closures.right,
-          f.truth_closures.wrong, f.truth_closures.wrong_kept, f.truth_closures.unknown,
-          f.judged ? "true" : "false", f.consistent ? "true" : "false", f.disagreeing_places,
-          f.disagreeing_share, f.weak_share);
+          f.truth_closures.wrong, f.truth_closures.wrong_satisfied, f.truth_closures.wrong_kept,
+          f.truth_closures.unknown, f.judged ? "true" : "false", f.consistent ? "true" : "false",
+          f.disagreeing_places, f.disagreeing_share, f.weak_share);
     }
     std::printf(
         "], \"median_ate_rms_m\": %.4f, \"worst_ate_rms_m\": %.4f, "
         "\"median_ate_aligned_rms_m\": %.4f, \"worst_ate_aligned_rms_m\": %.4f, "
         "\"median_walls_within\": %.4f, \"fewest_walls_within\": %.4f, "
-        "\"closures_wrong\": %d, \"closures_wrong_kept\": %d, \"judged_buildings\": %d, "
+        "\"closures_wrong\": %d, \"closures_wrong_satisfied\": %d, "
+        "\"closures_wrong_kept\": %d, \"judged_buildings\": %d, "
         "\"consistent_buildings\": %d}\n",
         Median(ate), worst, Median(aligned), *std::max_element(aligned.begin(), aligned.end()),
-        Median(walls), fewest_walls, wrong, wrong_kept, judged, consistent);
+        Median(walls), fewest_walls, wrong, wrong_satisfied, wrong_kept, judged, consistent);
   } else {
     std::printf(
         "ATE rms: median %.3f m, worst %.3f m (aligned: %.3f m, %.3f m); walls within 10 cm: "
         "median %.1f%%, fewest "
-        "%.1f%%; %d wrong loop closures in all, %d of them kept by the final graph; %s\n"
+        "%.1f%%; %d wrong loop closures in all, %d of them satisfied by the final graph, %d "
+        "kept (the graph follows them away from the truth); %s\n"
         "(aligned: after the rigid motion that best fits the trajectory to the truth; rel C / K: "
         "mean relation error in Cartographer's and Kuemmerle's composition, %s; "
         "walls: the share of the map's occupied cells within 10 cm of the world's walls, as "
-        "placed and aligned; right/bad/kept: loop closures within 20 cm and 1 deg of the truth, "
-        "not, and wrong "
-        "but satisfied by the final graph; weak: scans "
+        "placed and aligned; right/bad/sat/kept: loop closures within 20 cm and 1 deg of the "
+        "truth, not, wrong but satisfied by the final graph within the same bounds, and of "
+        "those the ones where the graph is outside the bounds of the truth; weak: scans "
         "below a translation information ratio of 0.05)\n",
         Median(ate), worst, Median(aligned), *std::max_element(aligned.begin(), aligned.end()),
-        100.0 * Median(walls), 100.0 * fewest_walls, wrong, wrong_kept,
+        100.0 * Median(walls), 100.0 * fewest_walls, wrong, wrong_satisfied, wrong_kept,
         (judged == 0 ? std::string("no map verdict (local SLAM alone on the T-mini Pro floors)")
                      : std::to_string(consistent) + " of " + std::to_string(judged) +
                            " maps judged consistent by the map verdict")

@@ -185,6 +185,8 @@ TEST(DemoCli, BenchSlamScoresAGeneratedFloorAndWritesItsWorld) {
   // as local SLAM) and no wrong closure kept on it.
   EXPECT_LT(NumberAfter(o.out, "ate_aligned_rms_m"), 0.08);
   EXPECT_EQ(NumberAfter(o.out, "closures_wrong_kept"), 0.0);
+  EXPECT_GE(NumberAfter(o.out, "closures_wrong_satisfied"), 0.0) << o.out;
+  EXPECT_LE(NumberAfter(o.out, "closures_wrong_satisfied"), NumberAfter(o.out, "closures_wrong"));
   EXPECT_NE(o.out.find("\"verdict_judged\": true"), std::string::npos) << o.out;
   const std::string world = out_dir + "/office-17.world";
   ASSERT_TRUE(std::filesystem::is_regular_file(world));
@@ -226,6 +228,8 @@ TEST(DemoCli, BenchSlamWithTheLaserWritesALogThatReplayAndEvalScoreTheSame) {
   EXPECT_LT(NumberAfter(o.out, "ate_rms_m"), 0.2 * NumberAfter(o.out, "odometry_ate_rms_m"));
   EXPECT_LT(NumberAfter(o.out, "ate_aligned_rms_m"), 0.1);
   EXPECT_EQ(NumberAfter(o.out, "closures_wrong_kept"), 0.0);
+  EXPECT_GE(NumberAfter(o.out, "closures_wrong_satisfied"), 0.0) << o.out;
+  EXPECT_LE(NumberAfter(o.out, "closures_wrong_satisfied"), NumberAfter(o.out, "closures_wrong"));
   const std::string log = out_dir + "/office-3.clf";
   const std::string relations = out_dir + "/office-3.relations";
   ASSERT_TRUE(std::filesystem::is_regular_file(log));
