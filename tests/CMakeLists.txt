@@ -75,7 +75,7 @@ endif()
 # world (a shortened path).
 limo_test(NAME demo_test SOURCES demo_test.cc ${PROJECT_SOURCE_DIR}/app/demo_sim.cc
           LIBS limo_app LABELS demo)
-# The demo over the whole office floor (minutes under the sanitizers: label long).
+# The demo over the whole office floor (label long: 14 s under the sanitizers).
 limo_test(NAME demo_long_test SOURCES demo_long_test.cc ${PROJECT_SOURCE_DIR}/app/demo_sim.cc
           LIBS limo_app LABELS demo long)
 limo_test(NAME demo_cli_test SOURCES demo_cli_test.cc LABELS demo cli)

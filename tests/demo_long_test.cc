@@ -1,7 +1,6 @@
 // The simulated demo over a whole long path: the office floor driven twice round with the
-// robot's SLAM. About 5 s in the Release build and minutes under the sanitizers, so it has
-// the label `long`, which the sanitizer run leaves out (the short demo runs of demo_test,
-// global SLAM included, run there).
+// robot's SLAM. About 5 s in the Release build and 14 s under the sanitizers (-O1); the label
+// `long` says so (ctest -LE long leaves it out).
 
 #include <gtest/gtest.h>
 
