@@ -204,6 +204,9 @@ int RunReplayCommand(const ReplayArgs& args) {
   ReplayOutputs outputs;
   if (!WriteReplayOutputs(args.out, result, !args.no_images, &outputs, &error)) {
     std::fprintf(stderr, "limo-mapper replay: %s\n", error.c_str());
+    for (const std::string& file : outputs.files) {
+      std::fprintf(stderr, "limo-mapper replay: written before that: %s\n", file.c_str());
+    }
     return kExitFailure;
   }
   const double factor = result.wall_seconds > 0.0 ? result.data_seconds / result.wall_seconds : 0.0;

@@ -18,6 +18,43 @@
 #include <sstream>
 
 namespace app {
+
+std::string TooLargeMapError(std::span<const core::PlacedSubmap2D> submaps) {
+  double x_lo = INFINITY;
+  double x_hi = -INFINITY;
+  double y_lo = INFINITY;
+  double y_hi = -INFINITY;
+  double resolution = 0.0;
+  for (const core::PlacedSubmap2D& s : submaps) {
+    const core::MapLimits2D& limits = s.grid->limits();
+    if (resolution == 0.0) resolution = limits.resolution();
+    // Cartographer's cells: x indices run along world -y, y indices along world -x.
+    const double width = limits.cell_limits().num_y_cells * limits.resolution();
+    const double height = limits.cell_limits().num_x_cells * limits.resolution();
+    const double c = std::cos(s.local_to_global.theta);
+    const double sn = std::sin(s.local_to_global.theta);
+    for (const double dx : {0.0, -width}) {
+      for (const double dy : {0.0, -height}) {
+        const double px = limits.max().x() + dx;
+        const double py = limits.max().y() + dy;
+        const double gx = s.local_to_global.x + c * px - sn * py;
+        const double gy = s.local_to_global.y + sn * px + c * py;
+        x_lo = std::min(x_lo, gx);
+        x_hi = std::max(x_hi, gx);
+        y_lo = std::min(y_lo, gy);
+        y_hi = std::max(y_hi, gy);
+      }
+    }
+  }
+  char text[320];
+  std::snprintf(text, sizeof(text),
+                "the map is too large to render: its %zu submaps reach over %.4g x %.4g m, "
+                "from (%.4g, %.4g) to (%.4g, %.4g) (at most %lld cells of %.3g m; global SLAM "
+                "placed a submap far off)",
+                submaps.size(), x_hi - x_lo, y_hi - y_lo, x_lo, y_lo, x_hi, y_hi,
+                static_cast<long long>(core::MapRenderer2DOptions{}.max_num_cells), resolution);
+  return text;
+}
 namespace {
 
 namespace fs = std::filesystem;

@@ -99,6 +99,12 @@ struct RosMap {
 // Reads `yaml_path` and the binary PGM (P5, maxval 255) it names, relative to its folder.
 std::optional<RosMap> ReadRosMap(const std::string& yaml_path, std::string* error);
 
+// The error for a map core::MapRenderer2D refused as too large (kTooLarge, default options):
+// how far the placed submaps' grids reach (their union's width and height in metres, at
+// the first submap's resolution, against the renderer's cell limit), which says that global
+// SLAM placed some submap far off.
+std::string TooLargeMapError(std::span<const core::PlacedSubmap2D> submaps);
+
 }  // namespace app
 
 #endif  // LIMO_APP_MAP_FILES_H_

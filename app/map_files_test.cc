@@ -324,5 +324,27 @@ TEST(MapFilesTest, ReaderRejectsTruncatedImages) {
   EXPECT_NE(error.find("missing.yaml"), std::string::npos) << error;
 }
 
+// Two submaps of 5 m x 5 m, the second placed 100 km off along both axes (a trajectory
+// global SLAM threw away): the renderer refuses the map, and the error says how far the submaps
+// reach.
+TEST(MapFilesTest, TooLargeMapErrorSaysHowFarTheSubmapsReach) {
+  const core::MapLimits2D limits(0.05, Eigen::Vector2d(2.5, 2.5), core::CellLimits2D{100, 100});
+  core::ProbabilityGrid2D near(limits);
+  core::ProbabilityGrid2D far(limits);
+  ASSERT_EQ(near.SetProbability(Eigen::Array2i(50, 50), 0.9f), core::GridWriteStatus::kWritten);
+  ASSERT_EQ(far.SetProbability(Eigen::Array2i(50, 50), 0.9f), core::GridWriteStatus::kWritten);
+  const core::PlacedSubmap2D placed[] = {{&near, solvers::Pose2D{}},
+                                         {&far, solvers::Pose2D{1.0e5, 1.0e5, 0.0}}};
+  core::MapRenderer2D renderer;
+  core::OccupancyGrid2D map;
+  ASSERT_EQ(renderer.Render(std::span<const core::PlacedSubmap2D>(placed), &map),
+            core::RenderStatus::kTooLarge);
+  const std::string error = TooLargeMapError(placed);
+  EXPECT_NE(error.find("too large to render"), std::string::npos) << error;
+  EXPECT_NE(error.find("2 submaps reach over 1e+05 x 1e+05 m"), std::string::npos) << error;
+  EXPECT_NE(error.find("from (-2.5, -2.5) to (1e+05, 1e+05)"), std::string::npos) << error;
+  EXPECT_NE(error.find("67108864 cells of 0.05 m"), std::string::npos) << error;
+}
+
 }  // namespace
 }  // namespace app

@@ -176,7 +176,9 @@ bool MapWriter::SaveLocked(std::string* error) {
     }
     const core::RenderStatus render =
         renderer.Render(std::span<const core::PlacedSubmap2D>(placed), &map);
-    if (render == core::RenderStatus::kTooLarge) return fail("the map is too large to render");
+    if (render == core::RenderStatus::kTooLarge) {
+      return fail(TooLargeMapError(std::span<const core::PlacedSubmap2D>(placed)));
+    }
     if (render == core::RenderStatus::kBadPose) return fail("a submap's global pose is not finite");
     if (render == core::RenderStatus::kRendered) {
       if (!WriteRosMap(map, dir, "map", &why)) return fail(why);

@@ -47,7 +47,7 @@ bool RenderPlacedMap(std::span<const core::ProbabilityGrid2D* const> grids,
       *error = "the map is empty: no submap knows a cell";
       return false;
     case core::RenderStatus::kTooLarge:
-      *error = "the map is too large to render";
+      *error = TooLargeMapError(std::span<const core::PlacedSubmap2D>(placed));
       return false;
     case core::RenderStatus::kBadPose:
       *error = "a submap's global pose is not finite";
