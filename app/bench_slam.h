@@ -97,16 +97,16 @@ struct TruthClosures {
   int unknown = 0;  // no truth for one of its nodes
 };
 
-// The graph's loop closures against the truth: closure (submap s, node j) is compared, through
-// the intra-submap constraint of s's first node k, as the relative pose of k and j
-// (z_sk^-1 z_sj) with the true one (truth(k)^-1 truth(j)) and the optimized one (k^-1 j):
-// JudgeClosureAgainstTruth. truth: a node's time (pipeline time) to its true pose, nullopt
-// when unknown. After Finish().
 // The rigid motion A minimising sum |A estimate_i - truth_i|^2 over the positions (closed
 // form: the centroids, then the angle of sum cross / sum dot of the centred points).
 solvers::Pose2D AlignRigid2D(std::span<const solvers::Pose2D> estimate,
                              std::span<const solvers::Pose2D> truth);
 
+// The graph's loop closures against the truth: closure (submap s, node j) is compared, through
+// the intra-submap constraint of s's first node k, as the relative pose of k and j
+// (z_sk^-1 z_sj) with the true one (truth(k)^-1 truth(j)) and the optimized one (k^-1 j):
+// JudgeClosureAgainstTruth. truth: a node's time (pipeline time) to its true pose, nullopt
+// when unknown. After Finish().
 TruthClosures CountClosuresAgainstTruth(
     const core::PoseGraph2D& graph,
     const std::function<std::optional<solvers::Pose2D>(int64_t time_ns)>& truth);
