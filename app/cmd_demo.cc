@@ -42,6 +42,7 @@ struct DemoArgs {
   bool no_loop_closure = false;
   std::string data_dir = "../shared/data";  // where the Freiburg logs may be
   bool skip_dataset = false;
+  uint64_t placement_seed = 0;
 };
 
 // A string as a JSON string literal (the paths we print).
@@ -130,7 +131,8 @@ void PrintJson(const DemoArgs& args, const std::string& world_name, const DemoRe
   const WallMatch& w = r.wall_match;
   const ConstraintSummary constraints = DemoConstraints(r);
   std::printf(
-      "{\"world\": %s, \"solver\": %s, \"scans\": %zu, \"sim_seconds\": %.3f, "
+      "{\"world\": %s, \"placed_start\": {\"x\": %.4f, \"y\": %.4f, \"theta_deg\": %.4f}, "
+      "\"solver\": %s, \"scans\": %zu, \"sim_seconds\": %.3f, "
       "\"wall_seconds\": %.3f, \"path_length_m\": %.3f, \"waypoints_reached\": %d, "
       "\"waypoints_total\": %d, \"path_completed\": %s, \"stopped_by_limit\": %s, "
       "\"loop_closure\": %s, \"loop_closures\": %llu, \"ate\": %s, \"odometry_ate\": %s, "
@@ -142,7 +144,8 @@ void PrintJson(const DemoArgs& args, const std::string& world_name, const DemoRe
       "\"constraint_ratio_median\": %.4f, \"constraint_ratio_p5\": %.4f, "
       "\"weakly_constrained_share\": %.4f, \"out_dir\": %s, "
       "\"files\": %s, \"intel\": %s}\n",
-      JsonString(world_name).c_str(), JsonString(args.solver).c_str(), r.scans.size(),
+      JsonString(world_name).c_str(), r.placed_start.x, r.placed_start.y,
+      r.placed_start.theta * 180.0 / M_PI, JsonString(args.solver).c_str(), r.scans.size(),
       r.sim_seconds, r.wall_seconds, r.path_length_m, r.waypoints_reached, r.waypoints_total,
       r.path_completed ? "true" : "false", r.stopped_by_limit ? "true" : "false",
       r.pose_graph != nullptr ? "true" : "false",
@@ -164,6 +167,13 @@ void PrintText(const std::string& world_name, const DemoResult& r,
   std::printf("demo: %s, %zu scans over %.1f s simulated (%.1f m, %d/%d waypoints) in %.2f s\n",
               world_name.c_str(), r.scans.size(), r.sim_seconds, r.path_length_m,
               r.waypoints_reached, r.waypoints_total, r.wall_seconds);
+  const sim::Pose2D& start = r.world.start;
+  std::printf(
+      "  put down at (%.3f, %.3f) m, %.2f deg: %+.1f cm, %+.1f cm, %+.2f deg off the world's "
+      "start\n",
+      r.placed_start.x, r.placed_start.y, r.placed_start.theta * 180.0 / M_PI,
+      100.0 * (r.placed_start.x - start.x), 100.0 * (r.placed_start.y - start.y),
+      (r.placed_start.theta - start.theta) * 180.0 / M_PI);
   const ConstraintSummary constraints = DemoConstraints(r);
   std::printf(
       "  how well the scans held their translation (lambda_min / lambda_max): median %.3f, "
@@ -319,6 +329,7 @@ int RunSimulatedDemo(const DemoArgs& args) {
   options.max_waypoints = args.waypoints;
   options.max_sim_seconds = args.max_seconds;
   options.pose_graph.enabled = !args.no_loop_closure;
+  options.placement_seed = args.placement_seed;
   options.slam.ceres_scan_matcher.solver =
       args.solver == "ceres" ? core::ScanMatchSolver::kCeres : core::ScanMatchSolver::kStaticLm;
   if (!args.json) {
@@ -390,6 +401,10 @@ void AddDemoCommand(CLI::App& parent, int* exit_code) {
                    "the Intel replay is skipped when they are not there")
       ->capture_default_str();
   demo->add_flag("--skip-dataset", args->skip_dataset, "run the simulation only");
+  demo->add_option("--placement-seed", args->placement_seed,
+                   "0: put the robot down exactly at the world's start; N > 0: up to 3 cm and "
+                   "3 degrees off it, as by hand, drawn from N")
+      ->capture_default_str();
   demo->callback([args, exit_code] { *exit_code = RunSimulatedDemo(*args); });
 }
 

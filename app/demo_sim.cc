@@ -20,6 +20,7 @@
 #include "sim_hal/sim_can_bus.h"
 #include "sim_hal/sim_clock.h"
 #include "sim_hal/sim_serial_port.h"
+#include "sim_hal/split_mix64.h"
 
 namespace app {
 namespace {
@@ -228,6 +229,16 @@ sim::TminiProModelOptions DefaultDemoLidarOptions() {
   return o;
 }
 
+sim::Pose2D PlacedStart(const sim::Pose2D& start, const DemoOptions& options) {
+  if (options.placement_seed == 0) return start;
+  sim::SplitMix64 rng(options.placement_seed);
+  sim::Pose2D placed = start;
+  placed.x += rng.Between(-1.0, 1.0) * options.placement_offset_m;
+  placed.y += rng.Between(-1.0, 1.0) * options.placement_offset_m;
+  placed.theta += rng.Between(-1.0, 1.0) * options.placement_heading_rad;
+  return placed;
+}
+
 double DrivingLimitSeconds(const sim::WorldFile& world, std::size_t num_waypoints,
                            const DemoOptions& options) {
   double length = 0.0;
@@ -384,6 +395,11 @@ bool RunDemoSimulation(const DemoOptions& options, DemoResult* result, std::stri
     *error = "demo options out of range (step 1 ns..10 ms, positive durations and tolerance)";
     return false;
   }
+  if (!(options.placement_offset_m >= 0.0 && options.placement_offset_m <= 1.0) ||
+      !(options.placement_heading_rad >= 0.0 && options.placement_heading_rad <= kPi)) {
+    *error = "demo placement out of range (offset 0..1 m, heading 0..pi rad)";
+    return false;
+  }
   if (options.pose_graph.enabled) {
     if (const std::string_view why = core::ValidatePoseGraphOptions2D(options.pose_graph);
         !why.empty()) {
@@ -406,7 +422,9 @@ bool RunDemoSimulation(const DemoOptions& options, DemoResult* result, std::stri
   truth_history.Reserve(
       static_cast<std::size_t>(std::min(drive_limit_s + 2 * options.settle_seconds + 10.0, 4000.0) *
                                1e9 / static_cast<double>(options.step_ns)));
-  truth_history.Add(0, wf.start);
+  const sim::Pose2D start = PlacedStart(wf.start, options);
+  result->placed_start = start;
+  truth_history.Add(0, start);
   TruthTrajectory lidar_trajectory(truth_history);
 
   sim::SimSerialLink lidar_link(sim::SimSerialLink::Options{16384, 1});
@@ -490,7 +508,7 @@ bool RunDemoSimulation(const DemoOptions& options, DemoResult* result, std::stri
     clock.SetNs(now);
     base->Step(now);
     const sim::LimoBaseTruth truth = base->truth();
-    const sim::Pose2D truth_world = TruthInWorld(wf.start, truth);
+    const sim::Pose2D truth_world = TruthInWorld(start, truth);
     truth_history.Add(now, truth_world);
     chassis.Step(now);
     core::OdometrySample odometry;

@@ -63,6 +63,15 @@ struct DemoOptions {
   double settle_seconds = 1.0;      // standing still before and after the path
   sim::LimoBaseModelOptions base;   // DefaultDemoBaseOptions()
   sim::TminiProModelOptions lidar;  // DefaultDemoLidarOptions()
+  // Where the robot is put down. placement_seed 0: exactly at the world file's start. Else off
+  // it by up to placement_offset_m in x and in y and placement_heading_rad in heading (uniform,
+  // drawn from the seed), as a person puts a real robot down by eye (PlacedStart). Exactly at
+  // a start parallel to walls a whole number of grid cells away (a floor plan in round
+  // metres), those walls lie exactly on cell boundaries of the map's grid, which no real
+  // placement does (docs/benchmarks.md, "Where the robot is put down").
+  uint64_t placement_seed = 0;
+  double placement_offset_m = 0.03;
+  double placement_heading_rad = 3.0 * 3.14159265358979323846 / 180.0;
   // Called about once per simulated second with the simulated time and the scans so far.
   std::function<void(double sim_seconds, uint64_t scans)> progress;
 };
@@ -81,6 +90,9 @@ double DrivingLimitSeconds(const sim::WorldFile& world, std::size_t num_waypoint
                            const DemoOptions& options);
 // All of the above, with `world_path`.
 DemoOptions DefaultDemoOptions(const std::string& world_path);
+// The pose the robot is put down at: `start`, or with placement_seed > 0 `start` moved by the
+// placement draw of `options`.
+sim::Pose2D PlacedStart(const sim::Pose2D& start, const DemoOptions& options);
 
 struct DemoScanRecord {
   int64_t time_ns = 0;  // the scan's last beam
@@ -128,6 +140,7 @@ WallMatch ComputeWallMatch(const core::OccupancyGrid2D& map, const sim::World2D&
 
 struct DemoResult {
   sim::WorldFile world;
+  sim::Pose2D placed_start;           // where the robot was put down (PlacedStart), in the world
   std::vector<DemoScanRecord> scans;  // every scan the pipeline gave a pose for
   sim::Pose2D world_from_local;       // the true tracking pose at the first scan
   TrajectoryError slam_error;

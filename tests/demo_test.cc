@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -132,6 +133,72 @@ TEST(DemoTest, RunsAreBitIdentical) {
     differs = std::memcmp(&a.scans[i].slam, &c.scans[i].slam, sizeof(sim::Pose2D)) != 0;
   }
   EXPECT_TRUE(differs);
+}
+
+// The heading error (rms, degrees) of local SLAM from 10 s to 60 s of driving along a corridor
+// 3 m wide whose walls lie 1.5 m, a whole number of 5 cm cells, either side of the world's
+// start, parallel to its heading.
+double CorridorHeadingErrorDeg(bool exact_start) {
+  DemoOptions o = DefaultDemoOptions("corridor.world");
+  o.world_text =
+      "reflectivity 0.8\n"
+      "wall 0 0 60 0\nwall 0 3 60 3\nwall 0 0 0 3\nwall 60 0 60 3\n"
+      "start 6 1.5 0\nwaypoint 40 1.5\n";
+  o.pose_graph.enabled = false;
+  o.placement_seed = exact_start ? 0 : 1;
+  DemoResult r;
+  std::string error;
+  EXPECT_TRUE(RunDemoSimulation(o, &r, &error)) << error;
+  EXPECT_TRUE(r.path_completed);
+  if (r.scans.empty()) return 1e9;
+  double sum = 0.0;
+  int n = 0;
+  const int64_t from_ns = r.scans.front().time_ns + 10'000'000'000;
+  const int64_t to_ns = r.scans.front().time_ns + 60'000'000'000;
+  for (const DemoScanRecord& s : r.scans) {
+    if (s.time_ns < from_ns || s.time_ns > to_ns) continue;
+    const double d = s.slam.theta - s.truth.theta;
+    const double deg = std::atan2(std::sin(d), std::cos(d)) * 180.0 / M_PI;
+    sum += deg * deg;
+    ++n;
+  }
+  EXPECT_GT(n, 450);
+  const double rms_deg = std::sqrt(sum / std::max(n, 1));
+  std::printf("corridor, %s: heading error from 10 s to 60 s, rms %.4f deg over %d scans\n",
+              exact_start ? "exact start" : "put down by hand", rms_deg, n);
+  return rms_deg;
+}
+
+// Put down exactly at such a start (placement_seed 0), both walls lie exactly on cell
+// boundaries of the map's grid (its lattice passes through the first pose): their hits split
+// evenly between two rows, the matching cost is flat across a two-cell band and the heading
+// creeps inside that slack and keeps it (measured 0.32 deg rms). Put down as by hand
+// (placement_seed 1: 0.4 cm, 1.5 cm and 2.83 deg off the start) the walls are at an angle to
+// the grid and the heading holds (measured 0.03 deg); docs/benchmarks.md, "Where the robot is
+// put down".
+TEST(DemoTest, ExactlyOnTheGridsCellBoundariesTheHeadingCreeps) {
+  EXPECT_GT(CorridorHeadingErrorDeg(true), 0.15);
+  EXPECT_LT(CorridorHeadingErrorDeg(false), 0.08);
+  // The placement: within its bounds, from its seed, exactly the start with seed 0.
+  DemoOptions o = DefaultDemoOptions("any.world");
+  const sim::Pose2D start{6.0, 1.5, 0.0};
+  bool differs = false;
+  for (uint64_t seed = 1; seed <= 50; ++seed) {
+    o.placement_seed = seed;
+    const sim::Pose2D p = PlacedStart(start, o);
+    EXPECT_LE(std::abs(p.x - start.x), o.placement_offset_m);
+    EXPECT_LE(std::abs(p.y - start.y), o.placement_offset_m);
+    EXPECT_LE(std::abs(p.theta - start.theta), o.placement_heading_rad);
+    o.placement_seed = seed + 1;
+    const sim::Pose2D q = PlacedStart(start, o);
+    differs = differs || p.x != q.x || p.theta != q.theta;
+  }
+  EXPECT_TRUE(differs);
+  o.placement_seed = 0;
+  const sim::Pose2D exact = PlacedStart(start, o);
+  EXPECT_EQ(exact.x, start.x);
+  EXPECT_EQ(exact.y, start.y);
+  EXPECT_EQ(exact.theta, start.theta);
 }
 
 // A driving limit ends the path where it is, and says so.
