@@ -158,6 +158,126 @@ void FillOffice(const sim::GeneratedOffice& office, uint64_t seed, BuildingFigur
   f->cross_corridor = office.cross_corridor;
 }
 
+// A map judged twice, from the graph's nodes (after Finish()), with its second half moved
+// by `motion` (identity: the map as it is; else broken on purpose, as a wrong loop closure
+// breaks it: from the node halfway along the path on, every node and every submap begun at
+// or after it moved by one rigid motion in that node's frame, the map rendered again from the
+// submaps so placed):
+//   whole: every node against the whole map (the daemon's verdict);
+//   other_passes: every node against a map rendered without the submaps of its own stretch
+//     of the path (kPassSubmaps consecutive submaps from the one it was first inserted into),
+//     on the cells the other submaps know only. A pass moved as a whole against another keeps
+//     its own walls where the other saw nothing, and there its scans agree with the whole map
+//     (core/map_verdict_2d.h: a clean rigid copy); against the other passes they do not.
+struct TwoVerdicts {
+  bool judged = false;
+  core::MapVerdict2D whole;
+  core::MapVerdict2D other_passes;
+};
+
+constexpr int kPassSubmaps = 2;
+// map_server's free threshold: against other passes an endpoint misses only on a cell they
+// saw as free (a wall they saw faintly from afar, between free and occupied, is no evidence).
+constexpr double kOtherPassesFreeProbability = 0.196;
+// Against other passes a scan disagrees when more than a quarter of its endpoints judged there
+// fall on their free space: only the other passes' evidence counts, and of a well placed scan
+// in a building that did not change nearly all land on their walls (measured 0.999 to 1.000
+// on the generated floors), while a scan a pass moved off its place lands on their free space.
+constexpr double kOtherPassesMinAgreement = 0.75;
+
+TwoVerdicts JudgeMapTwice(const core::PoseGraph2D& graph, const DemoResult& r,
+                          const solvers::Pose2D& motion) {
+  TwoVerdicts out;
+  const int num_nodes = graph.num_nodes();
+  const int num_submaps = graph.num_submaps();
+  if (num_nodes < 4 || r.submap_grids.empty()) return out;
+  const int pivot_node = num_nodes / 2;
+  const solvers::Pose2D pivot = graph.node_global_pose(pivot_node);
+  const solvers::Pose2D moved =
+      core::Compose2D(core::Compose2D(pivot, motion), core::Inverse2D(pivot));
+  // Each submap's first node and each node's first submap (intra-submap constraints).
+  std::vector<int> first_node(static_cast<std::size_t>(num_submaps), num_nodes);
+  std::vector<int> first_submap(static_cast<std::size_t>(num_nodes), num_submaps);
+  for (const core::PoseGraph2D::Constraint& c : graph.constraints()) {
+    if (c.tag != core::PoseGraph2D::ConstraintTag::kIntraSubmap) continue;
+    if (c.submap_or_node < 0 || c.submap_or_node >= num_submaps || c.node < 0 ||
+        c.node >= num_nodes) {
+      continue;
+    }
+    int& node = first_node[static_cast<std::size_t>(c.submap_or_node)];
+    node = std::min(node, c.node);
+    int& submap = first_submap[static_cast<std::size_t>(c.node)];
+    submap = std::min(submap, c.submap_or_node);
+  }
+  std::vector<core::PlacedSubmap2D> placed;
+  std::vector<int> pass;  // per placed submap: its stretch of the path
+  for (std::size_t i = 0; i < r.submap_grids.size(); ++i) {
+    const int index = r.submap_indices[i];
+    const bool after = index >= 0 && index < num_submaps &&
+                       first_node[static_cast<std::size_t>(index)] >= pivot_node;
+    placed.push_back({r.submap_grids[i].get(), after
+                                                   ? core::Compose2D(moved, r.submap_corrections[i])
+                                                   : r.submap_corrections[i]});
+    pass.push_back(index / kPassSubmaps);
+  }
+  const int num_passes = pass.empty() ? 0 : *std::max_element(pass.begin(), pass.end()) + 1;
+  // maps[0]: the whole map; maps[1 + k]: without pass k.
+  std::vector<core::OccupancyGrid2D> maps(static_cast<std::size_t>(1 + num_passes));
+  core::MapRenderer2D renderer;
+  if (renderer.Render(std::span<const core::PlacedSubmap2D>(placed), &maps[0]) !=
+      core::RenderStatus::kRendered) {
+    return out;
+  }
+  std::vector<bool> rendered(static_cast<std::size_t>(num_passes), false);
+  for (int k = 0; k < num_passes; ++k) {
+    std::vector<core::PlacedSubmap2D> others;
+    for (std::size_t i = 0; i < placed.size(); ++i) {
+      if (pass[i] != k) others.push_back(placed[i]);
+    }
+    rendered[static_cast<std::size_t>(k)] =
+        !others.empty() &&
+        renderer.Render(std::span<const core::PlacedSubmap2D>(others),
+                        &maps[static_cast<std::size_t>(1 + k)]) == core::RenderStatus::kRendered;
+  }
+  std::vector<int64_t> times;
+  std::vector<solvers::Pose2D> local;
+  std::vector<uint32_t> offsets{0};
+  std::vector<Eigen::Vector2f> points;
+  graph.CopyNodes(&times, &local, &offsets, &points);
+  std::vector<core::MapVerdictScan2D> whole;
+  std::vector<core::MapVerdictScan2D> other_passes;
+  for (std::size_t k = 0; k < times.size() && k + 1 < offsets.size(); ++k) {
+    const solvers::Pose2D pose = graph.node_global_pose(static_cast<int>(k));
+    core::MapVerdictScan2D scan{
+        static_cast<int>(k) >= pivot_node ? core::Compose2D(moved, pose) : pose,
+        std::span<const Eigen::Vector2f>(points.data() + offsets[k], offsets[k + 1] - offsets[k]),
+        0};
+    whole.push_back(scan);
+    const int own = k < first_submap.size() ? first_submap[k] / kPassSubmaps : num_passes;
+    if (own < num_passes && rendered[static_cast<std::size_t>(own)]) {
+      scan.map = 1 + own;
+      other_passes.push_back(scan);
+    }
+  }
+  std::vector<const core::OccupancyGrid2D*> map_pointers;
+  for (const core::OccupancyGrid2D& m : maps) map_pointers.push_back(&m);
+  core::MapVerdictOptions2D on_known;
+  on_known.unknown_is_miss = false;
+  on_known.free_probability = kOtherPassesFreeProbability;
+  on_known.min_scan_agreement = kOtherPassesMinAgreement;
+  out.judged = core::ComputeMapVerdict2D(maps[0], whole, core::MapVerdictOptions2D{}, &out.whole) ==
+               core::MapVerdictStatus::kJudged;
+  if (out.judged && !other_passes.empty() &&
+      core::ComputeMapVerdict2D(map_pointers, other_passes, on_known, &out.other_passes) !=
+          core::MapVerdictStatus::kJudged) {
+    out.other_passes = core::MapVerdict2D{};
+    out.other_passes.consistent = true;  // nothing another pass saw: no evidence against it
+  } else if (other_passes.empty()) {
+    out.other_passes.consistent = true;
+  }
+  return out;
+}
+
 bool RunTminiBuilding(const sim::GeneratedOffice& office, const std::string& name,
                       const BenchSlamOptions& options, BuildingFigures* figures,
                       std::string* error) {
@@ -202,6 +322,19 @@ bool RunTminiBuilding(const sim::GeneratedOffice& office, const std::string& nam
     f.loop_closures = r.pose_graph->counters().loop_constraints;
     f.truth_closures = CountClosuresAgainstTruth(*r.pose_graph, TruthLookup(truth_by_time));
     JudgeGraph(*r.pose_graph, r.map, &f);
+    const TwoVerdicts as_is = JudgeMapTwice(*r.pose_graph, r, solvers::Pose2D{});
+    if (as_is.judged) {
+      f.other_passes_consistent = as_is.other_passes.consistent;
+      f.other_passes_places = static_cast<int>(as_is.other_passes.places.size());
+    }
+    for (const solvers::Pose2D& motion : kBreaks) {
+      const TwoVerdicts broken = JudgeMapTwice(*r.pose_graph, r, motion);
+      if (!broken.judged) continue;
+      ++f.broken_judged;
+      f.broken_flagged += broken.whole.consistent ? 0 : 1;
+      f.broken_flagged_other_passes +=
+          broken.whole.consistent && broken.other_passes.consistent ? 0 : 1;
+    }
   }
   f.weak_share = WeakConstraintShare(r);
   return true;

@@ -113,6 +113,19 @@ const char* VerdictText(const BuildingFigures& f) {
   return f.consistent ? "consistent" : "places";
 }
 
+// "flagged/judged" of the copies broken on purpose, "-" when none was judged.
+std::string BrokenText(const BuildingFigures& f) {
+  if (f.broken_judged == 0) return "-";
+  return std::to_string(f.broken_flagged) + "," + std::to_string(f.broken_flagged_other_passes) +
+         "/" + std::to_string(f.broken_judged);
+}
+
+// The verdict against the other passes on the map as it is: "ok", or its places.
+std::string OtherPassesText(const BuildingFigures& f) {
+  if (f.broken_judged == 0) return "-";
+  return f.other_passes_consistent ? "ok" : std::to_string(f.other_passes_places) + " pl";
+}
+
 int RunBenchSlam(const BenchSlamArgs& args) {
   BenchSlamOptions options = args.options;
   options.loop_closure = !args.no_loop_closure;
@@ -163,10 +176,11 @@ int RunBenchSlam(const BenchSlamArgs& args) {
           "  in the logs: %d people walking along the path's legs, %.1f%% spurious returns\n",
           options.people, 100.0 * options.spurious_return_share);
     }
-    std::printf("%6s %11s %5s %7s %5s %9s %9s %9s %6s %9s %15s %15s %6s %17s %10s %6s %6s\n",
-                "seed", "size m", "cross", "path m", "done", "ATE rms", "ATE max", "aligned", "rot",
-                "odom ATE", "rel C / K", "walls / aligned", "loops", "right/bad/sat/kept",
-                "verdict", "weak", "speed");
+    std::printf(
+        "%6s %11s %5s %7s %5s %9s %9s %9s %6s %9s %15s %15s %6s %17s %10s %6s %7s %6s %6s\n",
+        "seed", "size m", "cross", "path m", "done", "ATE rms", "ATE max", "aligned", "rot",
+        "odom ATE", "rel C / K", "walls / aligned", "loops", "right/bad/sat/kept", "verdict",
+        "passes", "broken", "weak", "speed");
   }
   for (int i = 0; i < options.buildings; ++i) {
     BuildingFigures f;
@@ -179,14 +193,15 @@ int RunBenchSlam(const BenchSlamArgs& args) {
     if (!args.json) {
       std::printf(
           "%6llu %5.1fx%-5.1f %5s %7.1f %5s %7.3f m %7.3f m %7.3f m %5.2f° %7.3f m %6.3f/%6.3f m "
-          "%5.1f%%/%5.1f%% %6llu %4d/%-3d/%-3d/%-2d %10s %5.1f%% %5.0fx\n",
+          "%5.1f%%/%5.1f%% %6llu %4d/%-3d/%-3d/%-2d %10s %6s %7s %5.1f%% %5.0fx\n",
           static_cast<unsigned long long>(f.seed), f.length_m, f.width_m,
           f.cross_corridor ? "yes" : "no", f.path_m, f.path_completed ? "yes" : "no", f.ate_rms_m,
           f.ate_max_m, f.ate_aligned_rms_m, f.rotation_rms_deg, f.odometry_ate_rms_m,
           f.relative_trans_m, f.relative_trans_kuemmerle_m, 100.0 * f.walls_within,
           100.0 * f.walls_within_aligned, static_cast<unsigned long long>(f.loop_closures),
           f.truth_closures.right, f.truth_closures.wrong, f.truth_closures.wrong_satisfied,
-          f.truth_closures.wrong_kept, VerdictText(f), 100.0 * f.weak_share,
+          f.truth_closures.wrong_kept, VerdictText(f), OtherPassesText(f).c_str(),
+          BrokenText(f).c_str(), 100.0 * f.weak_share,
           f.wall_seconds > 0.0 ? f.sim_seconds / f.wall_seconds : 0.0);
       std::fflush(stdout);
     }
@@ -199,7 +214,15 @@ int RunBenchSlam(const BenchSlamArgs& args) {
   int wrong_kept = 0;
   int consistent = 0;
   int judged = 0;
+  int broken_judged = 0;
+  int broken_flagged = 0;
+  int broken_flagged_either = 0;
+  int other_passes_consistent = 0;
   for (const BuildingFigures& f : all) {
+    broken_judged += f.broken_judged;
+    broken_flagged += f.broken_flagged;
+    broken_flagged_either += f.broken_flagged_other_passes;
+    other_passes_consistent += f.broken_judged > 0 && f.other_passes_consistent ? 1 : 0;
     ate.push_back(f.ate_rms_m);
     aligned.push_back(f.ate_aligned_rms_m);
     walls.push_back(f.walls_within);
@@ -232,6 +255,9 @@ int RunBenchSlam(const BenchSlamArgs& args) {
           "\"closures_unknown\": %d, \"verdict_judged\": %s, "
           "\"consistent\": %s, "
           "\"disagreeing_places\": %d, \"disagreeing_share\": %.4f, "
+          "\"other_passes_consistent\": %s, \"other_passes_places\": %d, "
+          "\"broken_judged\": %d, \"broken_flagged\": %d, "
+          "\"broken_flagged_with_other_passes\": %d, "
           "\"weakly_constrained_share\": %.4f}",
           i == 0 ? "" : ", ", static_cast<unsigned long long>(f.seed), f.length_m, f.width_m,
           f.cross_corridor ? "true" : "false", f.path_m, f.path_completed ? "true" : "false",
@@ -241,7 +267,9 @@ int RunBenchSlam(const BenchSlamArgs& args) {
           static_cast<unsigned long long>(f.loop_closures), f.truth_closures.right,
           f.truth_closures.wrong, f.truth_closures.wrong_satisfied, f.truth_closures.wrong_kept,
           f.truth_closures.unknown, f.judged ? "true" : "false", f.consistent ? "true" : "false",
-          f.disagreeing_places, f.disagreeing_share, f.weak_share);
+          f.disagreeing_places, f.disagreeing_share, f.other_passes_consistent ? "true" : "false",
+          f.other_passes_places, f.broken_judged, f.broken_flagged, f.broken_flagged_other_passes,
+          f.weak_share);
     }
     std::printf(
         "], \"median_ate_rms_m\": %.4f, \"worst_ate_rms_m\": %.4f, "
@@ -249,28 +277,42 @@ int RunBenchSlam(const BenchSlamArgs& args) {
         "\"median_walls_within\": %.4f, \"fewest_walls_within\": %.4f, "
         "\"closures_wrong\": %d, \"closures_wrong_satisfied\": %d, "
         "\"closures_wrong_kept\": %d, \"judged_buildings\": %d, "
-        "\"consistent_buildings\": %d}\n",
+        "\"consistent_buildings\": %d, \"other_passes_consistent_buildings\": %d, "
+        "\"broken_judged\": %d, \"broken_flagged\": %d, "
+        "\"broken_flagged_with_other_passes\": %d}\n",
         Median(ate), worst, Median(aligned), *std::max_element(aligned.begin(), aligned.end()),
-        Median(walls), fewest_walls, wrong, wrong_satisfied, wrong_kept, judged, consistent);
+        Median(walls), fewest_walls, wrong, wrong_satisfied, wrong_kept, judged, consistent,
+        other_passes_consistent, broken_judged, broken_flagged, broken_flagged_either);
   } else {
     std::printf(
         "ATE rms: median %.3f m, worst %.3f m (aligned: %.3f m, %.3f m); walls within 10 cm: "
         "median %.1f%%, fewest "
         "%.1f%%; %d wrong loop closures in all, %d of them satisfied by the final graph, %d "
-        "kept (the graph follows them away from the truth); %s\n"
+        "kept (the graph follows them away from the truth); %s%s\n"
         "(aligned: after the rigid motion that best fits the trajectory to the truth; rel C / K: "
         "mean relation error in Cartographer's and Kuemmerle's composition, %s; "
         "walls: the share of the map's occupied cells within 10 cm of the world's walls, as "
         "placed and aligned; right/bad/sat/kept: loop closures within 20 cm and 1 deg of the "
         "truth, not, wrong but satisfied by the final graph within the same bounds, and of "
-        "those the ones where the graph is outside the bounds of the truth; weak: scans "
-        "below a translation information ratio of 0.05)\n",
+        "those the ones where the graph is outside the bounds of the truth; passes: the "
+        "verdict of every node against the map without its own stretch of the path; broken: "
+        "of the map's copies broken on purpose (the second half of the path and its submaps "
+        "turned by 3 deg about the node halfway along it, or slid 1 m along its heading), "
+        "those the verdict flagged, those it or the other passes flagged, of those judged; "
+        "weak: scans below a translation information ratio of 0.05)\n",
         Median(ate), worst, Median(aligned), *std::max_element(aligned.begin(), aligned.end()),
         100.0 * Median(walls), 100.0 * fewest_walls, wrong, wrong_satisfied, wrong_kept,
         (judged == 0 ? std::string("no map verdict (local SLAM alone on the T-mini Pro floors)")
                      : std::to_string(consistent) + " of " + std::to_string(judged) +
                            " maps judged consistent by the map verdict")
             .c_str(),
+        broken_judged == 0
+            ? ""
+            : ("; against the other passes " + std::to_string(other_passes_consistent) +
+               " consistent; of the " + std::to_string(broken_judged) +
+               " copies broken on purpose the verdict flagged " + std::to_string(broken_flagged) +
+               ", with the other passes " + std::to_string(broken_flagged_either))
+                  .c_str(),
         laser ? "pairs 1 s and 5 s apart and where the path comes back" : "pairs 10 s apart");
   }
   return kExitOk;

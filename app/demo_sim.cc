@@ -638,11 +638,14 @@ bool RunDemoSimulation(const DemoOptions& options, DemoResult* result, std::stri
     *error = "no scan was mapped";
     return false;
   }
-  const auto grids = SubmapGrids(slam.submaps());
+  result->submap_grids = SubmapGrids(slam.submaps());
+  const auto& grids = result->submap_grids;
   std::vector<core::PlacedSubmap2D> placed;
   for (std::size_t i = 0; i < grids.size(); ++i) {
     placed.push_back({grids[i].get(),
                       i < submap_corrections.size() ? submap_corrections[i] : solvers::Pose2D{}});
+    result->submap_indices.push_back(slam.submaps().view(static_cast<int>(i)).index);
+    result->submap_corrections.push_back(placed.back().local_to_global);
   }
   core::MapRenderer2D renderer;
   if (renderer.Render(std::span<const core::PlacedSubmap2D>(placed), &result->map) !=

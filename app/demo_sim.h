@@ -148,6 +148,12 @@ struct DemoResult {
   WallSamples wall_samples;
   WallMatch wall_match;
   core::OccupancyGrid2D map;  // the submaps rendered into one grid (placed by global SLAM)
+  // The submaps the map was rendered from: each one's grid (finished ones copied), its index
+  // (the pose graph's submap index) and its local-to-global correction (identity without
+  // global SLAM).
+  std::vector<std::unique_ptr<core::ProbabilityGrid2D>> submap_grids;
+  std::vector<int> submap_indices;
+  std::vector<solvers::Pose2D> submap_corrections;
   std::unique_ptr<core::LocalSlam2D> slam;
   std::unique_ptr<core::PoseGraph2D> pose_graph;  // when options.pose_graph.enabled
   bool stopped_by_limit = false;  // max_sim_seconds or DrivingLimitSeconds ended the path

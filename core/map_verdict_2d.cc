@@ -73,6 +73,9 @@ std::string_view ValidateMapVerdictOptions2D(const MapVerdictOptions2D& options)
   if (!(options.max_disagreeing_share >= 0.0 && options.max_disagreeing_share <= 1.0)) {
     return "max_disagreeing_share must be in [0, 1]";
   }
+  if (!(options.free_probability >= 0.0 && options.free_probability <= 1.0)) {
+    return "free_probability must be in [0, 1]";
+  }
   if (options.min_points < 1) return "min_points must be at least 1";
   if (!(options.max_range_m >= 0.0 && std::isfinite(options.max_range_m))) {
     return "max_range_m must be 0 or positive";
@@ -154,7 +157,8 @@ MapVerdictStatus ComputeMapVerdict2D(std::span<const OccupancyGrid2D* const> map
       if (wall[flat]) {
         ++on;
         ++n;
-      } else if (map.probability[flat] >= 0.f || options.unknown_is_miss) {
+      } else if (map.probability[flat] < 0.f ? options.unknown_is_miss
+                                             : map.probability[flat] <= options.free_probability) {
         ++n;  // no wall within the tolerance
       }
     }

@@ -19,7 +19,9 @@
 // other pass saw nothing (beyond the walls) and its scans agree with their own copy there,
 // about half of their points: the agreement halves but stays above min_scan_agreement
 // (map_verdict_2d_test, DoubledWallsOfAnUnclosedLoopHalveTheAgreement). Judging each scan
-// against the submaps it was not inserted into would catch that too; it is not done yet.
+// against a map of the other passes only, on the cells they saw (unknown_is_miss false,
+// free_probability 0.196), catches that too: `bench slam` does it on the generated floors
+// (app/bench_slam.cc, JudgeMapTwice); replay, save-map and ctl status do not yet.
 //
 // Thresholds (MapVerdictOptions2D), from the sensor and the cell, not from one log:
 //   * min_scan_agreement 0.25: a scan disagrees when fewer than a quarter of its endpoints are on
@@ -78,8 +80,12 @@ struct MapVerdictOptions2D {
   double min_place_share = 0.25;        // ... and this share of the scans near its centre
   double max_disagreeing_share = 0.05;  // consistent needs at most this share of scans
   bool unknown_is_miss = true;          // endpoints on unknown cells count as misses
-  double max_range_m = 0.0;             // farther endpoints are not judged (0: all are)
-  int min_points = 10;                  // scans with fewer judged points are not judged
+  // Endpoints on known cells off the walls count as misses where the cell's probability is
+  // at most this, and are not judged above it (1: every known cell; 0.196, map_server's
+  // free threshold: only cells seen as free, as against other passes of the path).
+  double free_probability = 1.0;
+  double max_range_m = 0.0;  // farther endpoints are not judged (0: all are)
+  int min_points = 10;       // scans with fewer judged points are not judged
 };
 
 // Empty when valid, otherwise a message naming the bad value.

@@ -227,6 +227,44 @@ TEST(MapVerdict2DTest, ScatteredDisagreementIsNotAPlace) {
   EXPECT_TRUE(j.verdict.consistent);
 }
 
+// free_probability: endpoints off the walls count as misses only on cells at most that
+// likely to be occupied; on fainter knowledge (a wall seen from afar) they are not judged.
+TEST(MapVerdict2DTest, OnlyCellsSeenFreeCountAsMissesWithAFreeProbability) {
+  OccupancyGrid2D map;
+  map.limits = MapLimits2D(0.1, Eigen::Vector2d(1.0, 1.0), CellLimits2D{20, 20});
+  map.probability.assign(400, -1.f);
+  // Row j (world x) 5 holds a faint band (0.5) and row 15 free space (0.1); no wall.
+  const auto cell_of = [&](float x, float y) {
+    return map.limits.ToFlatIndex(map.limits.GetCellIndex(Eigen::Vector2f(x, y)));
+  };
+  std::vector<Eigen::Vector2f> faint;
+  std::vector<Eigen::Vector2f> free;
+  for (int k = 0; k < 12; ++k) {
+    const float y = -0.55f + 0.1f * static_cast<float>(k);
+    faint.emplace_back(0.45f, y);
+    free.emplace_back(-0.55f, y);
+    map.probability[static_cast<std::size_t>(cell_of(0.45f, y))] = 0.5f;
+    map.probability[static_cast<std::size_t>(cell_of(-0.55f, y))] = 0.1f;
+  }
+  const MapVerdictScan2D scans[] = {{solvers::Pose2D{}, faint, 0}, {solvers::Pose2D{}, free, 0}};
+  MapVerdictOptions2D options;
+  options.min_points = 10;
+  MapVerdict2D every_known;
+  ASSERT_EQ(ComputeMapVerdict2D(map, scans, options, &every_known), MapVerdictStatus::kJudged);
+  EXPECT_EQ(every_known.scans, 2);
+  EXPECT_EQ(every_known.scan_agreement[0], 0.f);
+  EXPECT_EQ(every_known.scan_agreement[1], 0.f);
+  options.free_probability = 0.196;
+  MapVerdict2D seen_free;
+  ASSERT_EQ(ComputeMapVerdict2D(map, scans, options, &seen_free), MapVerdictStatus::kJudged);
+  EXPECT_EQ(seen_free.scans, 1);
+  EXPECT_EQ(seen_free.scans_skipped, 1);
+  EXPECT_EQ(seen_free.scan_agreement[0], -1.f);  // on the faint band: not judged
+  EXPECT_EQ(seen_free.scan_agreement[1], 0.f);   // on free space: misses
+  options.free_probability = 1.5;
+  EXPECT_FALSE(ValidateMapVerdictOptions2D(options).empty());
+}
+
 TEST(MapVerdict2DTest, EmptyInputsGetNoVerdict) {
   MapVerdict2D verdict;
   EXPECT_EQ(ComputeMapVerdict2D(OccupancyGrid2D{}, {}, MapVerdictOptions2D{}, &verdict),
