@@ -13,6 +13,7 @@
 
 #include "app/atomic_file.h"
 #include "app/demo_sim.h"
+#include "app/map_verdict.h"
 #include "app/relations_metric.h"
 #include "app/replay.h"
 #include "app/replay_outputs.h"
@@ -162,28 +163,13 @@ void FillOffice(const sim::GeneratedOffice& office, uint64_t seed, BuildingFigur
 // by `motion` (identity: the map as it is; else broken on purpose, as a wrong loop closure
 // breaks it: from the node halfway along the path on, every node and every submap begun at
 // or after it moved by one rigid motion in that node's frame, the map rendered again from the
-// submaps so placed):
-//   whole: every node against the whole map (the daemon's verdict);
-//   other_passes: every node against a map rendered without the submaps of its own stretch
-//     of the path (kPassSubmaps consecutive submaps from the one it was first inserted into),
-//     on the cells the other submaps know only. A pass moved as a whole against another keeps
-//     its own walls where the other saw nothing, and there its scans agree with the whole map
-//     (core/map_verdict_2d.h: a clean rigid copy); against the other passes they do not.
+// submaps so placed): against the whole map (the daemon's verdict) and against the other
+// passes (JudgeAgainstOtherPasses).
 struct TwoVerdicts {
   bool judged = false;
   core::MapVerdict2D whole;
   core::MapVerdict2D other_passes;
 };
-
-constexpr int kPassSubmaps = 2;
-// map_server's free threshold: against other passes an endpoint misses only on a cell they
-// saw as free (a wall they saw faintly from afar, between free and occupied, is no evidence).
-constexpr double kOtherPassesFreeProbability = 0.196;
-// Against other passes a scan disagrees when more than a quarter of its endpoints judged there
-// fall on their free space: only the other passes' evidence counts, and of a well placed scan
-// in a building that did not change nearly all land on their walls (measured 0.999 to 1.000
-// on the generated floors), while a scan a pass moved off its place lands on their free space.
-constexpr double kOtherPassesMinAgreement = 0.75;
 
 TwoVerdicts JudgeMapTwice(const core::PoseGraph2D& graph, const DemoResult& r,
                           const solvers::Pose2D& motion) {
@@ -197,7 +183,7 @@ TwoVerdicts JudgeMapTwice(const core::PoseGraph2D& graph, const DemoResult& r,
       core::Compose2D(core::Compose2D(pivot, motion), core::Inverse2D(pivot));
   // Each submap's first node and each node's first submap (intra-submap constraints).
   std::vector<int> first_node(static_cast<std::size_t>(num_submaps), num_nodes);
-  std::vector<int> first_submap(static_cast<std::size_t>(num_nodes), num_submaps);
+  std::vector<int> first_submap(static_cast<std::size_t>(num_nodes), -1);
   for (const core::PoseGraph2D::Constraint& c : graph.constraints()) {
     if (c.tag != core::PoseGraph2D::ConstraintTag::kIntraSubmap) continue;
     if (c.submap_or_node < 0 || c.submap_or_node >= num_submaps || c.node < 0 ||
@@ -207,10 +193,9 @@ TwoVerdicts JudgeMapTwice(const core::PoseGraph2D& graph, const DemoResult& r,
     int& node = first_node[static_cast<std::size_t>(c.submap_or_node)];
     node = std::min(node, c.node);
     int& submap = first_submap[static_cast<std::size_t>(c.node)];
-    submap = std::min(submap, c.submap_or_node);
+    submap = submap < 0 ? c.submap_or_node : std::min(submap, c.submap_or_node);
   }
   std::vector<core::PlacedSubmap2D> placed;
-  std::vector<int> pass;  // per placed submap: its stretch of the path
   for (std::size_t i = 0; i < r.submap_grids.size(); ++i) {
     const int index = r.submap_indices[i];
     const bool after = index >= 0 && index < num_submaps &&
@@ -218,63 +203,31 @@ TwoVerdicts JudgeMapTwice(const core::PoseGraph2D& graph, const DemoResult& r,
     placed.push_back({r.submap_grids[i].get(), after
                                                    ? core::Compose2D(moved, r.submap_corrections[i])
                                                    : r.submap_corrections[i]});
-    pass.push_back(index / kPassSubmaps);
   }
-  const int num_passes = pass.empty() ? 0 : *std::max_element(pass.begin(), pass.end()) + 1;
-  // maps[0]: the whole map; maps[1 + k]: without pass k.
-  std::vector<core::OccupancyGrid2D> maps(static_cast<std::size_t>(1 + num_passes));
+  core::OccupancyGrid2D map;
   core::MapRenderer2D renderer;
-  if (renderer.Render(std::span<const core::PlacedSubmap2D>(placed), &maps[0]) !=
+  if (renderer.Render(std::span<const core::PlacedSubmap2D>(placed), &map) !=
       core::RenderStatus::kRendered) {
     return out;
-  }
-  std::vector<bool> rendered(static_cast<std::size_t>(num_passes), false);
-  for (int k = 0; k < num_passes; ++k) {
-    std::vector<core::PlacedSubmap2D> others;
-    for (std::size_t i = 0; i < placed.size(); ++i) {
-      if (pass[i] != k) others.push_back(placed[i]);
-    }
-    rendered[static_cast<std::size_t>(k)] =
-        !others.empty() &&
-        renderer.Render(std::span<const core::PlacedSubmap2D>(others),
-                        &maps[static_cast<std::size_t>(1 + k)]) == core::RenderStatus::kRendered;
   }
   std::vector<int64_t> times;
   std::vector<solvers::Pose2D> local;
   std::vector<uint32_t> offsets{0};
   std::vector<Eigen::Vector2f> points;
   graph.CopyNodes(&times, &local, &offsets, &points);
-  std::vector<core::MapVerdictScan2D> whole;
-  std::vector<core::MapVerdictScan2D> other_passes;
+  std::vector<core::MapVerdictScan2D> scans;
+  std::vector<int> scan_submaps;
   for (std::size_t k = 0; k < times.size() && k + 1 < offsets.size(); ++k) {
     const solvers::Pose2D pose = graph.node_global_pose(static_cast<int>(k));
-    core::MapVerdictScan2D scan{
-        static_cast<int>(k) >= pivot_node ? core::Compose2D(moved, pose) : pose,
-        std::span<const Eigen::Vector2f>(points.data() + offsets[k], offsets[k + 1] - offsets[k]),
-        0};
-    whole.push_back(scan);
-    const int own = k < first_submap.size() ? first_submap[k] / kPassSubmaps : num_passes;
-    if (own < num_passes && rendered[static_cast<std::size_t>(own)]) {
-      scan.map = 1 + own;
-      other_passes.push_back(scan);
-    }
+    scans.push_back(
+        {static_cast<int>(k) >= pivot_node ? core::Compose2D(moved, pose) : pose,
+         std::span<const Eigen::Vector2f>(points.data() + offsets[k], offsets[k + 1] - offsets[k]),
+         0});
+    scan_submaps.push_back(k < first_submap.size() ? first_submap[k] : -1);
   }
-  std::vector<const core::OccupancyGrid2D*> map_pointers;
-  for (const core::OccupancyGrid2D& m : maps) map_pointers.push_back(&m);
-  core::MapVerdictOptions2D on_known;
-  on_known.unknown_is_miss = false;
-  on_known.free_probability = kOtherPassesFreeProbability;
-  on_known.min_scan_agreement = kOtherPassesMinAgreement;
-  out.judged = core::ComputeMapVerdict2D(maps[0], whole, core::MapVerdictOptions2D{}, &out.whole) ==
+  out.judged = core::ComputeMapVerdict2D(map, scans, core::MapVerdictOptions2D{}, &out.whole) ==
                core::MapVerdictStatus::kJudged;
-  if (out.judged && !other_passes.empty() &&
-      core::ComputeMapVerdict2D(map_pointers, other_passes, on_known, &out.other_passes) !=
-          core::MapVerdictStatus::kJudged) {
-    out.other_passes = core::MapVerdict2D{};
-    out.other_passes.consistent = true;  // nothing another pass saw: no evidence against it
-  } else if (other_passes.empty()) {
-    out.other_passes.consistent = true;
-  }
+  (void)JudgeAgainstOtherPasses(placed, r.submap_indices, scans, scan_submaps, &out.other_passes);
   return out;
 }
 

@@ -242,7 +242,7 @@ int RunReplayCommand(const ReplayArgs& args) {
         "\"global_warnings\": \"%s\", \"constraint_ratio_median\": %.4f, "
         "\"constraint_ratio_p5\": %.4f, \"weakly_constrained_share\": %.4f, "
         "\"odometry_scale\": %.4f, \"odometry_scale_metres\": %.1f, "
-        "\"gaps\": %s, \"verdict\": %s}\n",
+        "\"gaps\": %s, \"verdict\": %s, \"verdict_other_passes\": %s}\n",
         static_cast<unsigned long long>(result.scans), result.data_seconds, result.wall_seconds,
         factor, result.mean_scan_us, result.p99_scan_us, submaps,
         static_cast<unsigned long long>(result.counters.inserted),
@@ -267,7 +267,7 @@ int RunReplayCommand(const ReplayArgs& args) {
         constraints.median, constraints.p5, constraints.weak_share,
         result.slam->extrapolator().odometry_scale(),
         result.slam->extrapolator().odometry_scale_metres(), GapsJson(result.gaps).c_str(),
-        verdict_json.c_str());
+        verdict_json.c_str(), MapVerdictJson(outputs.other_passes).c_str());
   } else {
     std::printf("replayed %s\n", args.log.c_str());
     std::printf("  %llu scans, %.1f s of data in %.2f s: %.0fx real time\n",
@@ -341,6 +341,12 @@ int RunReplayCommand(const ReplayArgs& args) {
                   i + 1, p.x, p.y, p.num_scans, p.first_scan, p.last_scan,
                   p.mean_agreement * 100.0);
     }
+    const core::MapVerdict2D& o = outputs.other_passes;
+    std::printf(
+        "  against the other passes: %s (%d scans judged: mean agreement %.1f%%, %d disagree, "
+        "%zu places)\n",
+        o.sentence.c_str(), o.scans, o.mean_agreement * 100.0, o.disagreeing_scans,
+        o.places.size());
     std::printf("%s", result.log_summary.c_str());
     for (const sim::RawLogGap& gap : result.gaps) std::printf("  gap: %s\n", gap.message.c_str());
     for (const std::string& file : outputs.files) std::printf("  wrote %s\n", file.c_str());

@@ -1,6 +1,10 @@
 #include "app/map_verdict.h"
 
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <utility>
 
 namespace app {
 
@@ -35,6 +39,92 @@ std::vector<Eigen::Vector3d> VerdictRings(const core::MapVerdict2D& verdict) {
     rings.emplace_back(p.x, p.y, core::MapVerdictOptions2D{}.place_radius_m);
   }
   return rings;
+}
+
+core::MapVerdictStatus JudgeAgainstOtherPasses(std::span<const core::PlacedSubmap2D> submaps,
+                                               std::span<const int> submap_indices,
+                                               std::span<const core::MapVerdictScan2D> scans,
+                                               std::span<const int> scan_submaps,
+                                               core::MapVerdict2D* verdict) {
+  *verdict = core::MapVerdict2D{};
+  verdict->consistent = true;
+  verdict->sentence = "no other pass to judge against";
+  core::MapVerdictOptions2D options;
+  options.unknown_is_miss = false;
+  options.free_probability = kOtherPassesFreeProbability;
+  options.min_scan_agreement = kOtherPassesMinAgreement;
+  options.tolerance_cells = kOtherPassesToleranceCells;
+  int num_passes = 0;
+  for (const int index : submap_indices)
+    num_passes = std::max(num_passes, index / kPassSubmaps + 1);
+  // One pass at a time: its scans against the map of the others (one map held at a time).
+  core::MapVerdict2D all;
+  all.scan_points_on.assign(scans.size(), 0);
+  all.scan_points_judged.assign(scans.size(), 0);
+  core::MapRenderer2D renderer;
+  std::vector<core::PlacedSubmap2D> others;
+  std::vector<core::MapVerdictScan2D> pass_scans;
+  std::vector<std::size_t> pass_index;
+  bool any = false;
+  for (int k = 0; k < num_passes; ++k) {
+    pass_scans.clear();
+    pass_index.clear();
+    for (std::size_t s = 0; s < scans.size() && s < scan_submaps.size(); ++s) {
+      if (scan_submaps[s] < 0 || scan_submaps[s] / kPassSubmaps != k) continue;
+      pass_scans.push_back(scans[s]);
+      pass_scans.back().map = 0;
+      pass_index.push_back(s);
+    }
+    if (pass_scans.empty()) continue;
+    // The other submaps that can reach this pass's endpoints: the pass's box (its scans'
+    // positions, grown by their farthest point) against each submap's grid circle.
+    Eigen::AlignedBox2d box;
+    double reach = 0.0;
+    for (const core::MapVerdictScan2D& scan : pass_scans) {
+      box.extend(Eigen::Vector2d(scan.pose.x, scan.pose.y));
+      for (const Eigen::Vector2f& p : scan.points) {
+        reach = std::max(reach, static_cast<double>(p.norm()));
+      }
+    }
+    others.clear();
+    for (std::size_t i = 0; i < submaps.size() && i < submap_indices.size(); ++i) {
+      if (submap_indices[i] / kPassSubmaps == k || submaps[i].grid == nullptr) continue;
+      const core::MapLimits2D& limits = submaps[i].grid->limits();
+      const double half_x = 0.5 * limits.resolution() * limits.cell_limits().num_y_cells;
+      const double half_y = 0.5 * limits.resolution() * limits.cell_limits().num_x_cells;
+      const Eigen::Vector2d centre_local = limits.max() - Eigen::Vector2d(half_x, half_y);
+      const solvers::Pose2D& g = submaps[i].local_to_global;
+      const Eigen::Vector2d centre(
+          g.x + std::cos(g.theta) * centre_local.x() - std::sin(g.theta) * centre_local.y(),
+          g.y + std::sin(g.theta) * centre_local.x() + std::cos(g.theta) * centre_local.y());
+      const double radius = std::hypot(half_x, half_y) + reach;
+      const Eigen::Vector2d nearest = centre.cwiseMax(box.min()).cwiseMin(box.max());
+      if ((nearest - centre).norm() <= radius) others.push_back(submaps[i]);
+    }
+    core::OccupancyGrid2D map;
+    if (others.empty() || renderer.Render(std::span<const core::PlacedSubmap2D>(others), &map) !=
+                              core::RenderStatus::kRendered) {
+      continue;
+    }
+    core::MapVerdict2D pass;
+    const core::MapVerdictStatus status =
+        core::ComputeMapVerdict2D(map, pass_scans, options, &pass);
+    if (status == core::MapVerdictStatus::kBadInput) {
+      *verdict = pass;
+      return status;
+    }
+    if (pass.scan_points_on.size() != pass_scans.size()) continue;
+    for (std::size_t q = 0; q < pass_index.size(); ++q) {
+      all.scan_points_on[pass_index[q]] = pass.scan_points_on[q];
+      all.scan_points_judged[pass_index[q]] = pass.scan_points_judged[q];
+    }
+    any = true;
+  }
+  if (!any) return core::MapVerdictStatus::kNoScans;
+  const core::MapVerdictStatus status = core::ConcludeMapVerdict2D(scans, options, &all);
+  if (status == core::MapVerdictStatus::kNoScans) return status;  // no evidence against it
+  *verdict = std::move(all);
+  return status;
 }
 
 }  // namespace app

@@ -287,6 +287,8 @@ double FeedPoseGraph(const core::LocalSlam2D::ScanResult& scan, ReplayResult* re
   result->verdict_entries.push_back(static_cast<int>(result->trajectory_time_ns.size()) - 1);
   result->verdict_points.insert(result->verdict_points.end(), points.begin(), points.end());
   result->verdict_point_offsets.push_back(static_cast<uint32_t>(result->verdict_points.size()));
+  result->verdict_submaps.push_back(scan.num_insertion_submaps > 0 ? scan.insertion_submaps[0]
+                                                                   : -1);
   if (result->pose_graph == nullptr) return 0.0;
   const uint64_t waits_before = result->pose_graph->counters().wait_for_room;
   const SteadyClock::time_point t0 = SteadyClock::now();

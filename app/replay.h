@@ -83,6 +83,9 @@ struct ReplayResult {
   std::vector<int> verdict_entries;
   std::vector<uint32_t> verdict_point_offsets{0};
   std::vector<Eigen::Vector2f> verdict_points;
+  // Per verdict entry: the first submap it was inserted into (for the verdict against the
+  // other passes, JudgeAgainstOtherPasses).
+  std::vector<int> verdict_submaps;
 };
 
 // How well local SLAM's matched scans held their translation (ScanResult's

@@ -56,22 +56,55 @@ bool RenderPlacedMap(std::span<const core::ProbabilityGrid2D* const> grids,
   return false;
 }
 
-core::MapVerdictStatus ComputeReplayVerdict(const ReplayResult& result,
-                                            const core::OccupancyGrid2D& map,
-                                            core::MapVerdict2D* verdict) {
-  std::vector<core::MapVerdictScan2D> scans;
-  scans.reserve(result.verdict_entries.size());
+namespace {
+
+// The scans the verdict judges: every inserted scan at its trajectory entry's pose, and the
+// first submap it was inserted into.
+void ReplayVerdictScans(const ReplayResult& result, std::vector<core::MapVerdictScan2D>* scans,
+                        std::vector<int>* scan_submaps) {
+  scans->reserve(result.verdict_entries.size());
   for (std::size_t k = 0; k < result.verdict_entries.size(); ++k) {
     const std::size_t entry = static_cast<std::size_t>(result.verdict_entries[k]);
     if (entry >= result.trajectory.size() || k + 1 >= result.verdict_point_offsets.size()) break;
     const TrajectoryEntry& e = result.trajectory[entry];
     const uint32_t begin = result.verdict_point_offsets[k];
     const uint32_t end = result.verdict_point_offsets[k + 1];
-    scans.push_back(
+    scans->push_back(
         {solvers::Pose2D{e.x_m, e.y_m, e.theta_rad},
          std::span<const Eigen::Vector2f>(result.verdict_points.data() + begin, end - begin)});
+    scan_submaps->push_back(k < result.verdict_submaps.size() ? result.verdict_submaps[k] : -1);
   }
+}
+
+}  // namespace
+
+core::MapVerdictStatus ComputeReplayVerdict(const ReplayResult& result,
+                                            const core::OccupancyGrid2D& map,
+                                            core::MapVerdict2D* verdict) {
+  std::vector<core::MapVerdictScan2D> scans;
+  std::vector<int> scan_submaps;
+  ReplayVerdictScans(result, &scans, &scan_submaps);
   return core::ComputeMapVerdict2D(map, scans, core::MapVerdictOptions2D{}, verdict);
+}
+
+core::MapVerdictStatus ComputeReplayOtherPassesVerdict(const ReplayResult& result,
+                                                       core::MapVerdict2D* verdict) {
+  const core::ActiveSubmaps2D& submaps = result.slam->submaps();
+  const std::vector<std::unique_ptr<core::ProbabilityGrid2D>> grids = CopySubmapGrids(submaps);
+  std::vector<solvers::Pose2D> by_index(static_cast<std::size_t>(submaps.num_submaps_created()));
+  if (result.pose_graph != nullptr) (void)result.pose_graph->CopySubmapCorrections(by_index);
+  std::vector<core::PlacedSubmap2D> placed;
+  std::vector<int> indices;
+  for (int i = 0; i < submaps.num_views() && i < static_cast<int>(grids.size()); ++i) {
+    const int index = submaps.view(i).index;
+    placed.push_back(
+        {grids[static_cast<std::size_t>(i)].get(), by_index[static_cast<std::size_t>(index)]});
+    indices.push_back(index);
+  }
+  std::vector<core::MapVerdictScan2D> scans;
+  std::vector<int> scan_submaps;
+  ReplayVerdictScans(result, &scans, &scan_submaps);
+  return JudgeAgainstOtherPasses(placed, indices, scans, scan_submaps, verdict);
 }
 
 namespace {
@@ -120,6 +153,7 @@ bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result, bool
     return true;  // no map, no verdict: the trajectory is written
   }
   outputs->verdict_status = ComputeReplayVerdict(result, outputs->map, &outputs->verdict);
+  outputs->other_passes_status = ComputeReplayOtherPassesVerdict(result, &outputs->other_passes);
   if (!images) return true;
   if (!WriteRosMap(outputs->map, dir, "map", error)) return false;
   outputs->files.push_back(dir + "/map.pgm");

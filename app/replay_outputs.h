@@ -27,6 +27,9 @@ struct ReplayOutputs {
   // final poses; trajectory.png rings its places in red.
   core::MapVerdictStatus verdict_status = core::MapVerdictStatus::kNoMap;
   core::MapVerdict2D verdict;
+  // The same scans against the other passes only (JudgeAgainstOtherPasses).
+  core::MapVerdictStatus other_passes_status = core::MapVerdictStatus::kNoMap;
+  core::MapVerdict2D other_passes;
 };
 
 // The verdict on `map`, the map RenderMap() made of `result`: every scan it inserted, judged
@@ -34,6 +37,10 @@ struct ReplayOutputs {
 core::MapVerdictStatus ComputeReplayVerdict(const ReplayResult& result,
                                             const core::OccupancyGrid2D& map,
                                             core::MapVerdict2D* verdict);
+// The verdict of the same scans against the other passes of `result` (its submaps placed
+// as RenderMap places them).
+core::MapVerdictStatus ComputeReplayOtherPassesVerdict(const ReplayResult& result,
+                                                       core::MapVerdict2D* verdict);
 // Creates `dir` if needed, writes the outputs and judges the map (rendered also without
 // images). False with *error naming the file that failed.
 [[nodiscard]] bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result,

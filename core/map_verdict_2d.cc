@@ -121,19 +121,14 @@ MapVerdictStatus ComputeMapVerdict2D(std::span<const OccupancyGrid2D* const> map
         DilatedOccupancy(*map, options.occupied_probability, options.tolerance_cells));
   }
 
-  // Agreement per scan.
-  uint64_t points_on = 0;
-  uint64_t points_all = 0;
-  double agreement_sum = 0.0;
-  std::vector<int> disagreeing;
+  // Endpoints per scan.
+  verdict->scan_points_on.assign(scans.size(), 0);
+  verdict->scan_points_judged.assign(scans.size(), 0);
   for (std::size_t s = 0; s < scans.size(); ++s) {
     const MapVerdictScan2D& scan = scans[s];
     const OccupancyGrid2D& map = *maps[static_cast<std::size_t>(scan.map)];
     const std::vector<uint8_t>& wall = on_wall[static_cast<std::size_t>(scan.map)];
-    if (static_cast<int>(scan.points.size()) < options.min_points) {
-      ++verdict->scans_skipped;
-      continue;
-    }
+    if (static_cast<int>(scan.points.size()) < options.min_points) continue;
     const float c = static_cast<float>(std::cos(scan.pose.theta));
     const float sn = static_cast<float>(std::sin(scan.pose.theta));
     const Eigen::Vector2f t(static_cast<float>(scan.pose.x), static_cast<float>(scan.pose.y));
@@ -143,7 +138,8 @@ MapVerdictStatus ComputeMapVerdict2D(std::span<const OccupancyGrid2D* const> map
     for (const Eigen::Vector2f& p : scan.points) {
       if (!std::isfinite(p.x()) || !std::isfinite(p.y())) {
         verdict->sentence = "no verdict: a scan point is not finite";
-        verdict->scan_agreement.assign(scans.size(), -1.f);
+        verdict->scan_points_on.clear();
+        verdict->scan_points_judged.clear();
         return MapVerdictStatus::kBadInput;
       }
       if (max_range2 > 0.f && p.squaredNorm() > max_range2) continue;
@@ -162,6 +158,32 @@ MapVerdictStatus ComputeMapVerdict2D(std::span<const OccupancyGrid2D* const> map
         ++n;  // no wall within the tolerance
       }
     }
+    verdict->scan_points_on[s] = on;
+    verdict->scan_points_judged[s] = n;
+  }
+  return ConcludeMapVerdict2D(scans, options, verdict);
+}
+
+MapVerdictStatus ConcludeMapVerdict2D(std::span<const MapVerdictScan2D> scans,
+                                      const MapVerdictOptions2D& options, MapVerdict2D* verdict) {
+  verdict->scans = 0;
+  verdict->scans_skipped = 0;
+  verdict->places.clear();
+  verdict->scattered_disagreeing_scans = 0;
+  verdict->consistent = false;
+  verdict->scan_agreement.assign(scans.size(), -1.f);
+  if (verdict->scan_points_on.size() != scans.size() ||
+      verdict->scan_points_judged.size() != scans.size()) {
+    verdict->sentence = "no verdict: the scans' counts do not match the scans";
+    return MapVerdictStatus::kBadInput;
+  }
+  uint64_t points_on = 0;
+  uint64_t points_all = 0;
+  double agreement_sum = 0.0;
+  std::vector<int> disagreeing;
+  for (std::size_t s = 0; s < scans.size(); ++s) {
+    const int on = verdict->scan_points_on[s];
+    const int n = verdict->scan_points_judged[s];
     if (n < options.min_points) {
       ++verdict->scans_skipped;
       continue;

@@ -118,8 +118,11 @@ struct MapVerdict2D {
   double disagreeing_share = 0.0;         // disagreeing_scans / scans
   std::vector<MapVerdictPlace2D> places;  // min_place_scans or more, by first scan
   int scattered_disagreeing_scans = 0;    // disagreeing, in no reported place
-  // Per scan given: its agreement, or -1 when not judged.
+  // Per scan given: its agreement, or -1 when not judged; its endpoints on walls and judged
+  // (0 and 0 when it has fewer points than min_points).
   std::vector<float> scan_agreement;
+  std::vector<int> scan_points_on;
+  std::vector<int> scan_points_judged;
   bool consistent = false;
   std::string sentence;
 };
@@ -138,6 +141,12 @@ enum class MapVerdictStatus {
                                                    std::span<const MapVerdictScan2D> scans,
                                                    const MapVerdictOptions2D& options,
                                                    MapVerdict2D* verdict);
+// What ComputeMapVerdict2D concludes from the counted endpoints: `verdict` holds every scan's
+// scan_points_on and scan_points_judged (scans judged against maps one at a time, so that
+// not every map is held at once); fills the rest (agreements, shares, places, sentence).
+[[nodiscard]] MapVerdictStatus ConcludeMapVerdict2D(std::span<const MapVerdictScan2D> scans,
+                                                    const MapVerdictOptions2D& options,
+                                                    MapVerdict2D* verdict);
 // The same against one map (every scan's map index 0).
 [[nodiscard]] MapVerdictStatus ComputeMapVerdict2D(const OccupancyGrid2D& map,
                                                    std::span<const MapVerdictScan2D> scans,

@@ -189,10 +189,10 @@ TEST(DemoCli, BenchSlamScoresAGeneratedFloorAndWritesItsWorld) {
   EXPECT_LE(NumberAfter(o.out, "closures_wrong_satisfied"), NumberAfter(o.out, "closures_wrong"));
   EXPECT_NE(o.out.find("\"verdict_judged\": true"), std::string::npos) << o.out;
   // The map as it is holds against the other passes too; of its two copies broken on purpose
-  // (docs/benchmarks.md, "Maps broken on purpose") the whole-map verdict flags neither (one
-  // ring: the second half overlaps the first only where the path closes it), the other passes
-  // flag the 3-degree turn (measured: 50 scans disagree, in 2 places) and not the 1 m slide
-  // along the corridor (5 scans, no place).
+  // (docs/benchmarks.md, "Maps broken on purpose, and the verdict against the other passes")
+  // the whole-map verdict flags neither (one ring: the second half overlaps the first only
+  // where the path closes it), the other passes flag the 3-degree turn and not the 1 m slide
+  // along the corridor.
   EXPECT_NE(o.out.find("\"other_passes_consistent\": true"), std::string::npos) << o.out;
   EXPECT_EQ(NumberAfter(o.out, "broken_judged"), 2.0);
   EXPECT_EQ(NumberAfter(o.out, "broken_flagged"), 0.0);

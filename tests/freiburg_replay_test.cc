@@ -109,10 +109,19 @@ TEST_P(FreiburgTargetsTest, MeetsTheAccuracyTargets) {
   EXPECT_LE(JsonNumber(all.output, "rot_abs_mean_deg"), target.all_deg) << all.output;
   const std::size_t verdict = replay.output.find("\"verdict\": {");
   ASSERT_NE(verdict, std::string::npos) << replay.output;
+  const std::size_t other_passes = replay.output.find("\"verdict_other_passes\": {", verdict);
+  ASSERT_NE(other_passes, std::string::npos) << replay.output;
+  const std::string whole = replay.output.substr(verdict, other_passes - verdict);
+  const std::string others = replay.output.substr(other_passes);
   if (target.consistent >= 0) {
-    EXPECT_EQ(replay.output.find("\"consistent\": true", verdict) != std::string::npos,
-              target.consistent == 1)
-        << replay.output.substr(verdict);
+    EXPECT_EQ(whole.find("\"consistent\": true") != std::string::npos, target.consistent == 1)
+        << whole;
+  }
+  // With loop closure the maps hold against their other passes as well (docs/benchmarks.md,
+  // "Maps broken on purpose, and the verdict against the other passes": 3 of Intel's 12609
+  // scans and 3 of ACES' 4677 disagree).
+  if (target.loop_closure && target.consistent == 1) {
+    EXPECT_NE(others.find("\"consistent\": true"), std::string::npos) << others;
   }
 }
 
@@ -146,6 +155,11 @@ TEST(FreiburgReplayTest, VerdictFlagsTheBrokenMitCsailMap) {
       << o.output;
   EXPECT_GE(JsonNumber(o.output, "disagreeing_share", verdict), 0.10) << o.output;
   EXPECT_GE(JsonNumber(o.output, "num_places", verdict), 3.0) << o.output;
+  // Against its other passes as well (measured 13 places, 260 of 1869 scans).
+  const std::size_t others = o.output.find("\"verdict_other_passes\": {", verdict);
+  ASSERT_NE(others, std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("\"consistent\": false", others), std::string::npos) << o.output;
+  EXPECT_GE(JsonNumber(o.output, "num_places", others), 3.0) << o.output;
   EXPECT_TRUE(fs::exists(out + "/trajectory.png"));
 }
 
