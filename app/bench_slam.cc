@@ -171,12 +171,20 @@ struct TwoVerdicts {
   core::MapVerdict2D other_passes;
 };
 
-TwoVerdicts JudgeMapTwice(const core::PoseGraph2D& graph, const DemoResult& r,
+// `grids` (none null) with `submap_indices` their graph indices and `corrections` their
+// local-to-global corrections, as the map was rendered.
+TwoVerdicts JudgeMapTwice(const core::PoseGraph2D& graph,
+                          std::span<const core::ProbabilityGrid2D* const> grids,
+                          std::span<const int> submap_indices,
+                          std::span<const solvers::Pose2D> corrections,
                           const solvers::Pose2D& motion) {
   TwoVerdicts out;
   const int num_nodes = graph.num_nodes();
   const int num_submaps = graph.num_submaps();
-  if (num_nodes < 4 || r.submap_grids.empty()) return out;
+  if (num_nodes < 4 || grids.empty() || submap_indices.size() != grids.size() ||
+      corrections.size() != grids.size()) {
+    return out;
+  }
   const int pivot_node = num_nodes / 2;
   const solvers::Pose2D pivot = graph.node_global_pose(pivot_node);
   const solvers::Pose2D moved =
@@ -196,13 +204,11 @@ TwoVerdicts JudgeMapTwice(const core::PoseGraph2D& graph, const DemoResult& r,
     submap = submap < 0 ? c.submap_or_node : std::min(submap, c.submap_or_node);
   }
   std::vector<core::PlacedSubmap2D> placed;
-  for (std::size_t i = 0; i < r.submap_grids.size(); ++i) {
-    const int index = r.submap_indices[i];
+  for (std::size_t i = 0; i < grids.size(); ++i) {
+    const int index = submap_indices[i];
     const bool after = index >= 0 && index < num_submaps &&
                        first_node[static_cast<std::size_t>(index)] >= pivot_node;
-    placed.push_back({r.submap_grids[i].get(), after
-                                                   ? core::Compose2D(moved, r.submap_corrections[i])
-                                                   : r.submap_corrections[i]});
+    placed.push_back({grids[i], after ? core::Compose2D(moved, corrections[i]) : corrections[i]});
   }
   core::OccupancyGrid2D map;
   core::MapRenderer2D renderer;
@@ -227,8 +233,29 @@ TwoVerdicts JudgeMapTwice(const core::PoseGraph2D& graph, const DemoResult& r,
   }
   out.judged = core::ComputeMapVerdict2D(map, scans, core::MapVerdictOptions2D{}, &out.whole) ==
                core::MapVerdictStatus::kJudged;
-  (void)JudgeAgainstOtherPasses(placed, r.submap_indices, scans, scan_submaps, &out.other_passes);
+  (void)JudgeAgainstOtherPasses(placed, submap_indices, scans, scan_submaps, &out.other_passes);
   return out;
+}
+
+// The map as it is against its other passes, and its copies broken on purpose (kBreaks).
+void JudgeAsIsAndBroken(const core::PoseGraph2D& graph,
+                        std::span<const core::ProbabilityGrid2D* const> grids,
+                        std::span<const int> submap_indices,
+                        std::span<const solvers::Pose2D> corrections, BuildingFigures* f) {
+  const TwoVerdicts as_is =
+      JudgeMapTwice(graph, grids, submap_indices, corrections, solvers::Pose2D{});
+  if (as_is.judged) {
+    f->other_passes_consistent = as_is.other_passes.consistent;
+    f->other_passes_places = static_cast<int>(as_is.other_passes.places.size());
+  }
+  for (const solvers::Pose2D& motion : kBreaks) {
+    const TwoVerdicts broken = JudgeMapTwice(graph, grids, submap_indices, corrections, motion);
+    if (!broken.judged) continue;
+    ++f->broken_judged;
+    f->broken_flagged += broken.whole.consistent ? 0 : 1;
+    f->broken_flagged_other_passes +=
+        broken.whole.consistent && broken.other_passes.consistent ? 0 : 1;
+  }
 }
 
 bool RunTminiBuilding(const sim::GeneratedOffice& office, const std::string& name,
@@ -275,19 +302,9 @@ bool RunTminiBuilding(const sim::GeneratedOffice& office, const std::string& nam
     f.loop_closures = r.pose_graph->counters().loop_constraints;
     f.truth_closures = CountClosuresAgainstTruth(*r.pose_graph, TruthLookup(truth_by_time));
     JudgeGraph(*r.pose_graph, r.map, &f);
-    const TwoVerdicts as_is = JudgeMapTwice(*r.pose_graph, r, solvers::Pose2D{});
-    if (as_is.judged) {
-      f.other_passes_consistent = as_is.other_passes.consistent;
-      f.other_passes_places = static_cast<int>(as_is.other_passes.places.size());
-    }
-    for (const solvers::Pose2D& motion : kBreaks) {
-      const TwoVerdicts broken = JudgeMapTwice(*r.pose_graph, r, motion);
-      if (!broken.judged) continue;
-      ++f.broken_judged;
-      f.broken_flagged += broken.whole.consistent ? 0 : 1;
-      f.broken_flagged_other_passes +=
-          broken.whole.consistent && broken.other_passes.consistent ? 0 : 1;
-    }
+    std::vector<const core::ProbabilityGrid2D*> grids;
+    for (const auto& grid : r.submap_grids) grids.push_back(grid.get());
+    JudgeAsIsAndBroken(*r.pose_graph, grids, r.submap_indices, r.submap_corrections, &f);
   }
   f.weak_share = WeakConstraintShare(r);
   return true;
@@ -409,6 +426,20 @@ bool RunLaserBuilding(const sim::GeneratedOffice& office, const std::string& nam
   if (result.pose_graph != nullptr) {
     f.loop_closures = result.pose_graph->counters().loop_constraints;
     f.truth_closures = CountClosuresAgainstTruth(*result.pose_graph, TruthLookup(truth_by_time));
+    // The graph's nodes against the submaps as RenderMap placed them.
+    const core::ActiveSubmaps2D& submaps = result.slam->submaps();
+    const std::vector<std::unique_ptr<core::ProbabilityGrid2D>> copies = CopySubmapGrids(submaps);
+    std::vector<solvers::Pose2D> by_index(static_cast<std::size_t>(submaps.num_submaps_created()));
+    (void)result.pose_graph->CopySubmapCorrections(by_index);
+    std::vector<const core::ProbabilityGrid2D*> grids;
+    std::vector<int> indices;
+    std::vector<solvers::Pose2D> corrections;
+    for (int i = 0; i < submaps.num_views() && i < static_cast<int>(copies.size()); ++i) {
+      grids.push_back(copies[static_cast<std::size_t>(i)].get());
+      indices.push_back(submaps.view(i).index);
+      corrections.push_back(by_index[static_cast<std::size_t>(indices.back())]);
+    }
+    JudgeAsIsAndBroken(*result.pose_graph, grids, indices, corrections, &f);
   }
   return true;
 }

@@ -59,7 +59,7 @@ struct BenchSlamOptions {
 inline constexpr double kTruthClosureTranslationM = 0.2;
 inline constexpr double kTruthClosureRotationRad = 1.0 * 3.14159265358979323846 / 180.0;
 
-// The breaks a map is judged again with (T-mini Pro floors, loop closure on), each a rigid
+// The breaks a map is judged again with (loop closure on), each a rigid
 // motion of the second half of the path and of the submaps it began, in the frame of the node
 // halfway along it: a turn of 3 degrees about that node (a closure at the wrong angle: 26 cm
 // at 5 m) and a slide of 1 m along its heading (a corridor closed a door's spacing off). The
@@ -154,13 +154,14 @@ struct BuildingFigures {
   bool consistent = false;
   int disagreeing_places = 0;
   double disagreeing_share = 0.0;
-  // The same map broken on purpose (kBreaks, kTminiPro with loop closure): how many broken
-  // copies were judged, and how many of them the verdict flagged.
+  // The same map broken on purpose (kBreaks, with loop closure): how many broken copies were
+  // judged, and how many of them the verdict (the graph's nodes against the whole map)
+  // flagged.
   int broken_judged = 0;
   int broken_flagged = 0;
   // The verdict against the other passes as well (each node against the map without its own
-  // stretch of the path; kTminiPro with loop closure): on the map as it is, and the broken
-  // copies flagged by either.
+  // stretch of the path; with loop closure): on the map as it is, and the broken copies
+  // flagged by either.
   bool other_passes_consistent = true;
   int other_passes_places = 0;
   int broken_flagged_other_passes = 0;

@@ -239,6 +239,12 @@ TEST(DemoCli, BenchSlamWithTheLaserWritesALogThatReplayAndEvalScoreTheSame) {
   EXPECT_EQ(NumberAfter(o.out, "closures_wrong_kept"), 0.0);
   EXPECT_GE(NumberAfter(o.out, "closures_wrong_satisfied"), 0.0) << o.out;
   EXPECT_LE(NumberAfter(o.out, "closures_wrong_satisfied"), NumberAfter(o.out, "closures_wrong"));
+  // Its two copies broken on purpose are judged too: the whole-map verdict flags neither, the
+  // other passes one (measured), and the map as it is holds against them.
+  EXPECT_NE(o.out.find("\"other_passes_consistent\": true"), std::string::npos) << o.out;
+  EXPECT_EQ(NumberAfter(o.out, "broken_judged"), 2.0);
+  EXPECT_EQ(NumberAfter(o.out, "broken_flagged"), 0.0);
+  EXPECT_EQ(NumberAfter(o.out, "broken_flagged_with_other_passes"), 1.0);
   const std::string log = out_dir + "/office-3.clf";
   const std::string relations = out_dir + "/office-3.relations";
   ASSERT_TRUE(std::filesystem::is_regular_file(log));
