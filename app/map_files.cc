@@ -376,19 +376,24 @@ bool WriteTrajectoryPng(const core::OccupancyGrid2D& grid,
   };
   draw(ground_truth, options.ground_truth_rgb);
   draw(trajectory, options.trajectory_rgb);
-  for (const Eigen::Vector3d& ring : options.rings) {
-    if (!ring.allFinite()) continue;
-    const Eigen::Vector2d c = to_px(ring.head<2>());
-    const double r = std::max(4.0, ring.z() / res * scale);
-    if (std::abs(c.x()) > 1e6 || std::abs(c.y()) > 1e6 || r > 1e5) continue;
-    constexpr int kSides = 64;
-    for (int k = 0; k < kSides; ++k) {
-      const double a0 = 2.0 * M_PI * k / kSides;
-      const double a1 = 2.0 * M_PI * (k + 1) / kSides;
-      image.Segment(c.x() + r * std::cos(a0), c.y() + r * std::sin(a0), c.x() + r * std::cos(a1),
-                    c.y() + r * std::sin(a1), half_width + 1, options.ring_rgb);
+  const auto draw_rings = [&](const std::vector<Eigen::Vector3d>& rings,
+                              const std::array<uint8_t, 3>& rgb) {
+    for (const Eigen::Vector3d& ring : rings) {
+      if (!ring.allFinite()) continue;
+      const Eigen::Vector2d c = to_px(ring.head<2>());
+      const double r = std::max(4.0, ring.z() / res * scale);
+      if (std::abs(c.x()) > 1e6 || std::abs(c.y()) > 1e6 || r > 1e5) continue;
+      constexpr int kSides = 64;
+      for (int k = 0; k < kSides; ++k) {
+        const double a0 = 2.0 * M_PI * k / kSides;
+        const double a1 = 2.0 * M_PI * (k + 1) / kSides;
+        image.Segment(c.x() + r * std::cos(a0), c.y() + r * std::sin(a0), c.x() + r * std::cos(a1),
+                      c.y() + r * std::sin(a1), half_width + 1, rgb);
+      }
     }
-  }
+  };
+  draw_rings(options.other_rings, options.other_ring_rgb);
+  draw_rings(options.rings, options.ring_rgb);
   const auto first = std::find_if(trajectory.begin(), trajectory.end(),
                                   [](const Eigen::Vector2d& p) { return p.allFinite(); });
   const auto last = std::find_if(trajectory.rbegin(), trajectory.rend(),

@@ -69,6 +69,9 @@ struct TrajectoryPngOptions {
   // Rings (x, y, radius; world metres), e.g. the places where scans disagree with the map.
   std::vector<Eigen::Vector3d> rings;
   std::array<uint8_t, 3> ring_rgb{255, 0, 0};  // red
+  // A second set, e.g. the places where scans disagree with the other passes of the path.
+  std::vector<Eigen::Vector3d> other_rings;
+  std::array<uint8_t, 3> other_ring_rgb{200, 0, 200};  // magenta
 };
 
 // An RGB PNG of the map (shaded as WriteMapPng) with `trajectory` (world x, y in metres)

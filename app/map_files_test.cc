@@ -301,6 +301,18 @@ TEST(MapFilesTest, TrajectoryPngIsUpscaledWithTheTrajectoryDrawnInColour) {
   EXPECT_EQ(rgb_at({0.95, 1.80}), white);
   EXPECT_EQ(rgb_at({0.95, 1.90}), white);
 
+  // Rings: the verdict's places in red, the other passes' in magenta (on their circles only).
+  TrajectoryPngOptions with_rings;
+  with_rings.rings = {Eigen::Vector3d(0.72, 1.80, 0.02)};
+  with_rings.other_rings = {Eigen::Vector3d(0.88, 1.80, 0.02)};
+  ASSERT_TRUE(WriteTrajectoryPng(grid, trajectory, dir + "/rings.png", &error, truth, with_rings))
+      << error;
+  ASSERT_TRUE(ReadPng(dir + "/rings.png", PNG_FORMAT_RGB, &png, &rgb));
+  EXPECT_EQ(rgb_at({0.74, 1.80}), colours.ring_rgb);
+  EXPECT_EQ(rgb_at({0.90, 1.80}), colours.other_ring_rgb);
+  EXPECT_EQ(rgb_at({0.72, 1.80}), white);  // the centres
+  EXPECT_EQ(rgb_at({0.88, 1.80}), white);
+
   // A large map is not upscaled.
   core::OccupancyGrid2D large;
   large.limits = core::MapLimits2D(kRes, Eigen::Vector2d(10.0, 10.0), core::CellLimits2D{500, 900});
@@ -309,7 +321,7 @@ TEST(MapFilesTest, TrajectoryPngIsUpscaledWithTheTrajectoryDrawnInColour) {
   ASSERT_TRUE(ReadPng(dir + "/large.png", PNG_FORMAT_RGB, &png, &rgb));
   EXPECT_EQ(png.width, 900);
   EXPECT_EQ(png.height, 500);
-  EXPECT_EQ(Listing(dir), (std::set<std::string>{"traj.png", "large.png"}));
+  EXPECT_EQ(Listing(dir), (std::set<std::string>{"traj.png", "rings.png", "large.png"}));
 }
 
 TEST(MapFilesTest, ReaderRejectsTruncatedImages) {

@@ -165,6 +165,7 @@ bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result, bool
   for (const TrajectoryEntry& entry : result.trajectory) xy.emplace_back(entry.x_m, entry.y_m);
   TrajectoryPngOptions png;
   png.rings = VerdictRings(outputs->verdict);
+  png.other_rings = VerdictRings(outputs->other_passes);
   if (!WriteTrajectoryPng(outputs->map, xy, dir + "/trajectory.png", error, {}, png)) return false;
   outputs->files.push_back(dir + "/trajectory.png");
   return true;
