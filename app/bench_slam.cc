@@ -130,20 +130,31 @@ void SetVerdict(const core::MapVerdict2D& verdict, BuildingFigures* f) {
   f->disagreeing_share = verdict.disagreeing_share;
 }
 
-// The verdict as the daemon gives it: the graph's nodes at their optimized poses against the
-// rendered map. After Finish().
-void JudgeGraph(const core::PoseGraph2D& graph, const core::OccupancyGrid2D& map,
-                BuildingFigures* f) {
+// The graph's nodes: their times, local poses and points (node k's at offsets[k] ..
+// offsets[k + 1]). After Finish().
+struct GraphNodes {
   std::vector<int64_t> times;
   std::vector<solvers::Pose2D> local;
   std::vector<uint32_t> offsets{0};
   std::vector<Eigen::Vector2f> points;
-  graph.CopyNodes(&times, &local, &offsets, &points);
+
+  explicit GraphNodes(const core::PoseGraph2D& graph) {
+    graph.CopyNodes(&times, &local, &offsets, &points);
+  }
+  std::size_t size() const { return std::min(times.size(), offsets.size() - 1); }
+  std::span<const Eigen::Vector2f> points_of(std::size_t k) const {
+    return {points.data() + offsets[k], offsets[k + 1] - offsets[k]};
+  }
+};
+
+// The verdict as the daemon gives it: the graph's nodes at their optimized poses against the
+// rendered map. After Finish().
+void JudgeGraph(const core::PoseGraph2D& graph, const core::OccupancyGrid2D& map,
+                BuildingFigures* f) {
+  const GraphNodes nodes(graph);
   std::vector<core::MapVerdictScan2D> scans;
-  for (std::size_t k = 0; k < times.size() && k + 1 < offsets.size(); ++k) {
-    scans.push_back({graph.node_global_pose(static_cast<int>(k)),
-                     std::span<const Eigen::Vector2f>(points.data() + offsets[k],
-                                                      offsets[k + 1] - offsets[k])});
+  for (std::size_t k = 0; k < nodes.size(); ++k) {
+    scans.push_back({graph.node_global_pose(static_cast<int>(k)), nodes.points_of(k)});
   }
   core::MapVerdict2D verdict;
   if (core::ComputeMapVerdict2D(map, scans, core::MapVerdictOptions2D{}, &verdict) ==
@@ -216,19 +227,13 @@ TwoVerdicts JudgeMapTwice(const core::PoseGraph2D& graph,
       core::RenderStatus::kRendered) {
     return out;
   }
-  std::vector<int64_t> times;
-  std::vector<solvers::Pose2D> local;
-  std::vector<uint32_t> offsets{0};
-  std::vector<Eigen::Vector2f> points;
-  graph.CopyNodes(&times, &local, &offsets, &points);
+  const GraphNodes nodes(graph);
   std::vector<core::MapVerdictScan2D> scans;
   std::vector<int> scan_submaps;
-  for (std::size_t k = 0; k < times.size() && k + 1 < offsets.size(); ++k) {
+  for (std::size_t k = 0; k < nodes.size(); ++k) {
     const solvers::Pose2D pose = graph.node_global_pose(static_cast<int>(k));
-    scans.push_back(
-        {static_cast<int>(k) >= pivot_node ? core::Compose2D(moved, pose) : pose,
-         std::span<const Eigen::Vector2f>(points.data() + offsets[k], offsets[k + 1] - offsets[k]),
-         0});
+    scans.push_back({static_cast<int>(k) >= pivot_node ? core::Compose2D(moved, pose) : pose,
+                     nodes.points_of(k), 0});
     scan_submaps.push_back(k < first_submap.size() ? first_submap[k] : -1);
   }
   out.judged = core::ComputeMapVerdict2D(map, scans, core::MapVerdictOptions2D{}, &out.whole) ==
