@@ -252,6 +252,7 @@ void JudgeAsIsAndBroken(const core::PoseGraph2D& graph,
   if (as_is.judged) {
     f->other_passes_consistent = as_is.other_passes.consistent;
     f->other_passes_places = static_cast<int>(as_is.other_passes.places.size());
+    f->other_passes_mean_agreement = as_is.other_passes.mean_agreement;
   }
   for (const solvers::Pose2D& motion : kBreaks) {
     const TwoVerdicts broken = JudgeMapTwice(graph, grids, submap_indices, corrections, motion);

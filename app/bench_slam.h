@@ -164,6 +164,7 @@ struct BuildingFigures {
   // flagged by either.
   bool other_passes_consistent = true;
   int other_passes_places = 0;
+  double other_passes_mean_agreement = 0.0;
   int broken_flagged_other_passes = 0;
 };
 

@@ -256,6 +256,7 @@ int RunBenchSlam(const BenchSlamArgs& args) {
           "\"consistent\": %s, "
           "\"disagreeing_places\": %d, \"disagreeing_share\": %.4f, "
           "\"other_passes_consistent\": %s, \"other_passes_places\": %d, "
+          "\"other_passes_mean_agreement\": %.4f, "
           "\"broken_judged\": %d, \"broken_flagged\": %d, "
           "\"broken_flagged_with_other_passes\": %d, "
           "\"weakly_constrained_share\": %.4f}",
@@ -268,8 +269,8 @@ int RunBenchSlam(const BenchSlamArgs& args) {
           f.truth_closures.wrong, f.truth_closures.wrong_satisfied, f.truth_closures.wrong_kept,
           f.truth_closures.unknown, f.judged ? "true" : "false", f.consistent ? "true" : "false",
           f.disagreeing_places, f.disagreeing_share, f.other_passes_consistent ? "true" : "false",
-          f.other_passes_places, f.broken_judged, f.broken_flagged, f.broken_flagged_other_passes,
-          f.weak_share);
+          f.other_passes_places, f.other_passes_mean_agreement, f.broken_judged, f.broken_flagged,
+          f.broken_flagged_other_passes, f.weak_share);
     }
     std::printf(
         "], \"median_ate_rms_m\": %.4f, \"worst_ate_rms_m\": %.4f, "

@@ -40,7 +40,9 @@ inline constexpr double kOtherPassesFreeProbability = 0.196;
 // A scan disagrees when fewer than half of its endpoints judged there land on the other
 // passes' walls: what changed between the passes (doors, people, furniture) takes some of a
 // well placed scan's (on average 0.98 of Intel's judged endpoints agree, 0.92 of ACES',
-// 0.999 to 1.000 on the generated floors), a pass moved off its place most.
+// 1.000 on the generated T-mini floors: `replay --json` and `bench slam --json` give them as
+// mean_agreement of verdict_other_passes and other_passes_mean_agreement), a pass moved off
+// its place most.
 inline constexpr double kOtherPassesMinAgreement = 0.5;
 // Passes placed within a few centimetres of each other are one map (the accuracy targets are
 // of that order): an endpoint within 2 cells (10 cm at 5 cm) of their wall agrees. A pass

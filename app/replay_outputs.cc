@@ -58,8 +58,8 @@ bool RenderPlacedMap(std::span<const core::ProbabilityGrid2D* const> grids,
 
 namespace {
 
-// The scans the verdict judges: every inserted scan at its trajectory entry's pose, and the
-// first submap it was inserted into.
+// The scans the verdict judges: every inserted scan at its trajectory entry's pose, and (when
+// `scan_submaps` is given) the first submap it was inserted into.
 void ReplayVerdictScans(const ReplayResult& result, std::vector<core::MapVerdictScan2D>* scans,
                         std::vector<int>* scan_submaps) {
   scans->reserve(result.verdict_entries.size());
@@ -72,7 +72,9 @@ void ReplayVerdictScans(const ReplayResult& result, std::vector<core::MapVerdict
     scans->push_back(
         {solvers::Pose2D{e.x_m, e.y_m, e.theta_rad},
          std::span<const Eigen::Vector2f>(result.verdict_points.data() + begin, end - begin)});
-    scan_submaps->push_back(k < result.verdict_submaps.size() ? result.verdict_submaps[k] : -1);
+    if (scan_submaps != nullptr) {
+      scan_submaps->push_back(k < result.verdict_submaps.size() ? result.verdict_submaps[k] : -1);
+    }
   }
 }
 
@@ -82,8 +84,7 @@ core::MapVerdictStatus ComputeReplayVerdict(const ReplayResult& result,
                                             const core::OccupancyGrid2D& map,
                                             core::MapVerdict2D* verdict) {
   std::vector<core::MapVerdictScan2D> scans;
-  std::vector<int> scan_submaps;
-  ReplayVerdictScans(result, &scans, &scan_submaps);
+  ReplayVerdictScans(result, &scans, nullptr);
   return core::ComputeMapVerdict2D(map, scans, core::MapVerdictOptions2D{}, verdict);
 }
 

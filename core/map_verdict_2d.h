@@ -20,8 +20,9 @@
 // about half of their points: the agreement halves but stays above min_scan_agreement
 // (map_verdict_2d_test, DoubledWallsOfAnUnclosedLoopHalveTheAgreement). Judging each scan
 // against a map of the other passes only, on the cells they saw (unknown_is_miss false,
-// free_probability 0.196), catches that too: `bench slam` does it on the generated floors
-// (app/bench_slam.cc, JudgeMapTwice); replay, save-map and ctl status do not yet.
+// free_probability 0.196), catches that too: app::JudgeAgainstOtherPasses, which `replay`
+// reports beside this verdict and `bench slam` applies to maps broken on purpose; save-map
+// and ctl status do not yet.
 //
 // Thresholds (MapVerdictOptions2D), from the sensor and the cell, not from one log:
 //   * min_scan_agreement 0.25: a scan disagrees when fewer than a quarter of its endpoints are on
