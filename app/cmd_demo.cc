@@ -43,6 +43,7 @@ struct DemoArgs {
   std::string data_dir = "../shared/data";  // where the Freiburg logs may be
   bool skip_dataset = false;
   uint64_t placement_seed = 0;
+  std::string config;  // TOML SLAM options instead of the demo's (empty: the demo's)
 };
 
 // A string as a JSON string literal (the paths we print).
@@ -326,9 +327,19 @@ int RunSimulatedDemo(const DemoArgs& args) {
     options.world_path = world_name;
     options.world_text = std::string(EmbeddedDemoWorld());
   }
+  if (!args.config.empty()) {
+    SlamOptions slam;
+    std::string error;
+    if (!LoadSlamOptions(args.config, &slam, &error)) {
+      std::fprintf(stderr, "limo-mapper demo: %s\n", error.c_str());
+      return kExitUsage;
+    }
+    options.slam = slam.local;
+    options.pose_graph = slam.pose_graph;
+  }
   options.max_waypoints = args.waypoints;
   options.max_sim_seconds = args.max_seconds;
-  options.pose_graph.enabled = !args.no_loop_closure;
+  options.pose_graph.enabled = options.pose_graph.enabled && !args.no_loop_closure;
   options.placement_seed = args.placement_seed;
   options.slam.ceres_scan_matcher.solver =
       args.solver == "ceres" ? core::ScanMatchSolver::kCeres : core::ScanMatchSolver::kStaticLm;
@@ -405,6 +416,10 @@ void AddDemoCommand(CLI::App& parent, int* exit_code) {
                    "0: put the robot down exactly at the world's start; N > 0: up to 3 cm and "
                    "3 degrees off it, as by hand, drawn from N")
       ->capture_default_str();
+  demo->add_option("--config", args->config,
+                   "TOML options of the SLAM ([trajectory_builder_2d], [pose_graph]) instead of "
+                   "the demo's, for instance config/limo-mapper.toml")
+      ->check(CLI::ExistingFile);
   demo->callback([args, exit_code] { *exit_code = RunSimulatedDemo(*args); });
 }
 

@@ -140,6 +140,31 @@ TEST(DemoCli, BadArgumentsAreNamed) {
   EXPECT_NE(o.all.find("--waypoints"), std::string::npos) << o.all;
 }
 
+// --config maps with a TOML file's SLAM options instead of the demo's: Cartographer's own
+// (config/revo_lds.toml: an 8 m range, no odometry integration) give another trajectory; a
+// bad value is named with its key, a missing file with its path.
+TEST(DemoCli, ConfigGivesTheSlamOptions) {
+  const std::string out_dir = std::string(LIMO_TEST_TMP_DIR) + "/demo_cli_config";
+  const std::string run = "demo --json --skip-dataset --waypoints 2 --out " + out_dir;
+  const Outcome own = RunLimoMapper(run);
+  ASSERT_EQ(own.exit_code, 0) << own.all;
+  const Outcome revo = RunLimoMapper(run + " --config " + LIMO_CONFIG_DIR + "/revo_lds.toml");
+  ASSERT_EQ(revo.exit_code, 0) << revo.all;
+  const double own_ate = NumberAfter(own.out, "rms_m");
+  const double revo_ate = NumberAfter(revo.out, "rms_m");
+  EXPECT_GT(own_ate, 0.0) << own.out;
+  EXPECT_GT(revo_ate, 0.0) << revo.out;
+  EXPECT_NE(own_ate, revo_ate);
+  const std::string bad = std::string(LIMO_TEST_TMP_DIR) + "/demo_cli_bad.toml";
+  std::ofstream(bad) << "[trajectory_builder_2d]\nmax_range = -1.0\n";
+  Outcome o = RunLimoMapper(run + " --config " + bad);
+  EXPECT_EQ(o.exit_code, 2);
+  EXPECT_NE(o.all.find("max_range"), std::string::npos) << o.all;
+  o = RunLimoMapper(run + " --config /nonexistent/slam.toml");
+  EXPECT_EQ(o.exit_code, 2);
+  EXPECT_NE(o.all.find("/nonexistent/slam.toml"), std::string::npos) << o.all;
+}
+
 // Without the Freiburg logs the demo says so and goes on (with them: freiburg_replay_test).
 TEST(DemoCli, WithoutTheLogsTheReplayIsSkipped) {
   const std::string out_dir = std::string(LIMO_TEST_TMP_DIR) + "/demo_cli_nodata";
