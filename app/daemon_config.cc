@@ -693,6 +693,7 @@ void FormatSlam(const core::LocalSlamOptions2D& o, Writer* w) {
   w->Int("ceres_scan_matcher.ceres_solver_options.num_threads",
          cs.ceres_solver_options.num_threads);
   w->Line("ceres_scan_matcher.solver", Quote(core::ScanMatchSolverName(cs.solver)));
+  w->Bool("ceres_scan_matcher.unknown_cost_follows_free_space", o.unknown_cost_follows_free_space);
   w->Double("motion_filter.max_time_seconds", o.motion_filter.max_time_seconds);
   w->Double("motion_filter.max_distance_meters", o.motion_filter.max_distance_meters);
   w->Double("motion_filter.max_angle_radians", o.motion_filter.max_angle_radians);

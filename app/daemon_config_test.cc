@@ -110,6 +110,7 @@ std::vector<std::string> Differences(const DaemonConfig& a, const DaemonConfig& 
   LIMO_SLAM(ceres_scan_matcher.ceres_solver_options.max_num_iterations);
   LIMO_SLAM(ceres_scan_matcher.ceres_solver_options.num_threads);
   LIMO_SLAM(ceres_scan_matcher.solver);
+  LIMO_SLAM(unknown_cost_follows_free_space);
   LIMO_SLAM(motion_filter.max_time_seconds);
   LIMO_SLAM(motion_filter.max_distance_meters);
   LIMO_SLAM(motion_filter.max_angle_radians);
@@ -318,6 +319,7 @@ DaemonConfig AllChanged() {
   s.ceres_scan_matcher.rotation_weight = 41.0;
   s.ceres_scan_matcher.ceres_solver_options = {true, 12, 2};
   s.ceres_scan_matcher.solver = core::ScanMatchSolver::kCeres;
+  s.unknown_cost_follows_free_space = false;
   s.motion_filter = {4.0, 0.1, 0.02};
   s.pose_extrapolator.constant_velocity = {9.0, 0.5};
   s.pose_extrapolator.integrate_odometry = false;
@@ -379,11 +381,11 @@ TEST(DaemonConfigTest, DifferencesSeesEveryField) {
   EXPECT_EQ(sizeof(app::ControlConfig), 80u);
   EXPECT_EQ(sizeof(app::RealtimeConfig), 24u);
   EXPECT_EQ(sizeof(app::SimConfig), 64u);
-  EXPECT_EQ(sizeof(core::LocalSlamOptions2D), 264u);
+  EXPECT_EQ(sizeof(core::LocalSlamOptions2D), 272u);
   EXPECT_EQ(sizeof(core::PoseGraphOptions2D), 248u);
   // And the checker itself sees a change in every field.
   const DaemonConfig all = AllChanged();
-  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 45u + 39u + 38u);  // all but lidar.baud
+  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 45u + 40u + 38u);  // all but lidar.baud
 }
 
 TEST(DaemonConfigTest, ShippedConfigEqualsTheDefaults) {

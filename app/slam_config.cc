@@ -241,6 +241,8 @@ const std::array kEntries = {
           LIMO_FIELD(slam.ceres_scan_matcher.ceres_solver_options.num_threads)},
     Entry{"trajectory_builder_2d.ceres_scan_matcher.solver",
           LIMO_FIELD(slam.ceres_scan_matcher.solver)},
+    Entry{"trajectory_builder_2d.ceres_scan_matcher.unknown_cost_follows_free_space",
+          LIMO_FIELD(slam.unknown_cost_follows_free_space)},
     Entry{"trajectory_builder_2d.motion_filter.max_time_seconds",
           LIMO_FIELD(slam.motion_filter.max_time_seconds)},
     Entry{"trajectory_builder_2d.motion_filter.max_distance_meters",

@@ -67,6 +67,7 @@ std::vector<std::string> Differences(const Options& a, const Options& b) {
   LIMO_DIFF(ceres_scan_matcher.ceres_solver_options.num_threads,
             "ceres_scan_matcher.ceres_solver_options.num_threads");
   LIMO_DIFF(ceres_scan_matcher.solver, "ceres_scan_matcher.solver");
+  LIMO_DIFF(unknown_cost_follows_free_space, "ceres_scan_matcher.unknown_cost_follows_free_space");
   LIMO_DIFF(motion_filter.max_time_seconds, "motion_filter.max_time_seconds");
   LIMO_DIFF(motion_filter.max_distance_meters, "motion_filter.max_distance_meters");
   LIMO_DIFF(motion_filter.max_angle_radians, "motion_filter.max_angle_radians");
@@ -143,6 +144,8 @@ const std::vector<FieldRow>& FieldRows() {
        [](Options& o) { o.ceres_scan_matcher.ceres_solver_options.num_threads = 2; }},
       {"ceres_scan_matcher.solver", "\"ceres\"",
        [](Options& o) { o.ceres_scan_matcher.solver = core::ScanMatchSolver::kCeres; }},
+      {"ceres_scan_matcher.unknown_cost_follows_free_space", "false",
+       [](Options& o) { o.unknown_cost_follows_free_space = false; }},
       {"motion_filter.max_time_seconds", "2.5",
        [](Options& o) { o.motion_filter.max_time_seconds = 2.5; }},
       {"motion_filter.max_distance_meters", "0.1",
@@ -241,7 +244,7 @@ void CollectKeys(const toml::table& table, const std::string& prefix, std::set<s
 TEST(SlamConfigTest, DifferencesSeesEveryField) {
   // A field added to the options (or a changed type) changes the size: add it to
   // Differences(), to the rows here, to the parser's schema and to config/limo-mapper.toml.
-  EXPECT_EQ(sizeof(Options), 264u) << "core::LocalSlamOptions2D changed; see the comment";
+  EXPECT_EQ(sizeof(Options), 272u) << "core::LocalSlamOptions2D changed; see the comment";
 }
 
 TEST(SlamConfigTest, ShippedConfigEqualsTheDefaults) {

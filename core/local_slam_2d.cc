@@ -196,16 +196,22 @@ LocalSlam2D::ScanResult LocalSlam2D::AddRangeScan(const LaserScan& scan) {
       result.correlative_score =
           correlative_matcher_->Match(prediction, AsSpan(w.matched_points), grid, &initial);
     }
+    // The correlative search above reads the grid as Cartographer's; the gradient matcher
+    // and the information ratio read a young submap's unknown cells as its freest free space.
+    solvers::GridView2D view = grid.view();
+    if (options_.unknown_cost_follows_free_space) {
+      view.unknown_cost = grid.UnknownCostFromFreeSpace();
+    }
     ScanMatcher2D::Summary summary;
     const ScanMatcher2D::Status status =
         scan_matcher_->Match(Eigen::Vector2d(prediction.x, prediction.y), initial,
-                             AsSpan(w.matched_points), grid.view(), &pose, &summary);
+                             AsSpan(w.matched_points), view, &pose, &summary);
     result.solver_iterations = summary.iterations;
     const bool finite = std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.theta);
     if (status == ScanMatcher2D::Status::kOk && finite) {
       result.status = ScanStatus::kMatched;
       result.translation_information_ratio =
-          TranslationInformationRatio2D(AsSpan(w.matched_points), grid.view(), pose);
+          TranslationInformationRatio2D(AsSpan(w.matched_points), view, pose);
       ++counters_.matched;
     } else {
       pose = prediction;

@@ -62,6 +62,13 @@ struct LocalSlamOptions2D {
   bool use_online_correlative_scan_matching = false;
   RealTimeCorrelativeScanMatcherOptions2D real_time_correlative_scan_matcher;
   CeresScanMatcherOptions2D ceres_scan_matcher;  // its `solver` picks the backend
+  // Ours (trajectory_builder_2d.ceres_scan_matcher.unknown_cost_follows_free_space): the
+  // matching submap's unknown cells cost the gradient matcher and the information ratio no
+  // more than its freest known cell (ProbabilityGrid2D::UnknownCostFromFreeSpace; a young
+  // submap's frontier does not pull the match); false: always 0.9, Cartographer's. The
+  // correlative search reads the grid as Cartographer's either way. Loop closure matches
+  // finished submaps, whose freest cells are at the bound, so it has no such option.
+  bool unknown_cost_follows_free_space = true;
   MotionFilterOptions motion_filter;
   PoseExtrapolatorOptions2D pose_extrapolator;
   SubmapsOptions2D submaps;

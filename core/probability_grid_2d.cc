@@ -58,6 +58,7 @@ ProbabilityGrid2D::ProbabilityGrid2D(const MapLimits2D& limits, std::span<const 
     const uint16_t value = static_cast<uint16_t>(cells[flat] & ~kUpdateMarker);
     cells_[flat] = value;
     mirror_[flat] = value_to_cost_[value];
+    freest_value_ = std::max(freest_value_, value);
     if (value != kUnknownCorrespondenceValue) {
       known_cells_box_.extend(
           Eigen::Vector2i(static_cast<int>(flat) % num_x, static_cast<int>(flat) / num_x));
@@ -74,6 +75,7 @@ void ProbabilityGrid2D::Reset(const MapLimits2D& limits) {
   std::fill(mirror_.begin(), mirror_.end(), value_to_cost_[kUnknownCorrespondenceValue]);
   num_update_indices_ = 0;
   known_cells_box_.setEmpty();
+  freest_value_ = kUnknownCorrespondenceValue;
   writes_outside_grid_ = 0;
 }
 
@@ -87,6 +89,7 @@ GridWriteStatus ProbabilityGrid2D::SetProbability(const Eigen::Array2i& cell_ind
   if (cells_[flat] != kUnknownCorrespondenceValue) return GridWriteStatus::kAlreadyKnown;
   cells_[flat] = CorrespondenceCostToValue(ProbabilityToCorrespondenceCost(probability));
   mirror_[flat] = value_to_cost_[cells_[flat]];
+  freest_value_ = std::max(freest_value_, cells_[flat]);
   known_cells_box_.extend(cell_index.matrix());
   return GridWriteStatus::kWritten;
 }
@@ -124,6 +127,15 @@ void ProbabilityGrid2D::ComputeCroppedLimits(Eigen::Array2i* offset, CellLimits2
   *offset = known_cells_box_.min().array();
   const Eigen::Vector2i size = known_cells_box_.sizes();
   *limits = CellLimits2D{size.x() + 1, size.y() + 1};
+}
+
+float ProbabilityGrid2D::UnknownCostFromFreeSpace() const {
+  // The freest value the encoding holds: CorrespondenceCostToValue(kMaxCorrespondenceCost).
+  constexpr uint16_t kFreestValue = 32767;
+  if (freest_value_ == kUnknownCorrespondenceValue || freest_value_ >= kFreestValue) {
+    return kMaxCorrespondenceCost;
+  }
+  return std::max(0.5f, value_to_cost_[freest_value_]);
 }
 
 solvers::GridView2D ProbabilityGrid2D::view() const {

@@ -20,10 +20,21 @@
 // unknown), updated on every cell change, laid out as solvers::GridView2D describes, so
 // that the scan matcher reads it through view() with no per-scan conversion.
 //
+// Ours: UnknownCostFromFreeSpace(), the cost an unknown cell may have so that it costs no
+// more than the freest cell the grid knows. In Cartographer an unknown cell costs 0.9, as much
+// as free space seen so often that it reached the bound (about 54 misses at miss probability
+// 0.49). A young submap has no such cell: after one scan its free space costs 0.51 and its
+// walls 0.45, and the frontier of what the first scan saw (0.9 beyond every wall and at the
+// range) pulls the matched points more than the walls do; the gradient matcher then holds back
+// part of every turn (the heading local SLAM takes in the first second, docs/benchmarks.md,
+// "A young submap's unknown cells"). Local SLAM hands this cost to the gradient matcher
+// (solvers::GridView2D::unknown_cost) with ceres_scan_matcher.unknown_cost_follows_free_space.
+//
 // Units: metres. Owns its cells. Not thread safe: one writer, and no reads while writing.
 // Allocates: constructor only (cells, mirror and the update list: 10 bytes per cell).
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cstdint>
 #include <span>
 #include <string_view>
@@ -93,6 +104,7 @@ class ProbabilityGrid2D {
     update_indices_[static_cast<std::size_t>(num_update_indices_++)] = flat;
     cell = table[cell];
     mirror_[static_cast<std::size_t>(flat)] = value_to_cost_[cell];  // the table ignores the marker
+    freest_value_ = std::max(freest_value_, static_cast<uint16_t>(cell & ~kUpdateMarker));
     known_cells_box_.extend(cell_index.matrix());
     return GridWriteStatus::kWritten;
   }
@@ -112,8 +124,17 @@ class ProbabilityGrid2D {
   // when nothing is known.
   void ComputeCroppedLimits(Eigen::Array2i* offset, CellLimits2D* limits) const;
 
-  // The float mirror for the scan matchers; valid while the grid lives and unchanged.
+  // The float mirror for the scan matchers; valid while the grid lives and unchanged. Its
+  // unknown_cost is Cartographer's kMaxCorrespondenceCost.
   solvers::GridView2D view() const;
+
+  // The correspondence cost of the freest cell known since construction or Reset (the largest
+  // cost any cell has had; a grid made from cells: the largest of them), and
+  // kMaxCorrespondenceCost when no cell is known.
+  float freest_known_cost() const { return value_to_cost_[freest_value_]; }
+  // max(0.5, freest_known_cost()) while that is below the bound, kMaxCorrespondenceCost once a
+  // cell reached it (and when nothing is known): see above.
+  float UnknownCostFromFreeSpace() const;
 
   // Raw cell values, flat index order (see MapLimits2D::ToFlatIndex).
   std::span<const uint16_t> correspondence_cost_cells() const { return cells_; }
@@ -131,6 +152,8 @@ class ProbabilityGrid2D {
   std::vector<int> update_indices_;
   int num_update_indices_ = 0;
   Eigen::AlignedBox2i known_cells_box_;
+  // The largest known cell value (values grow with the correspondence cost), 0 when none.
+  uint16_t freest_value_ = kUnknownCorrespondenceValue;
   uint64_t writes_outside_grid_ = 0;
   std::span<const float, kValueTableSize> value_to_cost_;
 };

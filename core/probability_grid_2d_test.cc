@@ -56,6 +56,53 @@ TEST(ProbabilityGrid2DTest, ApplyOdds) {
   EXPECT_GT(grid.GetProbability(Eigen::Array2i(1, 1)), 0.42f);
 }
 
+// The unknown cost from free space: none known, Cartographer's 0.9; one miss, the miss's cost;
+// only a hit, no information (0.5); the freest cell at the bound, 0.9 exactly again. The view
+// keeps Cartographer's 0.9 whatever the grid holds.
+TEST(ProbabilityGrid2DTest, UnknownCostFromFreeSpaceFollowsTheFreestCellToTheBound) {
+  ProbabilityGrid2D grid(MapLimits2D(1., Eigen::Vector2d(2., 2.), CellLimits2D{2, 2}));
+  EXPECT_EQ(grid.UnknownCostFromFreeSpace(), kMaxCorrespondenceCost);
+  EXPECT_EQ(grid.freest_known_cost(), kMaxCorrespondenceCost);
+  const std::vector<uint16_t> hit = Table(0.55f);
+  const std::vector<uint16_t> miss = Table(0.49f);
+  ASSERT_EQ(grid.ApplyLookupTable(Eigen::Array2i(0, 0), Span(hit)), GridWriteStatus::kWritten);
+  grid.FinishUpdate();
+  EXPECT_NEAR(grid.freest_known_cost(), 0.45f, 1e-4f);
+  EXPECT_EQ(grid.UnknownCostFromFreeSpace(), 0.5f);
+  ASSERT_EQ(grid.ApplyLookupTable(Eigen::Array2i(1, 1), Span(miss)), GridWriteStatus::kWritten);
+  grid.FinishUpdate();
+  EXPECT_NEAR(grid.UnknownCostFromFreeSpace(), 0.51f, 1e-4f);
+  EXPECT_EQ(grid.view().unknown_cost, kMaxCorrespondenceCost);
+  // Missed again and again: the cost climbs with every miss until the bound.
+  int misses = 1;
+  float previous = grid.UnknownCostFromFreeSpace();
+  while (grid.UnknownCostFromFreeSpace() < kMaxCorrespondenceCost && misses < 200) {
+    ASSERT_EQ(grid.ApplyLookupTable(Eigen::Array2i(1, 1), Span(miss)), GridWriteStatus::kWritten);
+    grid.FinishUpdate();
+    ++misses;
+    EXPECT_GT(grid.UnknownCostFromFreeSpace(), previous) << misses;
+    previous = grid.UnknownCostFromFreeSpace();
+  }
+  EXPECT_EQ(grid.UnknownCostFromFreeSpace(), kMaxCorrespondenceCost);
+  EXPECT_GE(misses, 50);
+  EXPECT_LE(misses, 60);
+  // A hit on the freest cell later does not lower it (the freest cell the grid has held).
+  ASSERT_EQ(grid.ApplyLookupTable(Eigen::Array2i(1, 1), Span(hit)), GridWriteStatus::kWritten);
+  grid.FinishUpdate();
+  EXPECT_EQ(grid.UnknownCostFromFreeSpace(), kMaxCorrespondenceCost);
+  // A grid made from cells knows the freest of them; Reset forgets it.
+  const std::vector<uint16_t> cells(grid.correspondence_cost_cells().begin(),
+                                    grid.correspondence_cost_cells().end());
+  const ProbabilityGrid2D copy(grid.limits(), cells);
+  EXPECT_LT(copy.freest_known_cost(), kMaxCorrespondenceCost);
+  EXPECT_EQ(copy.UnknownCostFromFreeSpace(), copy.freest_known_cost());
+  grid.Reset(grid.limits());
+  EXPECT_EQ(grid.UnknownCostFromFreeSpace(), kMaxCorrespondenceCost);
+  EXPECT_EQ(grid.freest_known_cost(), kMaxCorrespondenceCost);
+  ASSERT_EQ(grid.SetProbability(Eigen::Array2i(0, 1), 0.4f), GridWriteStatus::kWritten);
+  EXPECT_NEAR(grid.UnknownCostFromFreeSpace(), 0.6f, 1e-4f);
+}
+
 // Cartographer's GetProbability.
 TEST(ProbabilityGrid2DTest, GetProbability) {
   ProbabilityGrid2D grid(MapLimits2D(1., Eigen::Vector2d(1., 2.), CellLimits2D{2, 2}));

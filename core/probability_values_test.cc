@@ -33,6 +33,17 @@ TEST(ProbabilityValuesTest, Bounds) {
   EXPECT_EQ(kMaxCorrespondenceCost, 0.899999976f);
 }
 
+// Unknown cells are told from known ones by their decoded cost alone (solvers::GridView2D):
+// only value 0 decodes to kMaxCorrespondenceCost; the freest known value decodes below it.
+TEST(ProbabilityValuesTest, OnlyUnknownDecodesToTheMaximumCost) {
+  EXPECT_EQ(ValueToCorrespondenceCost(kUnknownCorrespondenceValue), kMaxCorrespondenceCost);
+  for (int value = 1; value < kUpdateTableSize; ++value) {
+    ASSERT_LT(ValueToCorrespondenceCost(static_cast<uint16_t>(value)), kMaxCorrespondenceCost)
+        << value;
+  }
+  EXPECT_EQ(CorrespondenceCostToValue(kMaxCorrespondenceCost), 32767);
+}
+
 TEST(ProbabilityValuesTest, Encoding) {
   EXPECT_EQ(CorrespondenceCostToValue(0.1f), 1);
   EXPECT_EQ(CorrespondenceCostToValue(0.9f), 32767);

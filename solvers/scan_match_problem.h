@@ -10,6 +10,13 @@
 // cost (1 - probability, in [0.1, 0.9], 0.9 for unknown) is correspondence_cost[j * num_x_cells
 // + i]. Outside the grid the cost is 0.9.
 //
+// Unknown cells hold exactly kMaxCorrespondenceCost: a known cell's value is below it (the
+// uint16 encoding's freest value decodes to 0.899999917f; core/probability_values.h). The
+// gradient solvers read every sample that is exactly kMaxCorrespondenceCost, and every
+// sample outside the grid, as GridView2D::unknown_cost, which is kMaxCorrespondenceCost
+// unless the caller sets it (then Cartographer's values are read unchanged); the
+// correlative matchers in core/ read the values as they are.
+//
 // Units: metres, radians. Owns nothing: the points and the grid belong to the caller and
 // must outlive the solve. Allocates: never.
 
@@ -36,7 +43,21 @@ struct GridView2D {
   double resolution = 0.05;                    // metres per cell
   double max_x = 0.0;                          // world x of the grid's max corner
   double max_y = 0.0;                          // world y of the grid's max corner
+  // The cost of an unknown cell (and of the outside), in [kMinCorrespondenceCost,
+  // kMaxCorrespondenceCost]; see above.
+  float unknown_cost = kMaxCorrespondenceCost;
 };
+
+// A sample as the gradient solvers read it: unknown (exactly kMaxCorrespondenceCost) as
+// `unknown_cost`, anything else as it is.
+inline float ReadCorrespondenceCost(float value, float unknown_cost) {
+  return value == kMaxCorrespondenceCost ? unknown_cost : value;
+}
+
+// Whether a GridView2D's unknown_cost is usable.
+inline bool UnknownCostValid(float unknown_cost) {
+  return unknown_cost >= kMinCorrespondenceCost && unknown_cost <= kMaxCorrespondenceCost;
+}
 
 // Cartographer's ceres_scan_matcher options (trajectory_builder_2d.ceres_scan_matcher.*).
 struct ScanMatchWeights {

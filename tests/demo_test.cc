@@ -137,8 +137,9 @@ TEST(DemoTest, RunsAreBitIdentical) {
 
 // The heading error (rms, degrees) of local SLAM from 10 s to 60 s of driving along a corridor
 // 3 m wide whose walls lie 1.5 m, a whole number of 5 cm cells, either side of the world's
-// start, parallel to its heading.
-double CorridorHeadingErrorDeg(bool exact_start) {
+// start, parallel to its heading; a young submap's unknown cells read as its freest free space
+// or as Cartographer's 0.9.
+double CorridorHeadingErrorDeg(bool exact_start, bool unknown_follows_free) {
   DemoOptions o = DefaultDemoOptions("corridor.world");
   o.world_text =
       "reflectivity 0.8\n"
@@ -146,6 +147,7 @@ double CorridorHeadingErrorDeg(bool exact_start) {
       "start 6 1.5 0\nwaypoint 40 1.5\n";
   o.pose_graph.enabled = false;
   o.placement_seed = exact_start ? 0 : 1;
+  o.slam.unknown_cost_follows_free_space = unknown_follows_free;
   DemoResult r;
   std::string error;
   EXPECT_TRUE(RunDemoSimulation(o, &r, &error)) << error;
@@ -164,21 +166,27 @@ double CorridorHeadingErrorDeg(bool exact_start) {
   }
   EXPECT_GT(n, 450);
   const double rms_deg = std::sqrt(sum / std::max(n, 1));
-  std::printf("corridor, %s: heading error from 10 s to 60 s, rms %.4f deg over %d scans\n",
-              exact_start ? "exact start" : "put down by hand", rms_deg, n);
+  std::printf(
+      "corridor, %s, unknown %s: heading error from 10 s to 60 s, rms %.4f deg over %d "
+      "scans\n",
+      exact_start ? "exact start" : "put down by hand",
+      unknown_follows_free ? "as free space" : "at 0.9", rms_deg, n);
   return rms_deg;
 }
 
 // Put down exactly at such a start (placement_seed 0), both walls lie exactly on cell
 // boundaries of the map's grid (its lattice passes through the first pose): their hits split
-// evenly between two rows, the matching cost is flat across a two-cell band and the heading
-// creeps inside that slack and keeps it (measured 0.32 deg rms). Put down as by hand
-// (placement_seed 1: 0.4 cm, 1.5 cm and 2.83 deg off the start) the walls are at an angle to
-// the grid and the heading holds (measured 0.03 deg); docs/benchmarks.md, "Where the robot is
-// put down".
-TEST(DemoTest, ExactlyOnTheGridsCellBoundariesTheHeadingCreeps) {
-  EXPECT_GT(CorridorHeadingErrorDeg(true), 0.15);
-  EXPECT_LT(CorridorHeadingErrorDeg(false), 0.08);
+// evenly between two rows and the matching cost is flat across a two-cell band. With
+// Cartographer's unknown cost the first scan's frontier pulls the heading inside that slack
+// and it keeps it (measured 0.32 deg rms); with a young submap's unknown cells as its freest
+// free space it holds (0.008 deg). Put down as by hand (placement_seed 1: 0.4 cm, 1.5 cm and
+// 2.83 deg off the start) the walls are at an angle to the grid (measured 0.03 deg at 0.9,
+// 0.07 deg as free space); docs/benchmarks.md, "Where the robot is put down".
+TEST(DemoTest, ExactlyOnTheGridsCellBoundariesTheFrontierTurnsTheHeading) {
+  EXPECT_GT(CorridorHeadingErrorDeg(true, false), 0.15);
+  EXPECT_LT(CorridorHeadingErrorDeg(true, true), 0.05);
+  EXPECT_LT(CorridorHeadingErrorDeg(false, false), 0.08);
+  EXPECT_LT(CorridorHeadingErrorDeg(false, true), 0.12);
   // The placement: within its bounds, from its seed, exactly the start with seed 0.
   DemoOptions o = DefaultDemoOptions("any.world");
   const sim::Pose2D start{6.0, 1.5, 0.0};
@@ -199,6 +207,48 @@ TEST(DemoTest, ExactlyOnTheGridsCellBoundariesTheHeadingCreeps) {
   EXPECT_EQ(exact.x, start.x);
   EXPECT_EQ(exact.y, start.y);
   EXPECT_EQ(exact.theta, start.theta);
+}
+
+// The heading error (degrees) of local SLAM at the last scan of the first `seconds` of the office
+// ring, put down as by placement `seed`, with a young submap's unknown cells read as its freest
+// free space or as Cartographer's 0.9.
+double FirstSecondsHeadingErrorDeg(uint64_t seed, double seconds, bool unknown_follows_free) {
+  DemoOptions o =
+      DefaultDemoOptions(std::string(LIMO_SOURCE_DIR) + "/config/worlds/office_ring.world");
+  o.pose_graph.enabled = false;
+  o.placement_seed = seed;
+  o.max_sim_seconds = seconds;
+  o.slam.unknown_cost_follows_free_space = unknown_follows_free;
+  DemoResult r;
+  std::string error;
+  EXPECT_TRUE(RunDemoSimulation(o, &r, &error)) << error;
+  if (r.scans.empty()) return 1e9;
+  const double d = r.scans.back().slam.theta - r.scans.back().truth.theta;
+  const double deg = std::atan2(std::sin(d), std::cos(d)) * 180.0 / M_PI;
+  std::printf("office ring, placement %llu, unknown %s: heading error after %.0f s %+.4f deg\n",
+              static_cast<unsigned long long>(seed),
+              unknown_follows_free ? "as free space" : "at 0.9", seconds, deg);
+  return deg;
+}
+
+// A young submap (the first, while it holds one scan or a few) costs its unknown cells 0.9 in
+// Cartographer, far more than its free space (0.51 after one scan) or its walls (0.45): the
+// frontier of the first scan pulls the matched points inward and the gradient matcher holds
+// back part of the turn the robot makes as it drives off, and the heading keeps that error.
+// Read as no costlier than its freest free space, it does not (docs/benchmarks.md, "A young
+// submap's unknown cells": after 40 s, -0.58 to +0.12 deg at 0.9 over the exact start and
+// placements 1 to 10, 8 of the 11 beyond 0.1 deg; -0.08 to +0.14 deg as free space).
+TEST(DemoTest, AYoungSubmapsFrontierDoesNotHoldBackTheFirstTurn) {
+  int beyond = 0;
+  double worst_at_09 = 0.0;
+  for (uint64_t seed = 0; seed <= 10; ++seed) {
+    const double at_09 = std::abs(FirstSecondsHeadingErrorDeg(seed, 40.0, false));
+    if (at_09 > 0.1) ++beyond;
+    worst_at_09 = std::max(worst_at_09, at_09);
+    EXPECT_LT(std::abs(FirstSecondsHeadingErrorDeg(seed, 40.0, true)), 0.2) << seed;
+  }
+  EXPECT_GE(beyond, 6);
+  EXPECT_GT(worst_at_09, 0.4);
 }
 
 // A driving limit ends the path where it is, and says so.

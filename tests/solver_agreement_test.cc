@@ -2,7 +2,10 @@
 // random scans of random furnished rooms with core's inserter, clouds of 5 to 700 points,
 // initial offsets up to 0.3 m and 10 degrees. Counts the cases whose final poses agree
 // within 1e-6 m and 1e-6 rad; in every other case the static LM's final cost must not exceed
-// Ceres' by more than 1e-9 relative. Iteration counts are printed side by side (a histogram
+// Ceres' by more than 1e-9 relative. Every other problem reads the grid's unknown cells as its
+// freest free space (GridView2D::unknown_cost = ProbabilityGrid2D::UnknownCostFromFreeSpace(),
+// as local SLAM does in a young submap; these grids of 3 to 20 scans have no cell at the
+// bound), the others as Cartographer's 0.9. Iteration counts are printed side by side (a histogram
 // on stdout and, per disagreeing case, one line) and recorded as test properties.
 
 #include <gtest/gtest.h>
@@ -161,6 +164,10 @@ TEST(SolverAgreementTest, StaticLmMatchesCeresOnRandomProblems) {
       solvers::ScanMatchProblem problem;
       problem.points = points;
       problem.grid = grid.view();
+      if (checked % 2 == 1) {
+        problem.grid.unknown_cost = grid.UnknownCostFromFreeSpace();
+        ASSERT_LT(problem.grid.unknown_cost, solvers::kMaxCorrespondenceCost);
+      }
       problem.initial_pose = {origin.x() + 0.3 * dx, origin.y() + 0.3 * dy,
                               theta + 10.0 * kPi / 180.0 * unit(rng)};
       problem.target_translation = Eigen::Vector2d(problem.initial_pose.x, problem.initial_pose.y);

@@ -78,6 +78,28 @@ TEST(OccupiedSpaceCostFunctor2DTest, SmokeTestUnknownGridReadsMaxCorrespondenceC
   EXPECT_DOUBLE_EQ(residual, static_cast<double>(kMaxCorrespondenceCost));
 }
 
+// With the view's unknown_cost set, unknown cells and the outside read as it; known cells as
+// they are.
+TEST(OccupiedSpaceCostFunctor2DTest, UnknownCellsAndTheOutsideReadTheViewsUnknownCost) {
+  std::vector<float> cells(16, kMaxCorrespondenceCost);
+  cells[5] = 0.3f;  // cell (1, 1): centre (2.5, 2.5) with max (4, 4) and 1 m cells
+  GridView2D grid{cells.data(), 4, 4, 1.0, 4.0, 4.0};
+  grid.unknown_cost = 0.6f;
+  const auto read = [&](float x, float y) {
+    const std::array<Eigen::Vector2f, 1> points = {Eigen::Vector2f(x, y)};
+    const ceres_internal::OccupiedSpaceCostFunctor2D functor(1.0, points, grid);
+    const double pose[3] = {0.0, 0.0, 0.0};
+    double residual = 0.0;
+    EXPECT_TRUE(functor(pose, &residual));
+    return residual;
+  };
+  EXPECT_NEAR(read(2.5f, 2.5f), 0.3, 1e-6);    // the known cell, at its centre
+  EXPECT_NEAR(read(0.5f, 0.5f), 0.6, 1e-6);    // an unknown cell with unknown neighbours
+  EXPECT_NEAR(read(-50.f, 20.f), 0.6, 1e-6);   // far outside the grid
+  grid.unknown_cost = kMaxCorrespondenceCost;  // Cartographer's
+  EXPECT_NEAR(read(0.5f, 0.5f), static_cast<double>(kMaxCorrespondenceCost), 1e-6);
+}
+
 TEST_F(CartographerFixture, OccupiedResidualAndJacobianMatchCeresReference) {
   // Section 1.8: residual and Jacobian of the occupied block alone, scale 1.
   struct Row {

@@ -5,10 +5,11 @@
 // samples: ceres::BiCubicInterpolator (Keys' cubic convolution, i.e. Catmull-Rom / cubic
 // Hermite with central-difference tangents) over Cartographer's padded grid adapter, where
 // every sample outside the grid is kMaxCorrespondenceCost (0.9f) (reference
-// cartographer_2d.md section 1.2). Coordinates are the padded ones Cartographer passes:
-// row = (max_x - wx)/res - 0.5 + kPadding, col = (max_y - wy)/res - 0.5 + kPadding, with
-// kPadding = INT_MAX/4; the floor and the fraction are taken from the padded value, as in
-// Ceres, so the fraction carries the same rounding.
+// cartographer_2d.md section 1.2). Unknown cells and the outside are read as the view's
+// unknown_cost (ReadCorrespondenceCost; Cartographer's 0.9 unless the caller set it). Coordinates
+// are the padded ones Cartographer passes: row = (max_x - wx)/res - 0.5 + kPadding, col = (max_y -
+// wy)/res - 0.5 + kPadding, with kPadding = INT_MAX/4; the floor and the fraction are taken from
+// the padded value, as in Ceres, so the fraction carries the same rounding.
 //
 // The interior of the grid is read through one pointer (no per-sample bounds test); only a
 // 4x4 neighbourhood that touches the border takes the per-sample path.
@@ -38,9 +39,17 @@ class BicubicGrid2D {
     const long j = static_cast<long>(row) - kPadding;
     const long i = static_cast<long>(col) - kPadding;
     if (j < 0 || i < 0 || j >= grid_.num_y_cells || i >= grid_.num_x_cells) {
-      return static_cast<double>(kMaxCorrespondenceCost);
+      return static_cast<double>(grid_.unknown_cost);
     }
-    return static_cast<double>(grid_.correspondence_cost[j * grid_.num_x_cells + i]);
+    return static_cast<double>(ReadCorrespondenceCost(
+        grid_.correspondence_cost[j * grid_.num_x_cells + i], grid_.unknown_cost));
+  }
+
+  // ReadCorrespondenceCost in every lane of four floats.
+  template <typename V4>
+  static V4 ReadLanes(V4 values, float unknown_cost) {
+    const V4 unknown = {unknown_cost, unknown_cost, unknown_cost, unknown_cost};
+    return values == kMaxCorrespondenceCost ? unknown : values;
   }
 
   // One Catmull-Rom segment between p1 and p2 at t in [0, 1), as ceres::CubicHermiteSpline
@@ -66,7 +75,7 @@ class BicubicGrid2D {
         *f = *dfdr = *dfdc = NAN;
         return false;
       }
-      *f = static_cast<double>(kMaxCorrespondenceCost);
+      *f = static_cast<double>(grid_.unknown_cost);
       *dfdr = *dfdc = 0.0;
       return true;
     }
@@ -80,7 +89,10 @@ class BicubicGrid2D {
     V4f line[4];
     if (j >= 1 && i >= 1 && j + 2 < grid_.num_y_cells && i + 2 < grid_.num_x_cells) [[likely]] {
       const float* base = grid_.correspondence_cost + (j - 1) * grid_.num_x_cells + (i - 1);
-      for (int k = 0; k < 4; ++k) std::memcpy(&line[k], base + k * grid_.num_x_cells, sizeof(V4f));
+      for (int k = 0; k < 4; ++k) {
+        std::memcpy(&line[k], base + k * grid_.num_x_cells, sizeof(V4f));
+        line[k] = ReadLanes(line[k], grid_.unknown_cost);
+      }
     } else {
       for (int k = 0; k < 4; ++k) {
         for (int l = 0; l < 4; ++l) line[k][l] = GetFloat(row - 1 + k, col - 1 + l);
@@ -134,9 +146,10 @@ class BicubicGrid2D {
     const long j = static_cast<long>(row) - kPadding;
     const long i = static_cast<long>(col) - kPadding;
     if (j < 0 || i < 0 || j >= grid_.num_y_cells || i >= grid_.num_x_cells) {
-      return kMaxCorrespondenceCost;
+      return grid_.unknown_cost;
     }
-    return grid_.correspondence_cost[j * grid_.num_x_cells + i];
+    return ReadCorrespondenceCost(grid_.correspondence_cost[j * grid_.num_x_cells + i],
+                                  grid_.unknown_cost);
   }
 
   // Spline() in each lane.

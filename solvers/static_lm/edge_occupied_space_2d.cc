@@ -42,14 +42,20 @@ struct EdgeOccupiedSpace::Sums {
 };
 
 // Ceres' horizontal spline coefficients of the four rows (lanes), from the 4 x 4 floats.
-[[gnu::always_inline]] inline void RowCoefficients(const float* base, long stride, V4d* a, V4d* b,
-                                                   V4d* c, V4d* d) {
+// Unknown samples (exactly kMaxCorrespondenceCost) read as `unknown_cost`.
+[[gnu::always_inline]] inline void RowCoefficients(const float* base, long stride,
+                                                   float unknown_cost, V4d* a, V4d* b, V4d* c,
+                                                   V4d* d) {
   // Each row to doubles, then a 4 x 4 transpose so that lane k holds row k.
   V4f r0, r1, r2, r3;
   std::memcpy(&r0, base, sizeof(V4f));
   std::memcpy(&r1, base + stride, sizeof(V4f));
   std::memcpy(&r2, base + 2 * stride, sizeof(V4f));
   std::memcpy(&r3, base + 3 * stride, sizeof(V4f));
+  r0 = BicubicGrid2D::ReadLanes(r0, unknown_cost);
+  r1 = BicubicGrid2D::ReadLanes(r1, unknown_cost);
+  r2 = BicubicGrid2D::ReadLanes(r2, unknown_cost);
+  r3 = BicubicGrid2D::ReadLanes(r3, unknown_cost);
   const V4d d0 = __builtin_convertvector(r0, V4d);
   const V4d d1 = __builtin_convertvector(r1, V4d);
   const V4d d2 = __builtin_convertvector(r2, V4d);
@@ -157,7 +163,7 @@ template <bool kCached, bool kAvx2>
   const auto coefficients = [&](const PointPlace& p, V4d* a, V4d* b, V4d* cc, V4d* d)
       __attribute__((always_inline)) {
     if (p.interior) [[likely]] {
-      RowCoefficients(cells + (p.j - 1) * num_x + (p.i - 1), num_x, a, b, cc, d);
+      RowCoefficients(cells + (p.j - 1) * num_x + (p.i - 1), num_x, g.unknown_cost, a, b, cc, d);
     } else {
       float samples[16];
       const int row0 = static_cast<int>(p.j + BicubicGrid2D::kPadding) - 1;
@@ -167,7 +173,7 @@ template <bool kCached, bool kAvx2>
           samples[kr * 4 + kc] = static_cast<float>(grid_.GetValue(row0 + kr, col0 + kc));
         }
       }
-      RowCoefficients(samples, 4, a, b, cc, d);
+      RowCoefficients(samples, 4, g.unknown_cost, a, b, cc, d);
     }
   };
   // The four horizontal splines at u: values and derivatives, one row per lane.

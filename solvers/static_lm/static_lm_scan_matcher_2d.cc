@@ -9,9 +9,9 @@ bool ProblemValid(const ScanMatchProblem& p) {
   const GridView2D& g = p.grid;
   return g.correspondence_cost != nullptr && g.num_x_cells > 0 && g.num_y_cells > 0 &&
          std::isfinite(g.resolution) && g.resolution > 0.0 && std::isfinite(g.max_x) &&
-         std::isfinite(g.max_y) && p.weights.occupied_space_weight > 0.0 &&
-         p.weights.translation_weight > 0.0 && p.weights.rotation_weight > 0.0 &&
-         std::isfinite(p.weights.occupied_space_weight) &&
+         std::isfinite(g.max_y) && UnknownCostValid(g.unknown_cost) &&
+         p.weights.occupied_space_weight > 0.0 && p.weights.translation_weight > 0.0 &&
+         p.weights.rotation_weight > 0.0 && std::isfinite(p.weights.occupied_space_weight) &&
          std::isfinite(p.weights.translation_weight) && std::isfinite(p.weights.rotation_weight) &&
          p.target_translation.allFinite() && std::isfinite(p.initial_pose.x) &&
          std::isfinite(p.initial_pose.y) && std::isfinite(p.initial_pose.theta) &&

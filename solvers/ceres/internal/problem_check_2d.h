@@ -4,7 +4,7 @@
 // solvers::ceres_internal::IsSolvableProblem: whether a ScanMatchProblem can be handed to
 // Ceres without tripping one of its CHECKs or producing non-finite residuals: at least one
 // point, every number finite, positive weights (Cartographer CHECK_GT's them), a grid with
-// cells and a positive resolution.
+// cells, a positive resolution and an unknown cost within the cost bounds.
 //
 // Threads: pure function. Allocates: never.
 
@@ -25,7 +25,7 @@ inline bool IsSolvableProblem(const ScanMatchProblem& problem) {
   }
   if (grid.correspondence_cost == nullptr || grid.num_x_cells <= 0 || grid.num_y_cells <= 0 ||
       !(grid.resolution > 0.0) || !finite(grid.resolution) || !finite(grid.max_x) ||
-      !finite(grid.max_y)) {
+      !finite(grid.max_y) || !UnknownCostValid(grid.unknown_cost)) {
     return false;
   }
   if (!(w.occupied_space_weight > 0.0) || !(w.translation_weight > 0.0) ||

@@ -34,14 +34,21 @@ class OccupiedSpaceCostFunctor2D {
 
   template <typename T>
   bool operator()(const T* const pose, T* residual) const {
+    if (grid_.unknown_cost == kMaxCorrespondenceCost) return Evaluate<false>(pose, residual);
+    return Evaluate<true>(pose, residual);
+  }
+
+ private:
+  template <bool kReadsUnknown, typename T>
+  bool Evaluate(const T* const pose, T* residual) const {
     const Eigen::Matrix<T, 2, 1> translation(pose[0], pose[1]);
     const Eigen::Rotation2D<T> rotation(pose[2]);
     const Eigen::Matrix<T, 2, 2> rotation_matrix = rotation.toRotationMatrix();
     Eigen::Matrix<T, 3, 3> transform;
     transform << rotation_matrix, translation, T(0.), T(0.), T(1.);
 
-    const PaddedGridAdapter2D adapter(grid_);
-    const ceres::BiCubicInterpolator<PaddedGridAdapter2D> interpolator(adapter);
+    const PaddedGridAdapter2D<kReadsUnknown> adapter(grid_);
+    const ceres::BiCubicInterpolator<PaddedGridAdapter2D<kReadsUnknown>> interpolator(adapter);
     const double padding = static_cast<double>(kGridPadding);
     for (std::size_t i = 0; i < points_.size(); ++i) {
       const Eigen::Matrix<T, 3, 1> point(T(points_[i].x()), T(points_[i].y()), T(1.));
@@ -54,7 +61,6 @@ class OccupiedSpaceCostFunctor2D {
     return true;
   }
 
- private:
   const double scaling_factor_;
   const std::span<const Eigen::Vector2f> points_;
   const GridView2D& grid_;
