@@ -14,11 +14,13 @@ namespace {
 
 // The office floor (config/worlds/office_ring.world): the whole path, twice round a 60 m x
 // 24 m ring corridor (311 m, about 814 s simulated: no fixed cap on the driving time), with
-// loop closure. Measured: ATE RMS 0.146 m (max 0.235 m) against the odometry's 2.61 m, 604
-// loop closures, 61.6 % of the walls within 10 cm; local SLAM alone 0.73 m
-// (docs/benchmarks.md, "Demo"). The bounds say what holds today: the path ends, loops are
-// closed, SLAM below 0.25 m and a tenth of the odometry (the odometry's scale learnt: 0.46 m
-// without it), more than half of the walls within 10 cm.
+// loop closure, put down exactly at the world's start. Measured: ATE RMS 0.053 m (max
+// 0.102 m) against the odometry's 2.61 m, 606 loop closures, 98.5 % of the walls within
+// 10 cm (docs/benchmarks.md, "Demo"; 0.136 m and 63.1 % before a young submap's unknown cells
+// were read as its freest free space). The bounds are issue 17's target for this floor, which
+// holds at this start (not yet at every placement: "Where the robot is put down"): the path
+// ends, loops are closed, ATE at most 0.10 m and a tenth of the odometry's, at least 90 % of
+// the walls within 10 cm.
 TEST(DemoTest, TheOfficeRingIsDrivenToTheEndWithLoopClosure) {
   DemoOptions o =
       DefaultDemoOptions(std::string(LIMO_SOURCE_DIR) + "/config/worlds/office_ring.world");
@@ -38,9 +40,9 @@ TEST(DemoTest, TheOfficeRingIsDrivenToTheEndWithLoopClosure) {
   EXPECT_GT(r.path_length_m, 300.0);
   ASSERT_NE(r.pose_graph, nullptr);
   EXPECT_GT(r.pose_graph->counters().loop_constraints, 100u);
-  EXPECT_LT(r.slam_error.translation_rms_m, 0.25);
+  EXPECT_LE(r.slam_error.translation_rms_m, 0.10);
   EXPECT_LT(r.slam_error.translation_rms_m, 0.1 * r.odometry_error.translation_rms_m);
-  EXPECT_GT(r.wall_match.fraction_within, 0.5);
+  EXPECT_GE(r.wall_match.fraction_within, 0.90);
   EXPECT_LT(r.slam_error.rotation_rms_deg, 0.25 * r.odometry_error.rotation_rms_deg);
   // The corridors leave most scans unconstrained along them (measured: 51 % of the matched
   // scans below a translation information ratio of 0.05, the apartment none).
