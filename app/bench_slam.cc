@@ -274,6 +274,7 @@ bool RunTminiBuilding(const sim::GeneratedOffice& office, const std::string& nam
     demo.pose_graph = options.tmini_slam->pose_graph;
   }
   demo.pose_graph.enabled = demo.pose_graph.enabled && options.loop_closure;
+  if (options.hand_placed) demo.placement_seed = figures->seed;
   DemoResult r;
   if (!RunDemoSimulation(demo, &r, error)) return false;
   BuildingFigures& f = *figures;

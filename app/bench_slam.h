@@ -52,6 +52,9 @@ struct BenchSlamOptions {
   // kLaser180: people walking and spurious returns in the logs (sim::LaserLogOptions).
   int people = 0;
   double spurious_return_share = 0.0;
+  // kTminiPro: put the robot down on each floor as by hand (DemoOptions::placement_seed =
+  // the floor's seed: up to 3 cm and 3 degrees off its start) instead of exactly at it.
+  bool hand_placed = false;
 };
 
 // A loop closure is right when it agrees with the truth within these (Hess et al.'s bounds

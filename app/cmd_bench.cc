@@ -163,6 +163,10 @@ int RunBenchSlam(const BenchSlamArgs& args) {
                  "laser180\n");
     return kExitUsage;
   }
+  if (laser && options.hand_placed) {
+    std::fprintf(stderr, "limo-mapper bench slam: --hand-placed needs --sensor tmini\n");
+    return kExitUsage;
+  }
   std::vector<BuildingFigures> all;
   if (!args.json) {
     std::printf("bench slam: %d generated office floors from seed %llu, %s, %s, options %s\n",
@@ -175,6 +179,9 @@ int RunBenchSlam(const BenchSlamArgs& args) {
       std::printf(
           "  in the logs: %d people walking along the path's legs, %.1f%% spurious returns\n",
           options.people, 100.0 * options.spurious_return_share);
+    }
+    if (options.hand_placed) {
+      std::printf("  the robot put down as by hand: up to 3 cm and 3 deg off each start\n");
     }
     std::printf(
         "%6s %11s %5s %7s %5s %9s %9s %9s %6s %9s %15s %15s %6s %17s %10s %6s %7s %6s %6s\n",
@@ -236,10 +243,11 @@ int RunBenchSlam(const BenchSlamArgs& args) {
   const double fewest_walls = *std::min_element(walls.begin(), walls.end());
   if (args.json) {
     std::printf(
-        "{\"seed\": %llu, \"sensor\": \"%s\", \"loop_closure\": %s, \"people\": %d, "
-        "\"spurious_return_share\": %.4f, \"buildings\": [",
+        "{\"seed\": %llu, \"sensor\": \"%s\", \"loop_closure\": %s, \"hand_placed\": %s, "
+        "\"people\": %d, \"spurious_return_share\": %.4f, \"buildings\": [",
         static_cast<unsigned long long>(options.seed), laser ? "laser180" : "tmini",
-        options.loop_closure ? "true" : "false", options.people, options.spurious_return_share);
+        options.loop_closure ? "true" : "false", options.hand_placed ? "true" : "false",
+        options.people, options.spurious_return_share);
     for (std::size_t i = 0; i < all.size(); ++i) {
       const BuildingFigures& f = all[i];
       std::printf(
@@ -390,6 +398,9 @@ void AddBenchCommand(CLI::App& parent, int* exit_code) {
                    "laser180: the share of readings replaced by a spurious shorter range")
       ->check(CLI::Range(0.0, 0.5))
       ->capture_default_str();
+  slam->add_flag("--hand-placed", slam_args->options.hand_placed,
+                 "tmini: put the robot down on each floor as by hand, up to 3 cm and 3 degrees "
+                 "off its start (the floor's seed as demo --placement-seed), not exactly at it");
   slam->callback([slam_args, exit_code] { *exit_code = RunBenchSlam(*slam_args); });
 }
 

@@ -178,6 +178,24 @@ TEST(DemoCli, WithoutTheLogsTheReplayIsSkipped) {
   EXPECT_NE(json.out.find("\"intel\": null"), std::string::npos) << json.out;
 }
 
+// bench slam --hand-placed puts the robot down off each floor's start (its seed as the
+// placement seed): another trajectory than exactly at the start, and said in the JSON; only
+// for the T-mini Pro.
+TEST(DemoCli, BenchSlamHandPlacedPutsTheRobotDownOffTheStart) {
+  const std::string run = "bench slam --buildings 1 --seed 17 --no-loop-closure --json";
+  const Outcome exact = RunLimoMapper(run);
+  ASSERT_EQ(exact.exit_code, 0) << exact.all;
+  const Outcome hand = RunLimoMapper(run + " --hand-placed");
+  ASSERT_EQ(hand.exit_code, 0) << hand.all;
+  EXPECT_NE(exact.out.find("\"hand_placed\": false"), std::string::npos) << exact.out;
+  EXPECT_NE(hand.out.find("\"hand_placed\": true"), std::string::npos) << hand.out;
+  EXPECT_NE(NumberAfter(exact.out, "ate_rms_m"), NumberAfter(hand.out, "ate_rms_m"));
+  EXPECT_GT(NumberAfter(hand.out, "ate_rms_m"), 0.0);
+  const Outcome laser = RunLimoMapper("bench slam --sensor laser180 --buildings 1 --hand-placed");
+  EXPECT_EQ(laser.exit_code, 2);
+  EXPECT_NE(laser.all.find("--hand-placed needs --sensor tmini"), std::string::npos) << laser.all;
+}
+
 // bench slam on one generated floor (seed 17: 30.3 m x 19.3 m, one ring, 92 m of path):
 // one JSON object with the floor's figures, the path driven to its end, loops closed; the
 // floor's world file is written and the demo drives it.
