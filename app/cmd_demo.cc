@@ -15,6 +15,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <system_error>
 #include <vector>
 
@@ -43,7 +44,8 @@ struct DemoArgs {
   std::string data_dir = "../shared/data";  // where the Freiburg logs may be
   bool skip_dataset = false;
   uint64_t placement_seed = 0;
-  std::string config;  // TOML SLAM options instead of the demo's (empty: the demo's)
+  std::string config;         // TOML SLAM options instead of the demo's (empty: the demo's)
+  bool solver_given = false;  // --solver on the command line: it wins over the config's
 };
 
 // A string as a JSON string literal (the paths we print).
@@ -113,8 +115,10 @@ ConstraintSummary DemoConstraints(const DemoResult& r) {
   return SummarizeConstraints(ratios);
 }
 
-void PrintJson(const DemoArgs& args, const std::string& world_name, const DemoResult& r,
-               const std::vector<std::string>& files, const std::string& dataset_json) {
+// `solver`: the backend the simulation's SLAM used.
+void PrintJson(const DemoArgs& args, std::string_view solver, const std::string& world_name,
+               const DemoResult& r, const std::vector<std::string>& files,
+               const std::string& dataset_json) {
   auto error_object = [](const TrajectoryError& e) {
     char buffer[256];
     std::snprintf(buffer, sizeof(buffer),
@@ -146,7 +150,7 @@ void PrintJson(const DemoArgs& args, const std::string& world_name, const DemoRe
       "\"weakly_constrained_share\": %.4f, \"out_dir\": %s, "
       "\"files\": %s, \"intel\": %s}\n",
       JsonString(world_name).c_str(), r.placed_start.x, r.placed_start.y,
-      r.placed_start.theta * 180.0 / M_PI, JsonString(args.solver).c_str(), r.scans.size(),
+      r.placed_start.theta * 180.0 / M_PI, JsonString(std::string(solver)).c_str(), r.scans.size(),
       r.sim_seconds, r.wall_seconds, r.path_length_m, r.waypoints_reached, r.waypoints_total,
       r.path_completed ? "true" : "false", r.stopped_by_limit ? "true" : "false",
       r.pose_graph != nullptr ? "true" : "false",
@@ -341,8 +345,10 @@ int RunSimulatedDemo(const DemoArgs& args) {
   options.max_sim_seconds = args.max_seconds;
   options.pose_graph.enabled = options.pose_graph.enabled && !args.no_loop_closure;
   options.placement_seed = args.placement_seed;
-  options.slam.ceres_scan_matcher.solver =
-      args.solver == "ceres" ? core::ScanMatchSolver::kCeres : core::ScanMatchSolver::kStaticLm;
+  if (args.config.empty() || args.solver_given) {
+    options.slam.ceres_scan_matcher.solver =
+        args.solver == "ceres" ? core::ScanMatchSolver::kCeres : core::ScanMatchSolver::kStaticLm;
+  }
   if (!args.json) {
     // A line that rewrites itself on a terminal; one line per 20 s simulated in a log.
     const bool tty = isatty(fileno(stderr)) != 0;
@@ -372,7 +378,8 @@ int RunSimulatedDemo(const DemoArgs& args) {
   std::string dataset_json;
   if (args.json) {
     if (!RunDatasetDemo(args, &dataset_json)) return kExitFailure;
-    PrintJson(args, world_name, result, files, dataset_json);
+    PrintJson(args, core::ScanMatchSolverName(options.slam.ceres_scan_matcher.solver), world_name,
+              result, files, dataset_json);
   } else {
     PrintText(world_name, result, files);
     if (!RunDatasetDemo(args, &dataset_json)) return kExitFailure;
@@ -418,9 +425,13 @@ void AddDemoCommand(CLI::App& parent, int* exit_code) {
       ->capture_default_str();
   demo->add_option("--config", args->config,
                    "TOML options of the SLAM ([trajectory_builder_2d], [pose_graph]) instead of "
-                   "the demo's, for instance config/limo-mapper.toml")
+                   "the demo's, for instance config/limo-mapper.toml (its solver unless --solver "
+                   "is given)")
       ->check(CLI::ExistingFile);
-  demo->callback([args, exit_code] { *exit_code = RunSimulatedDemo(*args); });
+  demo->callback([args, exit_code, demo] {
+    args->solver_given = demo->count("--solver") > 0;
+    *exit_code = RunSimulatedDemo(*args);
+  });
 }
 
 }  // namespace app

@@ -163,6 +163,15 @@ TEST(DemoCli, ConfigGivesTheSlamOptions) {
   o = RunLimoMapper(run + " --config /nonexistent/slam.toml");
   EXPECT_EQ(o.exit_code, 2);
   EXPECT_NE(o.all.find("/nonexistent/slam.toml"), std::string::npos) << o.all;
+  // The config's solver, unless --solver is given; the JSON names the one used.
+  const std::string ceres = std::string(LIMO_TEST_TMP_DIR) + "/demo_cli_ceres.toml";
+  std::ofstream(ceres) << "[trajectory_builder_2d.ceres_scan_matcher]\nsolver = \"ceres\"\n";
+  o = RunLimoMapper(run + " --config " + ceres);
+  ASSERT_EQ(o.exit_code, 0) << o.all;
+  EXPECT_NE(o.out.find("\"solver\": \"ceres\""), std::string::npos) << o.out;
+  o = RunLimoMapper(run + " --config " + ceres + " --solver static_lm");
+  ASSERT_EQ(o.exit_code, 0) << o.all;
+  EXPECT_NE(o.out.find("\"solver\": \"static_lm\""), std::string::npos) << o.out;
 }
 
 // Without the Freiburg logs the demo says so and goes on (with them: freiburg_replay_test).

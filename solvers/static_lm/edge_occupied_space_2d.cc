@@ -173,7 +173,8 @@ template <bool kCached, bool kAvx2>
           samples[kr * 4 + kc] = static_cast<float>(grid_.GetValue(row0 + kr, col0 + kc));
         }
       }
-      RowCoefficients(samples, 4, g.unknown_cost, a, b, cc, d);
+      // GetValue has read unknown samples as unknown_cost already.
+      RowCoefficients(samples, 4, kMaxCorrespondenceCost, a, b, cc, d);
     }
   };
   // The four horizontal splines at u: values and derivatives, one row per lane.
