@@ -295,8 +295,21 @@ struct Daemon::Impl {
   void LidarLoop();
   void ChassisLoop();
   void RecorderLoop();
+  // The recorder's state read under one lock, so that the status reply's faults and its
+  // recording object describe the same moment (a rotation may succeed between two reads).
+  struct RecorderSnapshot {
+    sim::RawLogWriterCounters counters;
+    uint32_t sequence = 0;
+    bool rotation_pending = false;
+    std::string last_error;
+    std::string recorder_error;
+  };
+  RecorderSnapshot SnapshotRecorder() const;
   std::string Status();
-  std::string Faults(bool* lidar_fault, bool* degraded) const;
+  std::string Faults(const RecorderSnapshot& rec, bool* lidar_fault, bool* degraded) const;
+  std::string Faults(bool* lidar_fault, bool* degraded) const {
+    return Faults(SnapshotRecorder(), lidar_fault, degraded);
+  }
   std::string StatusLine() const;
   bool NewMap(std::string* error, std::string* archive);
   void Warn(const std::string& text) {
@@ -563,7 +576,19 @@ void Daemon::Impl::ChassisLoop() {
   chassis->Shutdown(clock.NowNs());
 }
 
-std::string Daemon::Impl::Faults(bool* lidar_fault, bool* degraded) const {
+Daemon::Impl::RecorderSnapshot Daemon::Impl::SnapshotRecorder() const {
+  RecorderSnapshot rec;
+  std::lock_guard<std::mutex> lock(recorder_mutex);
+  rec.counters = recorder.counters();
+  rec.sequence = recorder.sequence();
+  rec.rotation_pending = recorder.rotation_pending();
+  rec.last_error = std::string(recorder.last_error());
+  rec.recorder_error = recorder_error;
+  return rec;
+}
+
+std::string Daemon::Impl::Faults(const RecorderSnapshot& rec, bool* lidar_fault,
+                                 bool* degraded) const {
   std::string faults;
   auto add = [&](const std::string& text) {
     if (!faults.empty()) faults += ",";
@@ -585,15 +610,11 @@ std::string Daemon::Impl::Faults(bool* lidar_fault, bool* degraded) const {
   const MapWriterStatus ws = writer->status();
   if (!ws.last_error.empty()) add("map write failed: " + ws.last_error);
   if (records_dropped.load() > 0) add("recording dropped records");
-  {
-    std::lock_guard<std::mutex> lock(recorder_mutex);
-    if (!recorder_error.empty()) add("recording: " + recorder_error);
-    if (recorder.rotation_pending()) {
-      const sim::RawLogWriterCounters rc = recorder.counters();
-      add("recording: " + std::string(recorder.last_error()) + " (retrying; " +
-          std::to_string(rc.rotation_failures) + " failed attempts, " +
-          std::to_string(rc.records_dropped) + " records lost)");
-    }
+  if (!rec.recorder_error.empty()) add("recording: " + rec.recorder_error);
+  if (rec.rotation_pending) {
+    add("recording: " + rec.last_error + " (retrying; " +
+        std::to_string(rec.counters.rotation_failures) + " failed attempts, " +
+        std::to_string(rec.counters.records_dropped) + " records lost)");
   }
   return faults;
 }
@@ -620,7 +641,8 @@ std::string Daemon::Impl::Status() {
   const SlamLoopStatus s = slam->status();
   bool lidar_fault = false;
   bool degraded = false;
-  const std::string faults = Faults(&lidar_fault, &degraded);
+  const RecorderSnapshot rec = SnapshotRecorder();
+  const std::string faults = Faults(rec, &lidar_fault, &degraded);
   std::string j = "{\"ok\":true,\"state\":\"";
   j += stop_requested.load() ? "stopping"
        : lidar_fault         ? "lidar-fault"
@@ -757,16 +779,15 @@ std::string Daemon::Impl::Status() {
   }
   j += ",\"new_maps_refused\":" + std::to_string(new_maps_refused.load()) + "}";
   if (config.output.record) {
-    std::lock_guard<std::mutex> lock(recorder_mutex);
-    const sim::RawLogWriterCounters rc = recorder.counters();
+    const sim::RawLogWriterCounters& rc = rec.counters;
     j += ",\"recording\":{\"enabled\":true,\"records\":" + std::to_string(rc.records) +
          ",\"bytes\":" + std::to_string(rc.bytes) + ",\"files\":" + std::to_string(rc.files) +
          ",\"write_errors\":" + std::to_string(rc.write_errors) +
          ",\"dropped\":" + std::to_string(records_dropped.load()) +
          ",\"lost\":" + std::to_string(rc.records_dropped) +
          ",\"rotation_failures\":" + std::to_string(rc.rotation_failures) +
-         ",\"sequence\":" + std::to_string(recorder.sequence()) +
-         ",\"failing\":" + (recorder.rotation_pending() ? "true" : "false") + "}";
+         ",\"sequence\":" + std::to_string(rec.sequence) +
+         ",\"failing\":" + (rec.rotation_pending ? "true" : "false") + "}";
   } else {
     j += ",\"recording\":{\"enabled\":false}";
   }
