@@ -732,6 +732,8 @@ void FormatPoseGraph(const core::PoseGraphOptions2D& o, Writer* w) {
   w->Double("constraint_builder.min_score", cb.min_score);
   w->Double("constraint_builder.min_translation_information_ratio",
             cb.min_translation_information_ratio);
+  w->Bool("constraint_builder.weigh_loop_closures_by_information",
+          cb.weigh_loop_closures_by_information);
   w->Double("constraint_builder.linear_search_window_growth", cb.linear_search_window_growth);
   w->Double("constraint_builder.angular_search_window_growth", cb.angular_search_window_growth);
   w->Double("constraint_builder.max_linear_search_window", cb.max_linear_search_window);

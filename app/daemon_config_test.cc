@@ -138,6 +138,7 @@ std::vector<std::string> Differences(const DaemonConfig& a, const DaemonConfig& 
   LIMO_GRAPH(constraint_builder.max_constraint_distance);
   LIMO_GRAPH(constraint_builder.min_score);
   LIMO_GRAPH(constraint_builder.min_translation_information_ratio);
+  LIMO_GRAPH(constraint_builder.weigh_loop_closures_by_information);
   LIMO_GRAPH(constraint_builder.linear_search_window_growth);
   LIMO_GRAPH(constraint_builder.angular_search_window_growth);
   LIMO_GRAPH(constraint_builder.max_linear_search_window);
@@ -337,6 +338,7 @@ DaemonConfig AllChanged() {
   g.constraint_builder.max_constraint_distance = 12.5;
   g.constraint_builder.min_score = 0.6;
   g.constraint_builder.min_translation_information_ratio = 0.3;
+  g.constraint_builder.weigh_loop_closures_by_information = false;
   g.constraint_builder.linear_search_window_growth = 0.04;
   g.constraint_builder.angular_search_window_growth = 0.008;
   g.constraint_builder.max_linear_search_window = 25.0;
@@ -382,10 +384,10 @@ TEST(DaemonConfigTest, DifferencesSeesEveryField) {
   EXPECT_EQ(sizeof(app::RealtimeConfig), 24u);
   EXPECT_EQ(sizeof(app::SimConfig), 64u);
   EXPECT_EQ(sizeof(core::LocalSlamOptions2D), 272u);
-  EXPECT_EQ(sizeof(core::PoseGraphOptions2D), 248u);
+  EXPECT_EQ(sizeof(core::PoseGraphOptions2D), 256u);
   // And the checker itself sees a change in every field.
   const DaemonConfig all = AllChanged();
-  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 45u + 40u + 38u);  // all but lidar.baud
+  EXPECT_EQ(Differences(all, DaemonConfig{}).size(), 45u + 40u + 39u);  // all but lidar.baud
 }
 
 TEST(DaemonConfigTest, ShippedConfigEqualsTheDefaults) {

@@ -296,6 +296,8 @@ const std::array kEntries = {
           LIMO_FIELD(pose_graph.constraint_builder.min_score)},
     Entry{"pose_graph.constraint_builder.min_translation_information_ratio",
           LIMO_FIELD(pose_graph.constraint_builder.min_translation_information_ratio)},
+    Entry{"pose_graph.constraint_builder.weigh_loop_closures_by_information",
+          LIMO_FIELD(pose_graph.constraint_builder.weigh_loop_closures_by_information)},
     Entry{"pose_graph.constraint_builder.linear_search_window_growth",
           LIMO_FIELD(pose_graph.constraint_builder.linear_search_window_growth)},
     Entry{"pose_graph.constraint_builder.angular_search_window_growth",

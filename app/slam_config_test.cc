@@ -609,6 +609,8 @@ std::vector<std::string> PoseGraphDifferences(const PoseGraphOptions& a,
   LIMO_DIFF(constraint_builder.min_score, "constraint_builder.min_score");
   LIMO_DIFF(constraint_builder.min_translation_information_ratio,
             "constraint_builder.min_translation_information_ratio");
+  LIMO_DIFF(constraint_builder.weigh_loop_closures_by_information,
+            "constraint_builder.weigh_loop_closures_by_information");
   LIMO_DIFF(constraint_builder.linear_search_window_growth,
             "constraint_builder.linear_search_window_growth");
   LIMO_DIFF(constraint_builder.angular_search_window_growth,
@@ -685,6 +687,8 @@ const std::vector<PoseGraphFieldRow>& PoseGraphFieldRows() {
       {"constraint_builder.min_score", "0.65", [](O& o) { o.constraint_builder.min_score = 0.65; }},
       {"constraint_builder.min_translation_information_ratio", "0.25",
        [](O& o) { o.constraint_builder.min_translation_information_ratio = 0.25; }},
+      {"constraint_builder.weigh_loop_closures_by_information", "false",
+       [](O& o) { o.constraint_builder.weigh_loop_closures_by_information = false; }},
       {"constraint_builder.linear_search_window_growth", "0.05",
        [](O& o) { o.constraint_builder.linear_search_window_growth = 0.05; }},
       {"constraint_builder.angular_search_window_growth", "0.01",
@@ -805,11 +809,11 @@ BothParsed ParsePoseGraphKey(const std::string& key, const std::string& value) {
 TEST(SlamConfigTest, PoseGraphDifferencesSeesEveryField) {
   // A field added to core::PoseGraphOptions2D (or a changed type) changes the size: add it to
   // PoseGraphDifferences(), the rows here, the parser's schema and config/limo-mapper.toml.
-  EXPECT_EQ(sizeof(PoseGraphOptions), 248u) << "core::PoseGraphOptions2D changed; see the comment";
+  EXPECT_EQ(sizeof(PoseGraphOptions), 256u) << "core::PoseGraphOptions2D changed; see the comment";
   PoseGraphOptions all;
   for (const PoseGraphFieldRow& row : PoseGraphFieldRows()) row.expect(all);
   EXPECT_EQ(PoseGraphDifferences(all, PoseGraphOptions{}).size(), PoseGraphFieldRows().size());
-  EXPECT_EQ(PoseGraphFieldRows().size(), 38u);
+  EXPECT_EQ(PoseGraphFieldRows().size(), 39u);
 }
 
 TEST(SlamConfigTest, ShippedConfigEqualsThePoseGraphDefaults) {

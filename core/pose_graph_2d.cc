@@ -203,7 +203,10 @@ struct PoseGraph2D::LoopCandidate {
   int node;
   solvers::Pose2D relative;  // the node in the submap's local frame
   float score;
-  double path;  // between node and submap, when it was searched
+  double path;           // between node and submap, when it was searched
+  float shape_xx = 1.f;  // see Constraint
+  float shape_xy = 0.f;
+  float shape_yy = 1.f;
 };
 
 struct PoseGraph2D::Worker {
@@ -570,17 +573,30 @@ void PoseGraph2D::MaybeAddLoopConstraint(int n, int submap) {
                                  &refined, &summary) == ScanMatcher2D::Status::kOk &&
                  IsFinite2D(refined);
   }
+  const bool needs_information =
+      cb.min_translation_information_ratio > 0.0 || cb.weigh_loop_closures_by_information;
+  const Eigen::Matrix2d information =
+      refined_ok && needs_information ? TranslationInformation2D(points, s.grid->view(), refined)
+                                      : Eigen::Matrix2d::Identity();
   const bool conditioned =
       refined_ok && (cb.min_translation_information_ratio <= 0.0 ||
-                     TranslationInformationRatio2D(points, s.grid->view(), refined) >=
-                         cb.min_translation_information_ratio);
+                     InformationRatio2D(information) >= cb.min_translation_information_ratio);
+  LoopCandidate closure{submap, n, Between2D(s.local, refined), score, drift};
+  double xx = 1.0;
+  double xy = 0.0;
+  double yy = 1.0;
+  if (conditioned && cb.weigh_loop_closures_by_information &&
+      InformationShape2D(information, s.local.theta, &xx, &xy, &yy)) {
+    closure.shape_xx = static_cast<float>(xx);
+    closure.shape_xy = static_cast<float>(xy);
+    closure.shape_yy = static_cast<float>(yy);
+  }
   w.counters.matching_seconds += SecondsSince(start);
   if (!found || !refined_ok) return;
   if (!conditioned) {
     ++w.counters.loop_ambiguous;
     return;
   }
-  const LoopCandidate closure{submap, n, Between2D(s.local, refined), score, drift};
   // A closure a window grown beyond the fixed one found across a long path is more likely an
   // alias; it is held until another one agrees with it.
   const bool grown = linear_window > fast_options.linear_search_window ||
@@ -652,8 +668,9 @@ void PoseGraph2D::AddLoopClosure(const LoopCandidate& closure) {
   const int n = closure.node;
   const SubmapSlot& s = w.submaps[static_cast<std::size_t>(closure.submap)];
   const double drift = closure.path;
-  w.constraints.push_back(
-      Constraint{closure.submap, n, closure.relative, ConstraintTag::kLoopClosure, closure.score});
+  w.constraints.push_back(Constraint{closure.submap, n, closure.relative,
+                                     ConstraintTag::kLoopClosure, closure.score, closure.shape_xx,
+                                     closure.shape_xy, closure.shape_yy});
   ++w.num_loop_constraints;
   ++w.counters.loop_constraints;
   // With growing windows, a closure that closed a loop (its path longer than
@@ -723,6 +740,9 @@ void PoseGraph2D::BuildProblem(int max_num_iterations,
         spa.start = c.submap_or_node;
         spa.translation_weight = cb.loop_closure_translation_weight;
         spa.rotation_weight = cb.loop_closure_rotation_weight;
+        spa.shape_xx = c.shape_xx;
+        spa.shape_xy = c.shape_xy;
+        spa.shape_yy = c.shape_yy;
         spa.use_huber = true;
         break;
     }

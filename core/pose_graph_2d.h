@@ -93,6 +93,13 @@ struct PoseGraphOptions2D {
     // least this share of the larger one. A scan in a corridor fits the submap as well a few
     // metres along it; such matches, well scored but ambiguous, are refused. 0: keep all.
     double min_translation_information_ratio = 0.0;
+    // Ours: a loop closure's translation pulls in proportion to how well its match holds each
+    // direction. Its residual is shaped by the square root of the match's translation
+    // information (TranslationInformation2D at the refined pose) over its larger eigenvalue
+    // (InformationShape2D): the full loop_closure_translation_weight along the best-held
+    // direction, sqrt(ratio) of it across (along a corridor). False: Cartographer's isotropic
+    // weight.
+    bool weigh_loop_closures_by_information = true;
     double loop_closure_translation_weight = 1.1e4;
     double loop_closure_rotation_weight = 1e5;
     // Ours: the search grows with the uncertainty. With d the path between the node and the
@@ -223,6 +230,11 @@ class PoseGraph2D {
     solvers::Pose2D relative;
     ConstraintTag tag = ConstraintTag::kIntraSubmap;
     float score = 0.f;  // loop closures: the fast matcher's score
+    // Loop closures with weigh_loop_closures_by_information: the translation residual's shape
+    // in the submap's frame (solvers::pose_graph::Constraint2D::shape_*); else the identity.
+    float shape_xx = 1.f;
+    float shape_xy = 0.f;
+    float shape_yy = 1.f;
   };
 
   // The options must be valid. `submaps` gives the hand-over slots their size (a full grid).

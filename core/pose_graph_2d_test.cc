@@ -2,10 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <array>
 #include <bit>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <vector>
 
@@ -498,6 +502,93 @@ TEST(PoseGraph2DTest, TranslationInformationRatioTellsACorridorFromARoom) {
   EXPECT_LE(room_ratio, 1.0);
   // Nothing to match: no information at all.
   EXPECT_EQ(TranslationInformationRatio2D({}, room.grid->view(), at), 0.0);
+}
+
+// A loop closure's shape (weigh_loop_closures_by_information): the square root of its match's
+// translation information over the larger eigenvalue, in the submap's frame. In the corridor
+// (walls along x) it keeps the full weight across and nearly none along; in the room both
+// directions keep most of it; turned by the submap's heading it turns with it.
+TEST(PoseGraph2DTest, AClosuresShapeHoldsWhereItsMatchHolds) {
+  const WalledGrid corridor = MakeWalledGrid(false);
+  const WalledGrid room = MakeWalledGrid(true);
+  const solvers::Pose2D at{0.02, -0.01, 0.0};
+  const Eigen::Matrix2d information =
+      TranslationInformation2D(corridor.points, corridor.grid->view(), at);
+  EXPECT_NEAR(InformationRatio2D(information),
+              TranslationInformationRatio2D(corridor.points, corridor.grid->view(), at), 1e-15);
+  double xx = 0.0;
+  double xy = 0.0;
+  double yy = 0.0;
+  ASSERT_TRUE(InformationShape2D(information, 0.0, &xx, &xy, &yy));
+  Eigen::Matrix2d shape;
+  shape << xx, xy, xy, yy;
+  const double largest =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(information).eigenvalues()[1];
+  EXPECT_LT((shape * shape - information / largest).norm(), 1e-9);
+  EXPECT_LT((shape * Eigen::Vector2d::UnitX()).norm(), 0.15);         // along: sqrt(ratio < 0.02)
+  EXPECT_NEAR((shape * Eigen::Vector2d::UnitY()).norm(), 1.0, 1e-3);  // across: the full weight
+  // In a frame turned by 0.5 rad the corridor runs at -0.5 rad.
+  ASSERT_TRUE(InformationShape2D(information, 0.5, &xx, &xy, &yy));
+  Eigen::Matrix2d turned;
+  turned << xx, xy, xy, yy;
+  const Eigen::Matrix2d r = Eigen::Rotation2Dd(0.5).toRotationMatrix();
+  EXPECT_LT((turned - r.transpose() * shape * r).norm(), 1e-9);
+  EXPECT_LT((turned * Eigen::Vector2d(std::cos(-0.5), std::sin(-0.5))).norm(), 0.15);
+  // The room holds both.
+  ASSERT_TRUE(InformationShape2D(TranslationInformation2D(room.points, room.grid->view(), at), 0.0,
+                                 &xx, &xy, &yy));
+  shape << xx, xy, xy, yy;
+  const Eigen::Vector2d eigen = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(shape).eigenvalues();
+  EXPECT_GT(eigen[0], std::sqrt(0.2));
+  EXPECT_NEAR(eigen[1], 1.0, 1e-9);
+  // Nothing to match, or a bad frame: no shape, the outputs untouched.
+  xx = 7.0;
+  EXPECT_FALSE(
+      InformationShape2D(TranslationInformation2D({}, room.grid->view(), at), 0.0, &xx, &xy, &yy));
+  EXPECT_FALSE(InformationShape2D(information, std::nan(""), &xx, &xy, &yy));
+  EXPECT_EQ(xx, 7.0);
+}
+
+// The ring's closures reach the optimization shaped by their matches: every shape has
+// eigenvalue 1 along its best-held direction, the corridors' closures much less along the
+// corridor (the ring's straights run along x and y), and with the option off every closure
+// weighs the same in every direction, as in Cartographer.
+TEST(PoseGraph2DTest, LoopClosuresAreShapedByTheirMatchesInformation) {
+  PoseGraphOptions2D o = RingOptions(0.0, 0.0);
+  o.constraint_builder.min_translation_information_ratio = 0.0;
+  const RunResult shaped = Drive(o, -1, Ring());
+  int closures = 0;
+  int weak = 0;
+  int weak_along_axis = 0;
+  for (const solvers::pose_graph::Constraint2D& c : shaped.problem_constraints) {
+    if (!c.use_huber) continue;
+    ++closures;
+    Eigen::Matrix2d shape;
+    shape << c.shape_xx, c.shape_xy, c.shape_xy, c.shape_yy;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eigen(shape);
+    EXPECT_NEAR(eigen.eigenvalues()[1], 1.0, 1e-5);
+    EXPECT_GE(eigen.eigenvalues()[0], -1e-6);
+    if (eigen.eigenvalues()[0] > 0.5) continue;
+    ++weak;
+    // The weak direction in the world: turned by the submap's global heading.
+    const Eigen::Vector2d v = eigen.eigenvectors().col(0);
+    const double angle =
+        std::atan2(v.y(), v.x()) + shaped.problem_poses[static_cast<std::size_t>(c.start)].theta;
+    const double off_axis = std::abs(std::remainder(angle, M_PI / 2));
+    if (off_axis < 10.0 * M_PI / 180.0) ++weak_along_axis;
+  }
+  std::printf("ring: %d closures, %d weak in a direction (%d of them along a corridor)\n", closures,
+              weak, weak_along_axis);
+  EXPECT_GT(closures, 20);
+  EXPECT_GT(weak, closures / 10);
+  EXPECT_GE(weak_along_axis, weak * 9 / 10);
+  o.constraint_builder.weigh_loop_closures_by_information = false;
+  const RunResult plain = Drive(o, -1, Ring());
+  for (const solvers::pose_graph::Constraint2D& c : plain.problem_constraints) {
+    ASSERT_EQ(c.shape_xx, 1.0);
+    ASSERT_EQ(c.shape_xy, 0.0);
+    ASSERT_EQ(c.shape_yy, 1.0);
+  }
 }
 
 // The room's matches are held in both directions (its far walls and pillars are in view), so

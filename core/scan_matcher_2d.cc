@@ -138,8 +138,9 @@ ScanMatcher2D::Status ScanMatcher2D::Solve(const solvers::ScanMatchProblem& prob
   return Status::kOk;
 }
 
-double TranslationInformationRatio2D(std::span<const Eigen::Vector2f> points,
-                                     const solvers::GridView2D& grid, const solvers::Pose2D& pose) {
+Eigen::Matrix2d TranslationInformation2D(std::span<const Eigen::Vector2f> points,
+                                         const solvers::GridView2D& grid,
+                                         const solvers::Pose2D& pose) {
   const solvers::static_lm::EdgeOccupiedSpace edge(1.0, points, grid);
   const solvers::static_lm::VertexPose2D vertex(pose);
   double xx = 0.0;
@@ -153,12 +154,59 @@ double TranslationInformationRatio2D(std::span<const Eigen::Vector2f> points,
     xy += jacobian[0] * jacobian[1];
     yy += jacobian[1] * jacobian[1];
   }
-  // Eigenvalues of [[xx, xy], [xy, yy]].
+  Eigen::Matrix2d information;
+  information << xx, xy, xy, yy;
+  return information;
+}
+
+namespace {
+
+// The eigenvalues of the symmetric [[xx, xy], [xy, yy]] of an information, smaller first.
+void Eigenvalues2D(const Eigen::Matrix2d& information, double* smaller, double* larger) {
+  const double xx = information(0, 0);
+  const double xy = information(0, 1);
+  const double yy = information(1, 1);
   const double mean = 0.5 * (xx + yy);
   const double spread = std::hypot(0.5 * (xx - yy), xy);
-  const double largest = mean + spread;
+  *smaller = mean - spread;
+  *larger = mean + spread;
+}
+
+}  // namespace
+
+double InformationRatio2D(const Eigen::Matrix2d& information) {
+  double smaller = 0.0;
+  double largest = 0.0;
+  Eigenvalues2D(information, &smaller, &largest);
   if (!(largest > 0.0) || !std::isfinite(largest)) return 0.0;
-  return std::max(0.0, mean - spread) / largest;
+  return std::max(0.0, smaller) / largest;
+}
+
+double TranslationInformationRatio2D(std::span<const Eigen::Vector2f> points,
+                                     const solvers::GridView2D& grid, const solvers::Pose2D& pose) {
+  return InformationRatio2D(TranslationInformation2D(points, grid, pose));
+}
+
+bool InformationShape2D(const Eigen::Matrix2d& information, double frame_theta, double* xx,
+                        double* xy, double* yy) {
+  double smaller = 0.0;
+  double largest = 0.0;
+  Eigenvalues2D(information, &smaller, &largest);
+  if (!(largest > 0.0) || !std::isfinite(largest) || !std::isfinite(frame_theta)) return false;
+  // The eigenvector of the larger eigenvalue, at angle phi in the grid's frame; in the frame
+  // turned by frame_theta it lies at phi - frame_theta.
+  const double phi =
+      0.5 * std::atan2(2.0 * information(0, 1), information(0, 0) - information(1, 1)) -
+      frame_theta;
+  const double strong = 1.0;  // sqrt of largest / largest
+  const double weak = std::sqrt(std::max(0.0, smaller) / largest);
+  const double c = std::cos(phi);
+  const double s = std::sin(phi);
+  // S = V diag(strong, weak) V^T, V = [[c, -s], [s, c]].
+  *xx = strong * c * c + weak * s * s;
+  *xy = (strong - weak) * c * s;
+  *yy = strong * s * s + weak * c * c;
+  return true;
 }
 
 }  // namespace core

@@ -59,6 +59,21 @@ inline constexpr double kWeakConstraintRatio = 0.05;
 [[nodiscard]] double TranslationInformationRatio2D(std::span<const Eigen::Vector2f> points,
                                                    const solvers::GridView2D& grid,
                                                    const solvers::Pose2D& pose);
+// The translation block of that J^T J itself, [[xx, xy], [xy, yy]] in the grid's frame
+// (per square metre of pose error, summed over the points). Allocates: never.
+[[nodiscard]] Eigen::Matrix2d TranslationInformation2D(std::span<const Eigen::Vector2f> points,
+                                                       const solvers::GridView2D& grid,
+                                                       const solvers::Pose2D& pose);
+// The smaller over the larger eigenvalue of a symmetric 2 x 2 information; 0 if its larger
+// one is not positive and finite.
+[[nodiscard]] double InformationRatio2D(const Eigen::Matrix2d& information);
+// The symmetric square root S of the information divided by its larger eigenvalue, expressed
+// in a frame turned by frame_theta from the information's: S has eigenvalue 1 along the best
+// held direction and sqrt(ratio) across it, so a constraint's residual r = w S e keeps its
+// weight w where the match is held and pulls less where it slides. False (outputs untouched)
+// if the information has no positive, finite eigenvalue or frame_theta is not finite.
+[[nodiscard]] bool InformationShape2D(const Eigen::Matrix2d& information, double frame_theta,
+                                      double* xx, double* xy, double* yy);
 
 class ScanMatcher2D {
  public:

@@ -58,7 +58,7 @@ double JsonNumber(const std::string& json, const std::string& key, std::size_t f
 // figures with loop closure (Hess et al. 2016: Intel 0.0229 m and 0.453 deg, ACES 0.0375 m
 // and 0.373 deg), and over the near ones (ends at most 50 scans apart) no worse than
 // Cartographer's local SLAM (Intel 0.0155 m, ACES 0.040 m). ACES misses its translation
-// target (0.0379 m measured; docs/benchmarks.md, "Every Freiburg log with the one config"),
+// target (0.0378 m measured; docs/benchmarks.md, "Every Freiburg log with the one config"),
 // and its figure moves by a millimetre with any sub-cell change of the pipeline (0.0371 to
 // 0.0382 m over the draws measured there): its bound is that spread's top plus a fifth of a
 // millimetre, a guard against regressions, not the target; and its map verdict is not

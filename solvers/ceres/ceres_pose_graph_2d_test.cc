@@ -49,6 +49,11 @@ TEST(CeresPoseGraph2DTest, AutoDiffCostEqualsAnalyticResidualAndJacobians) {
     c.relative = Pose2D{u(rng), u(rng), u(rng)};
     c.translation_weight = 1.0 + std::abs(u(rng));
     c.rotation_weight = 1.0 + std::abs(u(rng)) * 10;
+    if (trial % 2 == 1) {  // a closure's shape (symmetric; any values are valid)
+      c.shape_xx = 0.25 * u(rng);
+      c.shape_xy = 0.25 * u(rng);
+      c.shape_yy = 0.25 * u(rng);
+    }
     double start[3] = {u(rng), u(rng), 30 * u(rng)};
     double end[3] = {u(rng), u(rng), 30 * u(rng)};
     if (trial == 0) {  // the spa_cost_function_2d_test case
@@ -145,6 +150,29 @@ TEST(CeresPoseGraph2DTest, RingGraphWithDcsAndOutliersMatchesCeres) {
   dcs.robust_kernel = pose_graph::RobustKernel2D::kDcs;
   dcs.dcs_phi = 3e5;
   ExpectSameSolution(g.initial, g.fixed, g.constraints, dcs, "ring, DCS");
+}
+
+// The ring's loop closures shaped as matches in corridors shape them (eigenvalue 1 in one
+// direction, 0.05 to 1 across it, at random headings): both solvers agree.
+TEST(CeresPoseGraph2DTest, ShapedLoopClosuresMatchCeres) {
+  SyntheticGraph2D g = MakeSyntheticGraph2D(RingOptions());
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> angle(-3.14, 3.14);
+  std::uniform_real_distribution<double> weak(0.05, 1.0);
+  int shaped = 0;
+  for (Constraint2D& c : g.constraints) {
+    if (!c.use_huber) continue;
+    const double a = angle(rng);
+    const double w = weak(rng);
+    const double cs = std::cos(a);
+    const double sn = std::sin(a);
+    c.shape_xx = cs * cs + w * sn * sn;
+    c.shape_xy = (1.0 - w) * cs * sn;
+    c.shape_yy = sn * sn + w * cs * cs;
+    ++shaped;
+  }
+  ASSERT_GT(shaped, 100);
+  ExpectSameSolution(g.initial, g.fixed, g.constraints, SpaOptions(), "ring, shaped closures");
 }
 
 TEST(CeresPoseGraph2DTest, IterationLimitMatchesCeres) {

@@ -53,15 +53,23 @@ inline void Residual(const Constraint2D& c, const Pose2D& start, const Pose2D& e
   const double hy = -sn * dx + cs * dy;
   const double wt = c.translation_weight;
   const double wr = c.rotation_weight;
-  r[0] = wt * (c.relative.x - hx);
-  r[1] = wt * (c.relative.y - hy);
+  // The shape's rows times the weight: r_xy = (wt S) e_xy.
+  const double axx = wt * c.shape_xx;
+  const double axy = wt * c.shape_xy;
+  const double ayy = wt * c.shape_yy;
+  const double ex = c.relative.x - hx;
+  const double ey = c.relative.y - hy;
+  r[0] = axx * ex + axy * ey;
+  r[1] = axy * ex + ayy * ey;
   r[2] = wr * NormalizeAngleDifference(c.relative.theta - (end.theta - start.theta));
   if (js != nullptr) {
-    *js << wt * cs, wt * sn, -wt * hy,  //
-        -wt * sn, wt * cs, wt * hx,     //
+    // d e_x / d start = (cs, sn, -hy), d e_y / d start = (-sn, cs, hx); the end's are the
+    // negated rotation and no theta term.
+    *js << axx * cs - axy * sn, axx * sn + axy * cs, -axx * hy + axy * hx,  //
+        axy * cs - ayy * sn, axy * sn + ayy * cs, -axy * hy + ayy * hx,     //
         0.0, 0.0, wr;
-    *je << -wt * cs, -wt * sn, 0.0,  //
-        wt * sn, -wt * cs, 0.0,      //
+    *je << -axx * cs + axy * sn, -axx * sn - axy * cs, 0.0,  //
+        -axy * cs + ayy * sn, -axy * sn - ayy * cs, 0.0,     //
         0.0, 0.0, -wr;
   }
 }
@@ -177,7 +185,8 @@ bool IsValidSpaProblem2D(std::span<const Pose2D> poses, std::span<const uint8_t>
     if (c.start < 0 || c.start >= n || c.end < 0 || c.end >= n || c.start == c.end) return false;
     if (!Finite(c.relative) || !std::isfinite(c.translation_weight) ||
         !std::isfinite(c.rotation_weight) || c.translation_weight < 0.0 ||
-        c.rotation_weight < 0.0) {
+        c.rotation_weight < 0.0 || !std::isfinite(c.shape_xx) || !std::isfinite(c.shape_xy) ||
+        !std::isfinite(c.shape_yy)) {
       return false;
     }
   }

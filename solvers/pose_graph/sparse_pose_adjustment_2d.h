@@ -42,6 +42,13 @@ struct Constraint2D {
   solvers::Pose2D relative;         // z = start^-1 * end, as measured
   double translation_weight = 1.0;  // multiplies the residual (not its square root)
   double rotation_weight = 1.0;
+  // Ours: the translation residual is shaped by the symmetric S = [[shape_xx, shape_xy],
+  // [shape_xy, shape_yy]] in the start frame, r_xy = translation_weight * S * e_xy, so that
+  // the constraint's translation information is translation_weight^2 * S^2 (a loop closure's
+  // match, weak along a corridor, pulls less along it). The identity is Cartographer's.
+  double shape_xx = 1.0;
+  double shape_xy = 0.0;
+  double shape_yy = 1.0;
   // Loop-closure constraints: the robust kernel of SpaOptions (by default
   // ceres::HuberLoss(huber_scale)).
   bool use_huber = false;
@@ -193,8 +200,8 @@ class SparsePoseAdjustment2D {
   Eigen::VectorXd product_;
 };
 
-// The input checks of Solve (besides capacities): equal sizes, finite poses, measurements
-// and weights, weights >= 0, indices in range, start != end, options in range.
+// The input checks of Solve (besides capacities): equal sizes, finite poses, measurements,
+// weights and shapes, weights >= 0, indices in range, start != end, options in range.
 [[nodiscard]] bool IsValidSpaProblem2D(std::span<const solvers::Pose2D> poses,
                                        std::span<const uint8_t> fixed,
                                        std::span<const Constraint2D> constraints,

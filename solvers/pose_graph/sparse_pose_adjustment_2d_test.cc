@@ -83,6 +83,11 @@ TEST(SpaResidual2DTest, JacobiansMatchCentralDifferences) {
     c.relative = Pose2D{u(rng), u(rng), u(rng)};
     c.translation_weight = 1.0 + std::abs(u(rng));
     c.rotation_weight = 1.0 + std::abs(u(rng));
+    if (trial % 2 == 1) {  // a closure's shape
+      c.shape_xx = 0.3 * u(rng);
+      c.shape_xy = 0.3 * u(rng);
+      c.shape_yy = 0.3 * u(rng);
+    }
     Pose2D poses[2] = {{u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}};
     double r[3];
     double j[2][9];
@@ -192,6 +197,45 @@ TEST(SparsePoseAdjustment2DTest, HuberDownWeightsAWrongLoopConstraint) {
   }
   EXPECT_GT(moved[0], 0.05);
   EXPECT_LT(moved[1], 0.1 * moved[0]);
+}
+
+// A closure shaped to hold only across x (shape_xx 0): along x the pose follows the other
+// constraint (an odometry-like link to 1 m), across it the closure (0.3 m); unshaped, the
+// closure's weight wins in both. The residual is the shape times the error.
+TEST(SparsePoseAdjustment2DTest, AShapedClosurePullsOnlyWhereItsShapeHolds) {
+  const std::vector<uint8_t> fixed = {1, 0};
+  Constraint2D odometry;
+  odometry.start = 0;
+  odometry.end = 1;
+  odometry.relative = Pose2D{1.0, 0.0, 0.0};
+  odometry.translation_weight = 1.0;
+  odometry.rotation_weight = 1.0;
+  Constraint2D closure = odometry;
+  closure.relative = Pose2D{1.5, 0.3, 0.0};
+  closure.translation_weight = 100.0;
+  closure.rotation_weight = 100.0;
+  closure.use_huber = true;
+  SpaOptions options;
+  options.huber_scale = 1e3;  // inside the square: the plain least squares
+  options.max_num_iterations = 100;
+  SparsePoseAdjustment2D spa(2, 2);
+  for (int shaped = 0; shaped < 2; ++shaped) {
+    closure.shape_xx = shaped == 1 ? 0.0 : 1.0;
+    std::vector<Pose2D> poses = {Pose2D{}, Pose2D{0.8, -0.2, 0.1}};
+    const std::vector<Constraint2D> constraints = {odometry, closure};
+    ASSERT_EQ(spa.Solve(poses, fixed, constraints, options, nullptr), SpaStatus::kConverged);
+    const double along = shaped == 1 ? 1.0 : (1.0 + 1e4 * 1.5) / (1.0 + 1e4);
+    EXPECT_NEAR(poses[1].x, along, 1e-6) << shaped;
+    EXPECT_NEAR(poses[1].y, (1e4 * 0.3) / (1.0 + 1e4), 1e-6) << shaped;
+    EXPECT_NEAR(poses[1].theta, 0.0, 1e-9) << shaped;
+  }
+  double r[3];
+  closure.shape_xx = 0.5;
+  closure.shape_xy = 0.25;
+  closure.shape_yy = 2.0;
+  EvaluateSpaResidual2D(closure, Pose2D{}, Pose2D{1.0, 0.1, 0.0}, r, nullptr, nullptr);
+  EXPECT_NEAR(r[0], 100.0 * (0.5 * 0.5 + 0.25 * 0.2), 1e-9);
+  EXPECT_NEAR(r[1], 100.0 * (0.25 * 0.5 + 2.0 * 0.2), 1e-9);
 }
 
 // The kernels' rho and rho' through the cost: below the scale both are the plain square;
@@ -459,6 +503,9 @@ TEST(SparsePoseAdjustment2DTest, BadInputIsInvalidAndLeavesPosesUntouched) {
     expect_invalid(g.initial, g.fixed, constraints, SpaOptions(), "NaN weight");
     constraints[3].rotation_weight = -1.0;
     expect_invalid(g.initial, g.fixed, constraints, SpaOptions(), "negative weight");
+    constraints[3].rotation_weight = 1.0;
+    constraints[3].shape_xy = std::numeric_limits<double>::infinity();
+    expect_invalid(g.initial, g.fixed, constraints, SpaOptions(), "infinite shape");
   }
   {
     auto fixed = g.fixed;

@@ -3,8 +3,9 @@
 
 // solvers::ceres_internal::SpaCostFunctor2D: Cartographer's templated SPA cost (the one its
 // CreateAutoDiffSpaCostFunction wraps; reference cartographer_2d.md section 5.5) for
-// ceres::AutoDiffCostFunction<SpaCostFunctor2D, 3, 3, 3>: residual (w_t e_x, w_t e_y,
-// w_r e_theta) with e in the start pose's frame and e_theta normalised to [-pi, pi] by
+// ceres::AutoDiffCostFunction<SpaCostFunctor2D, 3, 3, 3>: residual (w_t S e_xy,
+// w_r e_theta) with e in the start pose's frame, S the constraint's shape (ours; the identity
+// is Cartographer's) and e_theta normalised to [-pi, pi] by
 // repeated +-2 pi (beyond 16 pi the bulk is removed first, as in the SPA solver, so no
 // input makes the loop long).
 //
@@ -50,8 +51,11 @@ class SpaCostFunctor2D {
     const T hx = cos_theta * dx + sin_theta * dy;
     const T hy = -sin_theta * dx + cos_theta * dy;
     const T h_theta = end[2] - start[2];
-    residual[0] = constraint_.translation_weight * (constraint_.relative.x - hx);
-    residual[1] = constraint_.translation_weight * (constraint_.relative.y - hy);
+    const T ex = constraint_.relative.x - hx;
+    const T ey = constraint_.relative.y - hy;
+    const double w = constraint_.translation_weight;
+    residual[0] = w * (constraint_.shape_xx * ex + constraint_.shape_xy * ey);
+    residual[1] = w * (constraint_.shape_xy * ex + constraint_.shape_yy * ey);
     residual[2] = constraint_.rotation_weight *
                   NormalizeAngleDifferenceT(T(constraint_.relative.theta) - h_theta);
     return true;
