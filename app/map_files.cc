@@ -302,7 +302,29 @@ bool WriteRosMap(const core::OccupancyGrid2D& grid, const std::string& dir, cons
   return RenameIntoPlace(yaml_temp, yaml_path.string(), error);
 }
 
-bool WriteMapPng(const core::OccupancyGrid2D& grid, const std::string& path, std::string* error) {
+// Circles (x, y, radius; world metres) on the image; to_px takes world metres to pixels,
+// px_per_metre scales the radius (at least 4 px). Non-finite rings and rings far outside are
+// skipped.
+template <typename ToPx>
+void DrawRings(std::span<const Eigen::Vector3d> rings, const ToPx& to_px, double px_per_metre,
+               int half_width, const std::array<uint8_t, 3>& rgb, RgbImage* image) {
+  for (const Eigen::Vector3d& ring : rings) {
+    if (!ring.allFinite()) continue;
+    const Eigen::Vector2d c = to_px(Eigen::Vector2d(ring.head<2>()));
+    const double r = std::max(4.0, ring.z() * px_per_metre);
+    if (std::abs(c.x()) > 1e6 || std::abs(c.y()) > 1e6 || r > 1e5) continue;
+    constexpr int kSides = 64;
+    for (int k = 0; k < kSides; ++k) {
+      const double a0 = 2.0 * M_PI * k / kSides;
+      const double a1 = 2.0 * M_PI * (k + 1) / kSides;
+      image->Segment(c.x() + r * std::cos(a0), c.y() + r * std::sin(a0), c.x() + r * std::cos(a1),
+                     c.y() + r * std::sin(a1), half_width, rgb);
+    }
+  }
+}
+
+bool WriteMapPng(const core::OccupancyGrid2D& grid, const std::string& path, std::string* error,
+                 std::span<const Eigen::Vector3d> rings, const std::array<uint8_t, 3>& ring_rgb) {
   if (!ValidGrid(grid, error)) return false;
   const int width = ImageWidth(grid);
   const int height = ImageHeight(grid);
@@ -310,6 +332,28 @@ bool WriteMapPng(const core::OccupancyGrid2D& grid, const std::string& path, std
     *error = "map of " + std::to_string(width) + " x " + std::to_string(height) +
              " cells is too large for " + path;
     return false;
+  }
+  if (!rings.empty()) {
+    RgbImage image(width, height);
+    for (int row = 0; row < height; ++row) {
+      for (int col = 0; col < width; ++col) {
+        const uint8_t shade = ShadeValue(PixelProbability(grid, col, row));
+        image.Set(col, row, {shade, shade, shade});
+      }
+    }
+    const double res = grid.limits.resolution();
+    const double left = grid.limits.max().x() - width * res;
+    const double top = grid.limits.max().y();
+    const auto to_px = [&](const Eigen::Vector2d& p) {
+      return Eigen::Vector2d((p.x() - left) / res, (top - p.y()) / res);
+    };
+    DrawRings(rings, to_px, 1.0 / res, 2, ring_rgb, &image);
+    return WriteFileAtomically(
+        path,
+        [&](std::FILE* file) {
+          return WritePng(file, image.data(), image.width(), image.height(), true);
+        },
+        error);
   }
   std::vector<uint8_t> pixels(static_cast<std::size_t>(width) * height);
   for (int row = 0; row < height; ++row) {
@@ -376,24 +420,9 @@ bool WriteTrajectoryPng(const core::OccupancyGrid2D& grid,
   };
   draw(ground_truth, options.ground_truth_rgb);
   draw(trajectory, options.trajectory_rgb);
-  const auto draw_rings = [&](const std::vector<Eigen::Vector3d>& rings,
-                              const std::array<uint8_t, 3>& rgb) {
-    for (const Eigen::Vector3d& ring : rings) {
-      if (!ring.allFinite()) continue;
-      const Eigen::Vector2d c = to_px(ring.head<2>());
-      const double r = std::max(4.0, ring.z() / res * scale);
-      if (std::abs(c.x()) > 1e6 || std::abs(c.y()) > 1e6 || r > 1e5) continue;
-      constexpr int kSides = 64;
-      for (int k = 0; k < kSides; ++k) {
-        const double a0 = 2.0 * M_PI * k / kSides;
-        const double a1 = 2.0 * M_PI * (k + 1) / kSides;
-        image.Segment(c.x() + r * std::cos(a0), c.y() + r * std::sin(a0), c.x() + r * std::cos(a1),
-                      c.y() + r * std::sin(a1), half_width + 1, rgb);
-      }
-    }
-  };
-  draw_rings(options.other_rings, options.other_ring_rgb);
-  draw_rings(options.rings, options.ring_rgb);
+  DrawRings(options.other_rings, to_px, scale / res, half_width + 1, options.other_ring_rgb,
+            &image);
+  DrawRings(options.rings, to_px, scale / res, half_width + 1, options.ring_rgb, &image);
   const auto first = std::find_if(trajectory.begin(), trajectory.end(),
                                   [](const Eigen::Vector2d& p) { return p.allFinite(); });
   const auto last = std::find_if(trajectory.rbegin(), trajectory.rend(),

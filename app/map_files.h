@@ -57,8 +57,12 @@ bool WriteRosMap(const core::OccupancyGrid2D& grid, const std::string& dir, cons
                  std::string* error);
 
 // A greyscale PNG: known cells shaded from white (p <= 0.1) to black (p >= 0.9), unknown
-// cells mid grey (128, as a cell of p = 0.5 would be). One pixel per cell.
-bool WriteMapPng(const core::OccupancyGrid2D& grid, const std::string& path, std::string* error);
+// cells mid grey (128, as a cell of p = 0.5 would be). One pixel per cell. With `rings`
+// (x, y, radius; world metres: the places where the map verdict's scans disagree) the image
+// is RGB, the same shades with the rings drawn in `ring_rgb` on it.
+bool WriteMapPng(const core::OccupancyGrid2D& grid, const std::string& path, std::string* error,
+                 std::span<const Eigen::Vector3d> rings = {},
+                 const std::array<uint8_t, 3>& ring_rgb = {255, 0, 0});
 
 struct TrajectoryPngOptions {
   int min_long_side_px = 800;  // small maps are upscaled (whole factor) to at least this

@@ -263,6 +263,46 @@ TEST(MapFilesTest, MapPngIsShadedGreyscaleInThePgmOrientation) {
   EXPECT_EQ(value_at({0.87, 1.83}), 128);  // unknown: grey
 }
 
+// With the verdict's places the map is RGB: the same shades, red on the rings only.
+TEST(MapFilesTest, MapPngRingsTheVerdictsPlacesInRed) {
+  const std::string dir = TestDir();
+  core::OccupancyGrid2D grid;  // 60 x 60 cells of 5 cm over [0, 3] x [0, 3] m, all free
+  grid.limits = core::MapLimits2D(kRes, Eigen::Vector2d(3.0, 3.0), core::CellLimits2D{60, 60});
+  grid.probability.assign(60 * 60, 0.1f);
+  std::string error;
+  // A ring of 0.5 m round the middle, and one that is not finite (skipped).
+  const std::vector<Eigen::Vector3d> rings = {Eigen::Vector3d(1.5, 1.5, 0.5),
+                                              Eigen::Vector3d(std::nan(""), 0.0, 1.0)};
+  ASSERT_TRUE(WriteMapPng(grid, dir + "/map.png", &error, rings)) << error;
+  Png png;
+  bool rgb = false;
+  ASSERT_TRUE(ReadPng(dir + "/map.png", PNG_FORMAT_RGB, &png, &rgb));
+  EXPECT_TRUE(rgb);
+  ASSERT_EQ(png.width, 60);
+  ASSERT_EQ(png.height, 60);
+  const auto rgb_at = [&](int x, int y) {
+    const uint8_t* p = png.At(x, y);
+    return std::array<uint8_t, 3>{p[0], p[1], p[2]};
+  };
+  const std::array<uint8_t, 3> red{255, 0, 0};
+  const std::array<uint8_t, 3> white{255, 255, 255};
+  EXPECT_EQ(rgb_at(30, 30), white);  // the centre
+  EXPECT_EQ(rgb_at(40, 30), red);    // 10 px (0.5 m) off it, on the ring
+  EXPECT_EQ(rgb_at(30, 20), red);
+  EXPECT_EQ(rgb_at(50, 30), white);  // outside
+  EXPECT_EQ(rgb_at(2, 2), white);
+  int red_pixels = 0;
+  for (int y = 0; y < 60; ++y) {
+    for (int x = 0; x < 60; ++x) red_pixels += rgb_at(x, y) == red ? 1 : 0;
+  }
+  EXPECT_GT(red_pixels, 60);    // a circle of 63 px round, a few px wide
+  EXPECT_LT(red_pixels, 1000);  // and nothing else
+  // Without rings the same map is the greyscale image.
+  ASSERT_TRUE(WriteMapPng(grid, dir + "/plain.png", &error)) << error;
+  ASSERT_TRUE(ReadPng(dir + "/plain.png", PNG_FORMAT_GRAY, &png, &rgb));
+  EXPECT_FALSE(rgb);
+}
+
 TEST(MapFilesTest, TrajectoryPngIsUpscaledWithTheTrajectoryDrawnInColour) {
   const std::string dir = TestDir();
   core::OccupancyGrid2D grid = TestGrid();

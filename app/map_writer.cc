@@ -115,13 +115,14 @@ void MapWriter::Run() {
 
 namespace {
 
-// The verdict JSON of the snapshot's rendered map, judged against global SLAM's nodes
-// ("null" without them).
-std::string JudgeSnapshot(const SlamSnapshot& snapshot, const core::OccupancyGrid2D& map) {
+// The verdict of the snapshot's rendered map, judged against global SLAM's nodes (false
+// without them).
+bool JudgeSnapshot(const SlamSnapshot& snapshot, const core::OccupancyGrid2D& map,
+                   core::MapVerdict2D* verdict) {
   const std::size_t n = snapshot.node_times_ns.size();
   if (n == 0 || snapshot.node_global_poses.size() != n ||
       snapshot.node_point_offsets.size() != n + 1) {
-    return "null";
+    return false;
   }
   std::vector<core::MapVerdictScan2D> scans;
   scans.reserve(n);
@@ -132,12 +133,8 @@ std::string JudgeSnapshot(const SlamSnapshot& snapshot, const core::OccupancyGri
         {snapshot.node_global_poses[k],
          std::span<const Eigen::Vector2f>(snapshot.node_points.data() + begin, end - begin)});
   }
-  core::MapVerdict2D verdict;
-  if (core::ComputeMapVerdict2D(map, scans, core::MapVerdictOptions2D{}, &verdict) !=
-      core::MapVerdictStatus::kJudged) {
-    return "null";
-  }
-  return MapVerdictJson(verdict, 20);
+  return core::ComputeMapVerdict2D(map, scans, core::MapVerdictOptions2D{}, verdict) ==
+         core::MapVerdictStatus::kJudged;
 }
 
 }  // namespace
@@ -182,10 +179,15 @@ bool MapWriter::SaveLocked(std::string* error) {
     if (render == core::RenderStatus::kBadPose) return fail("a submap's global pose is not finite");
     if (render == core::RenderStatus::kRendered) {
       if (!WriteRosMap(map, dir, "map", &why)) return fail(why);
-      if (options_.png && !WriteMapPng(map, dir + "/map.png", &why)) return fail(why);
+      core::MapVerdict2D verdict;
+      const bool judged = JudgeSnapshot(snapshot_, map, &verdict);
+      if (judged) verdict_json = MapVerdictJson(verdict, 20);
+      // map.png rings the places where the scans disagree (map.pgm stays the plain map).
+      const std::vector<Eigen::Vector3d> rings =
+          judged ? VerdictRings(verdict) : std::vector<Eigen::Vector3d>{};
+      if (options_.png && !WriteMapPng(map, dir + "/map.png", &why, rings)) return fail(why);
       width = map.limits.cell_limits().num_y_cells;
       height = map.limits.cell_limits().num_x_cells;
-      verdict_json = JudgeSnapshot(snapshot_, map);
     }
   }
   // The map frame's trajectory: global SLAM's when it runs.

@@ -159,13 +159,15 @@ bool WriteReplayOutputs(const std::string& dir, const ReplayResult& result, bool
   if (!WriteRosMap(outputs->map, dir, "map", error)) return false;
   outputs->files.push_back(dir + "/map.pgm");
   outputs->files.push_back(dir + "/map.yaml");
-  if (!WriteMapPng(outputs->map, dir + "/map.png", error)) return false;
+  // map.png rings the places where the scans disagree with the map (map.pgm stays plain).
+  const std::vector<Eigen::Vector3d> rings = VerdictRings(outputs->verdict);
+  if (!WriteMapPng(outputs->map, dir + "/map.png", error, rings)) return false;
   outputs->files.push_back(dir + "/map.png");
   std::vector<Eigen::Vector2d> xy;
   xy.reserve(result.trajectory.size());
   for (const TrajectoryEntry& entry : result.trajectory) xy.emplace_back(entry.x_m, entry.y_m);
   TrajectoryPngOptions png;
-  png.rings = VerdictRings(outputs->verdict);
+  png.rings = rings;
   png.other_rings = VerdictRings(outputs->other_passes);
   if (!WriteTrajectoryPng(outputs->map, xy, dir + "/trajectory.png", error, {}, png)) return false;
   outputs->files.push_back(dir + "/trajectory.png");

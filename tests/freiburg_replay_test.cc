@@ -140,7 +140,8 @@ INSTANTIATE_TEST_SUITE_P(Logs, FreiburgTargetsTest,
 
 // The map verdict flags a broken map with no ground truth: MIT CSAIL (the shortest of the
 // logs without relations, about 6 s) with config/freiburg.toml closes its corridor
-// loop at 10-15 degrees, and the verdict names the places to drive through again.
+// loop at 10-15 degrees, and the verdict names the places to drive through again and rings
+// them in map.png.
 TEST(FreiburgReplayTest, VerdictFlagsTheBrokenMitCsailMap) {
   const std::string log = kData + "/mit-csail/mit-csail.clf.bz2";
   if (!fs::exists(log)) {
@@ -164,6 +165,13 @@ TEST(FreiburgReplayTest, VerdictFlagsTheBrokenMitCsailMap) {
   EXPECT_NE(o.output.find("\"consistent\": false", others), std::string::npos) << o.output;
   EXPECT_GE(JsonNumber(o.output, "num_places", others), 3.0) << o.output;
   EXPECT_TRUE(fs::exists(out + "/trajectory.png"));
+  // map.png rings the places, so it is an RGB image (PNG colour type 2, byte 25 of the file;
+  // the plain greyscale map is type 0).
+  std::ifstream png(out + "/map.png", std::ios::binary);
+  std::string head(26, '\0');
+  ASSERT_TRUE(png.read(head.data(), 26)) << out;
+  EXPECT_EQ(head.substr(1, 3), "PNG");
+  EXPECT_EQ(static_cast<int>(head[25]), 2);
 }
 
 // Deterministic on a real log whose time stamps go backwards, with global SLAM on its one

@@ -198,6 +198,12 @@ TEST(DaemonTest, MapsTheFurnishedRoomAndItsRecordingReplaysToTheSameTrajectory) 
   EXPECT_EQ(*code, 0) << daemon.Log();
   const std::string log = daemon.Log();
   EXPECT_NE(log.find("final map written"), std::string::npos) << log;
+  // The room's map is consistent, so map.png rings no place: it is the greyscale image (PNG
+  // colour type 0, byte 25 of the file; a map with places is RGB, type 2).
+  std::ifstream png(dir + "/out/map.png", std::ios::binary);
+  std::string head(26, '\0');
+  ASSERT_TRUE(png.read(head.data(), 26)) << dir;
+  EXPECT_EQ(static_cast<int>(head[25]), 0);
 
   // The trajectory against the truth: the absolute trajectory error after the best rigid
   // alignment of the local frame to the world (Horn's method in 2D, as the TUM benchmark
