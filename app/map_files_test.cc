@@ -238,6 +238,15 @@ TEST(MapFilesTest, RefusesBadNamesAndEmptyGrids) {
   EXPECT_FALSE(fs::exists(dir));
 }
 
+// Reads an RGB PNG written as RGB, of the given size.
+void ReadRgbPng(const std::string& path, int width, int height, Png* png) {
+  bool rgb = false;
+  ASSERT_TRUE(ReadPng(path, PNG_FORMAT_RGB, png, &rgb)) << path;
+  EXPECT_TRUE(rgb) << path;
+  ASSERT_EQ(png->width, width) << path;
+  ASSERT_EQ(png->height, height) << path;
+}
+
 TEST(MapFilesTest, MapPngIsShadedGreyscaleInThePgmOrientation) {
   const std::string dir = TestDir();
   core::OccupancyGrid2D grid = TestGrid();
@@ -275,11 +284,7 @@ TEST(MapFilesTest, MapPngRingsTheVerdictsPlacesInRed) {
                                               Eigen::Vector3d(std::nan(""), 0.0, 1.0)};
   ASSERT_TRUE(WriteMapPng(grid, dir + "/map.png", &error, rings)) << error;
   Png png;
-  bool rgb = false;
-  ASSERT_TRUE(ReadPng(dir + "/map.png", PNG_FORMAT_RGB, &png, &rgb));
-  EXPECT_TRUE(rgb);
-  ASSERT_EQ(png.width, 60);
-  ASSERT_EQ(png.height, 60);
+  ASSERT_NO_FATAL_FAILURE(ReadRgbPng(dir + "/map.png", 60, 60, &png));
   const auto rgb_at = [&](int x, int y) {
     const uint8_t* p = png.At(x, y);
     return std::array<uint8_t, 3>{p[0], p[1], p[2]};
@@ -299,6 +304,7 @@ TEST(MapFilesTest, MapPngRingsTheVerdictsPlacesInRed) {
   EXPECT_LT(red_pixels, 1000);  // and nothing else
   // Without rings the same map is the greyscale image.
   ASSERT_TRUE(WriteMapPng(grid, dir + "/plain.png", &error)) << error;
+  bool rgb = true;
   ASSERT_TRUE(ReadPng(dir + "/plain.png", PNG_FORMAT_GRAY, &png, &rgb));
   EXPECT_FALSE(rgb);
 }
@@ -316,11 +322,8 @@ TEST(MapFilesTest, TrajectoryPngIsUpscaledWithTheTrajectoryDrawnInColour) {
   ASSERT_TRUE(WriteTrajectoryPng(grid, trajectory, dir + "/traj.png", &error, truth)) << error;
   Png png;
   bool rgb = false;
-  ASSERT_TRUE(ReadPng(dir + "/traj.png", PNG_FORMAT_RGB, &png, &rgb));
-  EXPECT_TRUE(rgb);
   // 8 x 6 cells, 100 px each to reach 800 px on the long side.
-  ASSERT_EQ(png.width, 800);
-  ASSERT_EQ(png.height, 600);
+  ASSERT_NO_FATAL_FAILURE(ReadRgbPng(dir + "/traj.png", 800, 600, &png));
   const TrajectoryPngOptions colours;
   const auto rgb_at = [&](const Eigen::Vector2d& xy) {
     const int x = static_cast<int>((xy.x() - 0.6) / kRes * 100);

@@ -581,21 +581,21 @@ void PoseGraph2D::MaybeAddLoopConstraint(int n, int submap) {
   const bool conditioned =
       refined_ok && (cb.min_translation_information_ratio <= 0.0 ||
                      InformationRatio2D(information) >= cb.min_translation_information_ratio);
-  LoopCandidate closure{submap, n, Between2D(s.local, refined), score, drift};
-  double xx = 1.0;
-  double xy = 0.0;
-  double yy = 1.0;
-  if (conditioned && cb.weigh_loop_closures_by_information &&
-      InformationShape2D(information, s.local.theta, &xx, &xy, &yy)) {
-    closure.shape_xx = static_cast<float>(xx);
-    closure.shape_xy = static_cast<float>(xy);
-    closure.shape_yy = static_cast<float>(yy);
-  }
   w.counters.matching_seconds += SecondsSince(start);
   if (!found || !refined_ok) return;
   if (!conditioned) {
     ++w.counters.loop_ambiguous;
     return;
+  }
+  LoopCandidate closure{submap, n, Between2D(s.local, refined), score, drift};
+  double xx = 1.0;
+  double xy = 0.0;
+  double yy = 1.0;
+  if (cb.weigh_loop_closures_by_information &&
+      InformationShape2D(information, s.local.theta, &xx, &xy, &yy)) {
+    closure.shape_xx = static_cast<float>(xx);
+    closure.shape_xy = static_cast<float>(xy);
+    closure.shape_yy = static_cast<float>(yy);
   }
   // A closure a window grown beyond the fixed one found across a long path is more likely an
   // alias; it is held until another one agrees with it.

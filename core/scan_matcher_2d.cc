@@ -198,14 +198,13 @@ bool InformationShape2D(const Eigen::Matrix2d& information, double frame_theta, 
   const double phi =
       0.5 * std::atan2(2.0 * information(0, 1), information(0, 0) - information(1, 1)) -
       frame_theta;
-  const double strong = 1.0;  // sqrt of largest / largest
   const double weak = std::sqrt(std::max(0.0, smaller) / largest);
   const double c = std::cos(phi);
   const double s = std::sin(phi);
-  // S = V diag(strong, weak) V^T, V = [[c, -s], [s, c]].
-  *xx = strong * c * c + weak * s * s;
-  *xy = (strong - weak) * c * s;
-  *yy = strong * s * s + weak * c * c;
+  // S = V diag(1, weak) V^T, V = [[c, -s], [s, c]]: 1 along phi, weak across.
+  *xx = c * c + weak * s * s;
+  *xy = (1.0 - weak) * c * s;
+  *yy = s * s + weak * c * c;
   return true;
 }
 
